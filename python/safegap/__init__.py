@@ -1,0 +1,20 @@
+"""safegap: guaranteed-delay safe-distance control for connected vehicle platoons.
+
+The numerical core (delay bounds, simulators, surrogate, predictor, controllers) is Rust, in
+:mod:`safegap._core`; this package re-exports it and adds the SUMO driver, experiments and plots.
+"""
+
+from __future__ import annotations
+
+from safegap import _core
+from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
+
+__version__: str = _core.__version__
+
+__all__ = [
+    "InvalidParameterError",
+    "ModelFileError",
+    "SafegapError",
+    "UnstableError",
+    "__version__",
+]

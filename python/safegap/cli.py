@@ -1,0 +1,38 @@
+"""The ``safegap`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from safegap import __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``safegap`` command, with one sub-parser per subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="safegap",
+        description=(
+            "Delay bounds for V2V links and safe-distance platoon control in SUMO. "
+            "Run 'safegap COMMAND --help' for a command's options."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"safegap {__version__}")
+    parser.add_subparsers(dest="command", metavar="COMMAND")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler = getattr(args, "handler", None)
+    if handler is None:
+        parser.print_help()
+        return 0
+    return int(handler(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

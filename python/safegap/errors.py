@@ -1,0 +1,57 @@
+"""The exceptions raised by safegap.
+
+Every error from the Rust core arrives as one of these (the mapping is in
+``src/python/errors.rs``). Errors caused by a bad argument also subclass :class:`ValueError`.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "InvalidParameterError",
+    "ModelFileError",
+    "SafegapError",
+    "UnstableError",
+]
+
+
+class SafegapError(Exception):
+    """Base class of every safegap error."""
+
+
+class InvalidParameterError(SafegapError, ValueError):
+    """A parameter is NaN, infinite or outside its valid range.
+
+    The message names the parameter, the value received and the valid range; the same facts
+    are available as :attr:`parameter`, :attr:`value` and :attr:`expected`.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        parameter: str | None = None,
+        value: str | None = None,
+        expected: str | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+        self.value = value
+        self.expected = expected
+
+
+class UnstableError(SafegapError, ValueError):
+    """The offered load has no finite delay bound (utilisation at or above 1).
+
+    :attr:`utilisation` is the offered load divided by the capacity where it is defined, else NaN.
+    """
+
+    def __init__(self, message: str, utilisation: float = float("nan")) -> None:
+        super().__init__(message)
+        self.utilisation = utilisation
+
+
+class ModelFileError(SafegapError):
+    """A model file is missing, truncated, corrupt or of an incompatible format version."""
+
+    def __init__(self, message: str, path: str | None = None) -> None:
+        super().__init__(message)
+        self.path = path

@@ -1,0 +1,11 @@
+//! Delay models of the vehicle-to-vehicle links and the stochastic-network-calculus machinery
+//! they share.
+//!
+//! Every model implements [`DelayModel`]: an upper bound ε(d) ≥ P(D > d) on the delay D of a
+//! tagged vehicle's packets, its inverse (the delay bound at a violation probability) and the
+//! mean-delay bound ∫ min(1, ε(d)) dd. The numerical routines (θ optimisation, stable θ interval,
+//! inversion, tail integration) live once, in [`kernel`].
+
+pub mod kernel;
+
+pub use kernel::DelayModel;

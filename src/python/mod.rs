@@ -1,0 +1,16 @@
+//! The Python binding (`safegap._core`): conversions and forwarding only, no logic.
+//!
+//! Each submodule wraps one part of the core and exposes a `register` function called from the
+//! module initialiser below.
+
+use pyo3::prelude::*;
+
+mod convert;
+mod errors;
+
+/// The compiled core of the `safegap` Python package.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", crate::VERSION)?;
+    Ok(())
+}
