@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from safegap import __version__
+
+# Each subcommand module exposes `add_parser(subparsers)`, which adds its parser and sets
+# `handler` (a function of the parsed arguments returning the exit code) as a default.
+Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
+COMMANDS: list[Registrar] = []
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,7 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"safegap {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for register in COMMANDS:
+        register(subparsers)
     return parser
 
 
