@@ -1,0 +1,15 @@
+"""Shared pytest fixtures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def scenarios_dir() -> Path:
+    """The bundled SUMO scenario folders."""
+    return REPO / "sumo_scenarios"
