@@ -1,0 +1,104 @@
+"""``safegap run``: one SUMO platoon run, written as Parquet + JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from safegap.scenario import CONTROLLERS
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap run``."""
+    p = subparsers.add_parser(
+        "run",
+        help="run one SUMO platoon scenario under one controller",
+        description=(
+            "Run a scenario (a bundled name or a folder with scenario.toml) in SUMO with the "
+            "platoon's speeds decided by the chosen controller. Writes the per-step table "
+            "(Parquet), the summary (JSON) and the resolved scenario beside them."
+        ),
+    )
+    p.add_argument("scenario", help="bundled scenario name or scenario folder")
+    p.add_argument("--controller", default="idc", choices=CONTROLLERS)
+    p.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
+    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario.toml key (dotted path; VALUE is parsed as TOML), repeatable",
+    )
+    p.add_argument("--out", type=Path, default=Path("results/run"), help="output folder")
+    p.add_argument("--gui", action="store_true", help="open sumo-gui (needs a display)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_run)
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` strings as a dict, each VALUE parsed as a TOML value (bare words as
+    strings)."""
+    import tomllib
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"safegap: --set expects KEY=VALUE, got {item!r}")
+        try:
+            out[key] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = raw
+    return out
+
+
+def _run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from safegap.sumo import PlatoonRun
+
+    overrides = parse_overrides(args.set)
+    if args.duration is not None:
+        overrides["duration_s"] = args.duration
+    if args.gui and not os.environ.get("DISPLAY"):
+        raise SystemExit("safegap: --gui needs a display (DISPLAY is not set)")
+    run = PlatoonRun(
+        args.scenario,
+        controller=args.controller,
+        seed=args.seed,
+        overrides=overrides,
+        gui=args.gui,
+    )
+    bar = None if args.no_progress else tqdm(total=1, unit="step", desc=run.scenario.name)
+
+    def progress(step: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.update(step - bar.n)
+
+    with run:
+        result = run.run(progress=progress)
+    if bar is not None:
+        bar.close()
+    stem = f"{run.scenario.name}-{args.controller}-seed{args.seed}"
+    paths = result.write(args.out, stem)
+    s = result.summary
+    print(
+        json.dumps(
+            {
+                "end_reason": s["end_reason"],
+                "collisions": s["collisions"],
+                "mean_gap_m": s["mean_gap_m"],
+                "min_gap_m": s["min_gap_m"],
+                "convergence_time_s": s["convergence_time_s"],
+                "files": {k: str(v) for k, v in paths.items()},
+            },
+            indent=2,
+            default=str,
+        )
+    )
+    return 0 if s["completed"] else 1

@@ -1,0 +1,541 @@
+"""The SUMO driver: one libsumo session per run, platoon speeds overridden by a Rust controller.
+
+:class:`PlatoonRun` owns one libsumo session (libsumo allows one simulation per process). Each
+step it reads the platoon's states by subscription, makes one controller call for the whole
+platoon, and applies the decisions with ``vehicle.setSpeed`` under speed mode 32 (SUMO's safety
+checks off: the controller owns safety, and collisions are detected and counted, never hidden).
+
+SUMO's own peers (``sumo-cacc``, ``plexe-ploeg``) drive themselves through their vType's
+car-following model; the runner then only sets the leader's speed profile.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+import weakref
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import libsumo
+import numpy as np
+import pandas as pd
+
+from safegap import metrics
+from safegap.conditions import ConditionSource
+from safegap.controllers import CONTROLLED, make_controller
+from safegap.delays import DelaySampler
+from safegap.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario
+
+__all__ = ["COLUMNS", "PlatoonRun", "RunResult"]
+
+tc = libsumo.constants
+
+#: Speed mode 32: all of SUMO's speed checks off except the right-of-way at junctions.
+SPEED_MODE_UNCHECKED = 32
+
+#: SUMO variables subscribed for every platoon vehicle.
+SUBSCRIBED = (
+    tc.VAR_LANEPOSITION,
+    tc.VAR_SPEED,
+    tc.VAR_ACCELERATION,
+    tc.VAR_FUELCONSUMPTION,
+)
+
+#: Columns of the per-step table, in order.
+COLUMNS = (
+    "step",
+    "time_s",
+    "vehicle",
+    "index",
+    "position_m",
+    "speed_mps",
+    "acceleration",
+    "gap",
+    "closing_speed_mps",
+    "safe_distance",
+    "delay_bound_s",
+    "commanded_speed_mps",
+    "emergency_braking",
+    "fuel_mg_per_s",
+    "snr_db",
+    "arrival_rate",
+    "n_vehicles",
+    "speed_change",
+)
+
+#: vType used for each SUMO peer controller (defined in every bundled route file).
+PEER_VTYPES = {"sumo-cacc": "platoon_cacc", "plexe-ploeg": "platoon_ploeg"}
+
+#: Plexe's active-controller codes (parameter ``carFollowModel.ccac`` of the CC model).
+PLEXE_ACC = "1"
+PLEXE_PLOEG = "4"
+
+
+@dataclass
+class RunResult:
+    """A finished (or cleanly ended) run: the per-step table, the summary and the config."""
+
+    table: pd.DataFrame
+    summary: dict[str, Any]
+    scenario: Scenario
+    controller: str
+    seed: int
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def write(self, out_dir: str | Path, stem: str = "run") -> dict[str, Path]:
+        """Writes ``<stem>.parquet``, ``<stem>.summary.json`` and ``<stem>.scenario.json``
+        atomically (each file appears complete or not at all); returns their paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {
+            "table": out / f"{stem}.parquet",
+            "summary": out / f"{stem}.summary.json",
+            "scenario": out / f"{stem}.scenario.json",
+        }
+        _atomic(paths["table"], lambda p: self.table.to_parquet(p, index=False))
+        _atomic(paths["scenario"], lambda p: p.write_text(json.dumps(self.config, indent=2)))
+        _atomic(
+            paths["summary"],
+            lambda p: p.write_text(json.dumps(_jsonable(self.summary), indent=2)),
+        )
+        return paths
+
+
+def _atomic(path: Path, write: Callable[[Path], object]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _vtype_lengths(routes: Path, vtypes: set[str]) -> dict[str, float]:
+    """Lengths of ``vtypes`` as the route file defines them (SUMO's default 5 m if unset)."""
+    import xml.etree.ElementTree as ET
+
+    found = {
+        el.get("id"): float(el.get("length", "5.0"))
+        for el in ET.parse(routes).getroot().iter("vType")
+    }
+    missing = sorted(vtypes - set(found))
+    if missing:
+        raise ScenarioError(str(routes), "vType", f"vType(s) {missing} are not defined")
+    return {vt: found[vt] for vt in vtypes}
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    return value
+
+
+class PlatoonRun:
+    """One SUMO run of a scenario under one controller.
+
+    ``scenario`` is a bundled scenario name, a folder path, or a loaded :class:`Scenario`;
+    ``overrides`` maps dotted ``scenario.toml`` keys to values and is validated like the file.
+    Use it as a context manager (or call :meth:`close`, which is idempotent)::
+
+        with PlatoonRun("straight", controller="idc", overrides={"duration_s": 30}) as run:
+            result = run.run()
+    """
+
+    _active: PlatoonRun | None = None
+
+    def __init__(
+        self,
+        scenario: str | Path | Scenario,
+        *,
+        controller: str = "idc",
+        seed: int = 0,
+        overrides: Mapping[str, Any] | None = None,
+        gui: bool = False,
+    ) -> None:
+        if isinstance(scenario, Scenario):
+            if overrides:
+                scenario = load_scenario(scenario.folder, {**_flat(scenario.raw), **overrides})
+            self.scenario = scenario
+        else:
+            self.scenario = load_scenario(scenario, overrides)
+        if controller not in CONTROLLERS:
+            raise ScenarioError(
+                str(self.scenario.folder / "scenario.toml"),
+                "controller",
+                f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}",
+            )
+        if not isinstance(seed, int) or seed < 0:
+            raise ScenarioError("(arguments)", "seed", f"must be an integer >= 0, got {seed!r}")
+        self.controller_name = controller
+        self.seed = seed
+        self.gui = gui
+        self._open = False
+        # The generated platoon route file lives as long as this object.
+        tmp = tempfile.mkdtemp(prefix="safegap-run-")
+        self._cleanup = weakref.finalize(self, shutil.rmtree, tmp, True)
+        self._platoon_routes = self._write_platoon_routes(Path(tmp))
+
+    # -- session -------------------------------------------------------------------------------
+    def command(self) -> list[str]:
+        """The explicit SUMO command line of this run."""
+        sc = self.scenario
+        return [
+            "sumo-gui" if self.gui else "sumo",
+            "-c",
+            str(sc.sumocfg_path),
+            "--route-files",
+            f"{sc.routes_path},{self._platoon_routes}",
+            "--seed",
+            str(self.seed),
+            "--step-length",
+            repr(sc.step_length_s),
+            "--collision.action",
+            "warn",
+            "--collision.check-junctions",
+            "true",
+            "--no-step-log",
+            "true",
+            "--duration-log.disable",
+            "true",
+        ]
+
+    def __enter__(self) -> PlatoonRun:
+        self.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> None:
+        """Starts the libsumo session (one per process)."""
+        if self._open:
+            return
+        if PlatoonRun._active is not None:
+            raise RuntimeError("libsumo runs one simulation per process; close the other run first")
+        libsumo.start(self.command())
+        PlatoonRun._active = self
+        self._open = True
+
+    def close(self) -> None:
+        """Ends the libsumo session; safe to call more than once."""
+        if not self._open:
+            return
+        try:
+            libsumo.close()
+        finally:
+            self._open = False
+            PlatoonRun._active = None
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(self, *, progress: Callable[[int, int], None] | None = None) -> RunResult:
+        """Runs the scenario to its duration (or to a clean early end) and returns the result.
+
+        ``progress(step, total)`` is called every step when given.
+        """
+        opened_here = not self._open
+        self.open()
+        try:
+            return self._loop(progress)
+        finally:
+            if opened_here:
+                self.close()
+
+    def _loop(self, progress: Callable[[int, int], None] | None) -> RunResult:
+        sc = self.scenario
+        ids = list(sc.platoon.vehicles)
+        n = len(ids)
+        dt = sc.step_length_s
+        total = round(sc.duration_s / dt)
+        rng = np.random.default_rng(self.seed)
+        conditions = ConditionSource(sc, seed=self.seed)
+        controlled = self.controller_name in CONTROLLED
+        controller = (
+            make_controller(self.controller_name, sc, seed=self.seed) if controlled else None
+        )
+        sampler = DelaySampler(sc, rng=rng, seed=self.seed) if controlled else None
+
+        rec = {k: np.full((total, n), np.nan) for k in _ARRAY_COLUMNS}
+        rec_emergency = np.zeros((total, n), dtype=bool)
+        cond_rec = np.full((total, 3), np.nan)
+        reason = "completed"
+        collisions: list[dict[str, Any]] = []
+        teleports: list[str] = []
+        steps_done = 0
+        wall0 = time.perf_counter()
+
+        lengths = np.array([libsumo.vehicletype.getLength(vt) for vt in self._vtypes()])
+        libsumo.simulationStep()  # departures at t = 0
+        missing = [v for v in ids if v not in set(libsumo.vehicle.getIDList())]
+        if missing:
+            raise ScenarioError(
+                str(sc.folder / "scenario.toml"),
+                "platoon",
+                f"vehicles {missing} could not be inserted at t = 0 (check route and positions)",
+            )
+        self._configure_vehicles(ids, controlled)
+
+        brake_events = [e for e in sc.events if e.kind == "urgent_brake"]
+        leader_braking: float | None = None
+        emergency_sent = False
+        prev_speed: np.ndarray | None = None
+        try:
+            for step in range(total):
+                t = libsumo.simulation.getTime()
+                results = libsumo.vehicle.getAllSubscriptionResults()
+                gone = [v for v in ids if v not in results]
+                if gone:
+                    reason = f"vehicle(s) {', '.join(gone)} left the simulation at t = {t:.2f} s"
+                    break
+                state = np.array([[results[v][var] for var in SUBSCRIBED] for v in ids])
+                pos, speed, acc, fuel = state.T
+                snr, lam, nveh = conditions.at(t)
+                cond_rec[step] = (snr, lam, nveh)
+
+                # The leader's command: its speed profile, or an urgent brake to a stop.
+                for ev in brake_events:
+                    if leader_braking is None and t >= ev.time_s - 1e-9:
+                        leader_braking = ev.decel_mps2
+                        emergency = ev.emergency_message
+                        brake_events.remove(ev)
+                        break
+                else:
+                    emergency = False
+                if leader_braking is not None:
+                    leader_cmd = max(0.0, speed[0] - leader_braking * dt)
+                else:
+                    leader_cmd = sc.leader.speed_at(t + dt)
+
+                gap = np.full(n, np.nan)
+                gap[1:] = pos[:-1] - lengths[:-1] - pos[1:]
+                closing = np.full(n, np.nan)
+                closing[1:] = speed[1:] - speed[:-1]
+                rec["position_m"][step] = pos
+                rec["speed_mps"][step] = speed
+                rec["acceleration"][step] = acc
+                rec["gap"][step] = gap
+                rec["closing_speed_mps"][step] = closing
+                rec["fuel_mg_per_s"][step] = fuel
+
+                if controller is not None and sampler is not None:
+                    flags = np.zeros(n, dtype=bool)
+                    if emergency and not emergency_sent:
+                        flags[0] = True
+                        emergency_sent = True
+                    beacon_delays = sampler.draw(n, snr, lam, nveh)
+                    decision = controller.step(
+                        pos,
+                        speed,
+                        acc,
+                        lengths,
+                        time_s=t,
+                        dt_s=dt,
+                        snr_db=snr,
+                        arrival_rate=lam,
+                        n_vehicles=nveh,
+                        beacon_delays_s=beacon_delays,
+                        emergency=flags,
+                        emergency_delays_s=sampler.draw(n, snr, lam, nveh),
+                    )
+                    cmd = np.asarray(decision.speed, dtype=float)
+                    rec["safe_distance"][step] = decision.safe_distance
+                    rec["delay_bound_s"][step] = decision.delay_bound
+                    rec_emergency[step] = decision.emergency_braking
+                    cmd[0] = leader_cmd
+                    for i, v in enumerate(ids):
+                        libsumo.vehicle.setSpeed(v, float(cmd[i]))
+                else:
+                    cmd = np.full(n, np.nan)
+                    cmd[0] = leader_cmd
+                    self._drive_peer_leader(ids[0], leader_cmd, leader_braking)
+                rec["commanded_speed_mps"][step] = cmd
+                prev_speed = speed
+
+                libsumo.simulationStep()
+                steps_done = step + 1
+                colliding = libsumo.simulation.getCollisions()
+                for c in colliding:
+                    collisions.append(
+                        {
+                            "time_s": libsumo.simulation.getTime(),
+                            "collider": c.collider,
+                            "victim": c.victim,
+                            "type": c.type,
+                        }
+                    )
+                teleports.extend(libsumo.simulation.getStartingTeleportIDList())
+                if progress is not None:
+                    progress(step + 1, total)
+        except libsumo.TraCIException as exc:
+            reason = f"SUMO raised at t = {libsumo.simulation.getTime():.2f} s: {exc}"
+        del prev_speed
+
+        table = self._table(ids, rec, rec_emergency, cond_rec, steps_done, dt)
+        band = None
+        if self.controller_name.startswith("idc"):
+            p = sc.controller_params("idc")
+            band = (float(p.get("k1", 1.0)), float(p.get("k2", 1.1)))
+        summary = metrics.summarise(
+            table,
+            band=band,
+            brake_time_s=sc.events[0].time_s if sc.events else None,
+            length_m=float(np.mean(lengths)),
+            settle_from_s=sc.duration_s / 2,
+        )
+        summary.update(
+            {
+                "scenario": sc.name,
+                "controller": self.controller_name,
+                "seed": self.seed,
+                "end_reason": reason,
+                "completed": reason == "completed",
+                "collisions": len(collisions),
+                "collision_events": collisions,
+                "teleports": teleports,
+                "wall_time_s": time.perf_counter() - wall0,
+                "simulated_s": steps_done * dt,
+            }
+        )
+        config = {
+            "scenario": _jsonable(dict(sc.raw)),
+            "controller": self.controller_name,
+            "seed": self.seed,
+            "command": self.command(),
+        }
+        return RunResult(table, summary, sc, self.controller_name, self.seed, config)
+
+    def _vtypes(self) -> list[str]:
+        """Each platoon vehicle's vType under this run's controller, leader first."""
+        p = self.scenario.platoon
+        n = len(p.vehicles)
+        if self.controller_name == "sumo-cacc":
+            return [p.vtype] + [PEER_VTYPES["sumo-cacc"]] * (n - 1)
+        if self.controller_name == "plexe-ploeg":
+            return [PEER_VTYPES["plexe-ploeg"]] * n
+        return [p.vtype] * n
+
+    def _write_platoon_routes(self, folder: Path) -> Path:
+        """Writes the platoon's vehicles (leader first, each ``initial_gap_m`` behind its
+        predecessor, all at the initial speed) as a route file in ``folder``.
+
+        SUMO's insertion checks are disabled for them (``insertionChecks="none"``): the scenario's
+        initial gaps are set on purpose and the controller, not SUMO, owns safety.
+        """
+        sc = self.scenario
+        p = sc.platoon
+        vtypes = self._vtypes()
+        lengths = _vtype_lengths(sc.routes_path, set(vtypes))
+        front = p.leader_position_m
+        lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>"]
+        for i, (v, vt) in enumerate(zip(p.vehicles, vtypes, strict=True)):
+            if i > 0:
+                front -= lengths[vtypes[i - 1]] + p.initial_gap_m
+            if front < 0:
+                raise ScenarioError(
+                    str(sc.folder / "scenario.toml"),
+                    "platoon.leader_position_m",
+                    f"too small for {len(p.vehicles)} vehicles at {p.initial_gap_m} m gaps",
+                )
+            lines.append(
+                f'    <vehicle id="{v}" type="{vt}" route="{p.route}" depart="0" '
+                f'departLane="0" departPos="{front:.6f}" '
+                f'departSpeed="{p.initial_speed_mps:.6f}" insertionChecks="none"/>'
+            )
+        lines.append("</routes>")
+        path = folder / "platoon.rou.xml"
+        path.write_text("\n".join(lines) + "\n")
+        return path
+
+    def _configure_vehicles(self, ids: list[str], controlled: bool) -> None:
+        """Speed modes and, for Plexe, the controllers and their automatic data feed."""
+        for v in ids:
+            libsumo.vehicle.subscribe(v, SUBSCRIBED)
+        if controlled or self.controller_name == "sumo-cacc":
+            targets = ids if controlled else ids[:1]
+            for v in targets:
+                libsumo.vehicle.setSpeedMode(v, SPEED_MODE_UNCHECKED)
+        elif self.controller_name == "plexe-ploeg":
+            # Plexe's CC model: the leader cruises (ACC) at the profile speed; each follower runs
+            # PLOEG fed automatically with the leader's and its predecessor's data.
+            for i, v in enumerate(ids):
+                libsumo.vehicle.setSpeedMode(v, 0)
+                libsumo.vehicle.setParameter(
+                    v, "carFollowModel.ccac", PLEXE_ACC if i == 0 else PLEXE_PLOEG
+                )
+                if i > 0:
+                    libsumo.vehicle.setParameter(
+                        v, "carFollowModel.ccaf", f"1:{ids[0]}:{ids[i - 1]}"
+                    )
+
+    def _drive_peer_leader(self, leader: str, speed: float, braking: float | None) -> None:
+        if self.controller_name == "plexe-ploeg":
+            if braking is not None:
+                libsumo.vehicle.setParameter(leader, "carFollowModel.ccfa", f"1:{-float(braking)}")
+            else:
+                libsumo.vehicle.setParameter(leader, "carFollowModel.ccds", str(float(speed)))
+        else:
+            libsumo.vehicle.setSpeed(leader, speed)
+
+    def _table(
+        self,
+        ids: list[str],
+        rec: dict[str, np.ndarray],
+        emergency: np.ndarray,
+        cond: np.ndarray,
+        steps: int,
+        dt: float,
+    ) -> pd.DataFrame:
+        n = len(ids)
+        step_idx = np.repeat(np.arange(steps), n)
+        cols: dict[str, Any] = {
+            "step": step_idx,
+            "time_s": step_idx * dt,
+            "vehicle": np.tile(np.array(ids, dtype=object), steps),
+            "index": np.tile(np.arange(n), steps),
+        }
+        for name in _ARRAY_COLUMNS:
+            cols[name] = rec[name][:steps].reshape(-1)
+        cols["delay_bound_s"] = rec["delay_bound_s"][:steps].reshape(-1)
+        cols["emergency_braking"] = emergency[:steps].reshape(-1)
+        for j, name in enumerate(("snr_db", "arrival_rate", "n_vehicles")):
+            cols[name] = np.repeat(cond[:steps, j], n)
+        acc = rec["acceleration"][:steps].reshape(-1)
+        cols["speed_change"] = np.abs(acc) > metrics.SPEED_CHANGE_THRESHOLD_MPS2
+        return pd.DataFrame(cols)[list(COLUMNS)]
+
+
+_ARRAY_COLUMNS = (
+    "position_m",
+    "speed_mps",
+    "acceleration",
+    "gap",
+    "closing_speed_mps",
+    "safe_distance",
+    "delay_bound_s",
+    "commanded_speed_mps",
+    "fuel_mg_per_s",
+)
+
+
+def _flat(raw: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in raw.items():
+        if isinstance(v, Mapping) and k not in ("params", "generator"):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out

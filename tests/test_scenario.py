@@ -1,0 +1,83 @@
+"""scenario.toml loading and validation: errors name the file, the key and the problem."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from safegap.scenario import ScenarioError, bundled_scenarios, load_scenario
+
+
+def test_bundled_scenarios_load() -> None:
+    names = bundled_scenarios()
+    assert "straight" in names
+    for name in names:
+        sc = load_scenario(name)
+        assert sc.name == name
+        assert sc.sumocfg_path.is_file()
+        assert sc.routes_path.is_file()
+        assert len(sc.platoon.vehicles) >= 2
+
+
+def test_straight_is_the_papers_stability_case() -> None:
+    sc = load_scenario("straight")
+    assert len(sc.platoon.vehicles) == 6
+    assert sc.platoon.initial_gap_m == 10.0
+    assert sc.platoon.initial_speed_mps == 7.5
+
+
+def test_dotted_overrides_are_applied_and_validated() -> None:
+    sc = load_scenario("straight", {"duration_s": 40, "platoon.initial_gap_m": 12.5})
+    assert sc.duration_s == 40.0
+    assert sc.platoon.initial_gap_m == 12.5
+    with pytest.raises(ScenarioError, match=r"duration_s: must be > 0.0, got -1.0"):
+        load_scenario("straight", {"duration_s": -1})
+    with pytest.raises(ScenarioError, match=r"platoon.initial_gap_m: must be a number"):
+        load_scenario("straight", {"platoon.initial_gap_m": "ten"})
+    with pytest.raises(ScenarioError, match=r"platoon.wheels: is not a known key"):
+        load_scenario("straight", {"platoon.wheels": 4})
+
+
+def _copy(scenarios_dir: Path, tmp_path: Path) -> Path:
+    dst = tmp_path / "sc"
+    shutil.copytree(scenarios_dir / "straight", dst)
+    return dst
+
+
+def test_broken_toml_names_file_and_problem(scenarios_dir: Path, tmp_path: Path) -> None:
+    folder = _copy(scenarios_dir, tmp_path)
+    (folder / "scenario.toml").write_text("name = 'x'\nsumocfg = [unclosed\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(folder)
+    assert str(folder / "scenario.toml") in str(info.value)
+    assert info.value.key == "(syntax)"
+
+
+@pytest.mark.parametrize(
+    ("patch", "key", "problem"),
+    [
+        ({"sumocfg": "missing.sumocfg"}, "sumocfg", "not found"),
+        ({"platoon.vehicles": ["only-one"]}, "platoon.vehicles", "at least two"),
+        ({"platoon.vehicles": ["a", "a", "b"]}, "platoon.vehicles", "twice"),
+        ({"leader.profile": [[0, 7.5], [0, 8.0]]}, "leader.profile[1]", "strictly increasing"),
+        ({"network.kind": "wifi"}, "network.kind", "must be one of"),
+        ({"communication.delays": "magic"}, "communication.delays", "must be one of"),
+        ({"step_length_s": 0}, "step_length_s", "must be > 0.0"),
+    ],
+)
+def test_invalid_values_name_the_key(
+    scenarios_dir: Path, tmp_path: Path, patch: dict[str, object], key: str, problem: str
+) -> None:
+    folder = _copy(scenarios_dir, tmp_path)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(folder, patch)
+    assert info.value.key == key
+    assert problem in info.value.problem
+    assert info.value.file == str(folder / "scenario.toml")
+
+
+def test_unknown_scenario_lists_the_bundled_ones() -> None:
+    with pytest.raises(ScenarioError, match=r"bundled: .*straight"):
+        load_scenario("no-such-scenario")
