@@ -358,6 +358,211 @@ pub fn sum_tail_steps(f: impl Fn(f64) -> Result<f64>, step: f64) -> Result<f64> 
     })
 }
 
+/// The tail of the negative-binomial series, the delay kernel of `n + 1` identical hops:
+///
+/// ```text
+/// T_n(τ; x) = Σ_{j≥τ} C(j+n, n) x^j = I_x(τ, n+1) / (1 − x)^(n+1)     (0 ≤ x < 1)
+/// T_n(0; x) = (1 − x)^−(n+1)
+/// ```
+///
+/// with `I_x` the regularised incomplete beta function. Returns `ln T_n(τ; x)` (the value itself
+/// spans hundreds of decades). `I_x(τ, n+1)` is also `P(Bin(τ+n, x) ≥ τ)`, a finite sum of `n+1`
+/// positive terms; that form is used when statrs' continued fraction does not converge (very
+/// large τ).
+pub fn ln_chain_tail(n: usize, tau: u64, x: f64) -> f64 {
+    debug_assert!((0.0..1.0).contains(&x));
+    let lead = -((n + 1) as f64) * (-x).ln_1p();
+    if tau == 0 {
+        return lead;
+    }
+    if x == 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    // statrs' continued fraction stops after 140 terms without reporting non-convergence; it needs
+    // O(√τ) terms, so it is trusted up to τ = 5000 and while the result is representable.
+    if tau <= 5000 {
+        if let Ok(i) = statrs::function::beta::checked_beta_reg(tau as f64, (n + 1) as f64, x) {
+            if i > 1e-300 && i.is_finite() {
+                return i.ln() + lead;
+            }
+        }
+    }
+    ln_binomial_upper_tail(tau, n, x) + lead
+}
+
+/// `ln P(Bin(τ+n, x) ≥ τ) = ln Σ_{i=0}^{n} C(τ+n, τ+i) x^(τ+i) (1−x)^(n−i)`, summed in log space.
+fn ln_binomial_upper_tail(tau: u64, n: usize, x: f64) -> f64 {
+    use statrs::function::factorial::ln_binomial;
+    let total = tau + n as u64;
+    let (lx, l1x) = (x.ln(), (-x).ln_1p());
+    let terms: Vec<f64> = (0..=n as u64)
+        .map(|i| ln_binomial(total, tau + i) + (tau + i) as f64 * lx + (n as u64 - i) as f64 * l1x)
+        .collect();
+    log_sum_exp(&terms)
+}
+
+/// `ln Σ exp(v_i)` without overflow; `−∞` for an empty slice or all `−∞`.
+pub fn log_sum_exp(values: &[f64]) -> f64 {
+    let m = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + values.iter().map(|v| (v - m).exp()).sum::<f64>().ln()
+}
+
+/// Yang et al.'s closed-form upper bound on [`ln_chain_tail`] (the paper's 𝒢):
+///
+/// ```text
+/// G_{τ,n}(x) = min{G1, G2},
+/// G1 = min(1, x^τ C(n+τ, n)) / (1 − x)^(n+1),
+/// G2 = 1/(1 − x)^(n+1) − C(n+τ, n+1) x^(τ−1)
+/// ```
+///
+/// Both are ≥ T_n(τ; x): G1 because C(τ+i+n, n) ≤ C(τ+n, n)·C(i+n, n), G2 because the dropped head
+/// Σ_{j<τ} C(j+n, n) x^j ≥ x^(τ−1) Σ_{j<τ} C(j+n, n) = x^(τ−1) C(n+τ, n+1). Returns `ln G`.
+pub fn ln_yang_g(n: usize, tau: u64, x: f64) -> f64 {
+    use statrs::function::factorial::ln_binomial;
+    debug_assert!((0.0..1.0).contains(&x));
+    let lead = -((n + 1) as f64) * (-x).ln_1p();
+    if tau == 0 {
+        return lead;
+    }
+    let n64 = n as u64;
+    let ln_g1 = (tau as f64 * x.ln() + ln_binomial(n64 + tau, n64)).min(0.0) + lead;
+    let head = ln_binomial(n64 + tau, n64 + 1) + (tau - 1) as f64 * x.ln();
+    // G2 = e^lead − e^head, positive because the head is part of the full sum e^lead.
+    let ln_g2 = if head < lead {
+        lead + (-(head - lead).exp()).ln_1p()
+    } else {
+        f64::INFINITY
+    };
+    ln_g1.min(ln_g2)
+}
+
+/// The tail of the product of geometric series, the delay kernel of hops with different
+/// per-slot factors `x_k` (all in [0, 1)):
+///
+/// ```text
+/// R(τ) = Σ_{j≥τ} c_j,     Σ_j c_j z^j = Π_k 1/(1 − x_k z)
+/// ```
+///
+/// (c_j sums Π_k x_k^{l_k} over the compositions l_1 + … + l_N = j). Evaluated exactly, without
+/// cancellation, by the recursion over hops
+///
+/// ```text
+/// R^(k)(τ) = (R^(k−1)(τ) + x_k c^(k)_{τ−1}) / (1 − x_k),   c^(k)_i = c^(k−1)_i + x_k c^(k)_{i−1}
+/// ```
+///
+/// whose terms are all positive. [`ProductSeriesTail::advance`] moves τ by one in O(N), so a scan
+/// over τ costs O(N) per step. With all `x_k = x` it equals T_{N−1}(τ; x).
+#[derive(Debug, Clone)]
+pub struct ProductSeriesTail {
+    xs: Vec<f64>,
+    /// c^(k)_{τ−1} for k = 1..N (unused at τ = 0).
+    c: Vec<f64>,
+    tau: u64,
+}
+
+impl ProductSeriesTail {
+    /// The series of the factors `xs` (each in [0, 1)), positioned at τ = 0.
+    pub fn new(xs: &[f64]) -> Self {
+        debug_assert!(xs.iter().all(|x| (0.0..1.0).contains(x)));
+        ProductSeriesTail {
+            xs: xs.to_vec(),
+            c: vec![0.0; xs.len()],
+            tau: 0,
+        }
+    }
+
+    /// The current τ.
+    pub fn tau(&self) -> u64 {
+        self.tau
+    }
+
+    /// R(τ) at the current τ.
+    pub fn tail(&self) -> f64 {
+        if self.tau == 0 {
+            return self.xs.iter().map(|x| 1.0 / (1.0 - x)).product();
+        }
+        let mut r = 0.0;
+        for (x, c) in self.xs.iter().zip(&self.c) {
+            r = (r + x * c) / (1.0 - x);
+        }
+        r
+    }
+
+    /// τ → τ + 1.
+    pub fn advance(&mut self) {
+        if self.tau == 0 {
+            self.c.iter_mut().for_each(|c| *c = 1.0);
+        } else {
+            let mut carry = 0.0;
+            for (x, c) in self.xs.iter().zip(self.c.iter_mut()) {
+                *c = carry + x * *c;
+                carry = *c;
+            }
+        }
+        self.tau += 1;
+    }
+
+    /// `ln R(τ)` for the factors `xs`, in O(N·τ).
+    pub fn ln_tail_at(xs: &[f64], tau: u64) -> f64 {
+        let mut s = ProductSeriesTail::new(xs);
+        for _ in 0..tau {
+            s.advance();
+        }
+        s.tail().ln()
+    }
+}
+
+/// Nodes and weights of n-point Gauss–Hermite quadrature, ∫ e^{−t²} f(t) dt ≈ Σ w_i f(t_i),
+/// nodes in decreasing order. Computed by Newton's method on the orthonormal Hermite recurrence
+/// with the classical asymptotic starting guesses (Numerical Recipes `gauher`).
+///
+/// ```text
+/// h_0 = π^{−1/4},  h_1 = √2 t h_0,  h_{j+1} = √(2/(j+1)) t h_j − √(j/(j+1)) h_{j−1}
+/// w_i = 2 / h_n'(t_i)²,   h_n' = √(2n) h_{n−1}
+/// ```
+pub fn gauss_hermite(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let pim4 = std::f64::consts::PI.powf(-0.25);
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let m = n.div_ceil(2);
+    let nf = n as f64;
+    let mut z = 0.0;
+    for i in 0..m {
+        z = match i {
+            0 => (2.0 * nf + 1.0).sqrt() - 1.85575 * (2.0 * nf + 1.0).powf(-1.0 / 6.0),
+            1 => z - 1.14 * nf.powf(0.426) / z,
+            2 => 1.86 * z - 0.86 * x[0],
+            3 => 1.91 * z - 0.91 * x[1],
+            _ => 2.0 * z - x[i - 2],
+        };
+        let mut pp = 0.0;
+        for _ in 0..100 {
+            let mut p1 = pim4;
+            let mut p2 = 0.0;
+            for j in 0..n {
+                let p3 = p2;
+                p2 = p1;
+                let jf = j as f64;
+                p1 = z * (2.0 / (jf + 1.0)).sqrt() * p2 - (jf / (jf + 1.0)).sqrt() * p3;
+            }
+            pp = (2.0 * nf).sqrt() * p2;
+            let z1 = z;
+            z = z1 - p1 / pp;
+            if (z - z1).abs() <= 1e-15 * z.abs().max(1.0) {
+                break;
+            }
+        }
+        x[i] = z;
+        x[n - 1 - i] = -z;
+        w[i] = 2.0 / (pp * pp);
+        w[n - 1 - i] = w[i];
+    }
+    (x, w)
+}
+
 fn gauss_legendre_16(g: &impl Fn(f64) -> Result<f64>, a: f64, b: f64) -> Result<f64> {
     const X: [f64; 8] = [
         0.095_012_509_837_637_44,
@@ -466,5 +671,125 @@ mod tests {
         assert_relative_eq!(Geo.delay_bound(1e-3).unwrap(), 10e-3, max_relative = 1e-12);
         // Σ_{w≥0} 0.5^w = 2 steps.
         assert_relative_eq!(Geo.mean_delay_bound_s().unwrap(), 2e-3, max_relative = 1e-8);
+    }
+
+    /// Σ_{j≥τ} C(j+n, n) x^j summed directly until the terms are negligible.
+    fn direct_chain_tail(n: usize, tau: u64, x: f64) -> f64 {
+        use statrs::function::factorial::binomial;
+        let mut s = 0.0;
+        let mut j = tau;
+        loop {
+            let t = binomial(j + n as u64, n as u64) * x.powi(j as i32);
+            s += t;
+            if t < 1e-18 * s && j > tau + 10 {
+                return s;
+            }
+            j += 1;
+        }
+    }
+
+    #[test]
+    fn chain_tail_matches_design_reference_values() {
+        assert_relative_eq!(ln_chain_tail(2, 10, 0.7).exp(), 9.3635, max_relative = 1e-4);
+        assert_relative_eq!(ln_yang_g(2, 10, 0.7).exp(), 28.16, max_relative = 1e-3);
+        // τ = 0 is the whole series.
+        assert_relative_eq!(ln_chain_tail(3, 0, 0.5).exp(), 16.0, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn chain_tail_matches_a_direct_sum_and_the_product_series() {
+        for &n in &[0usize, 1, 2, 4, 8] {
+            for &tau in &[0u64, 1, 3, 10, 50, 200] {
+                for &x in &[0.05, 0.3, 0.7, 0.95] {
+                    let direct = direct_chain_tail(n, tau, x);
+                    let t = ln_chain_tail(n, tau, x).exp();
+                    assert_relative_eq!(t, direct, max_relative = 1e-9);
+                    let p = ProductSeriesTail::ln_tail_at(&vec![x; n + 1], tau).exp();
+                    assert_relative_eq!(p, direct, max_relative = 1e-9);
+                    // The binomial finite sum used beyond statrs' range agrees too.
+                    if tau > 0 {
+                        let b = ln_binomial_upper_tail(tau, n, x) - ((n + 1) as f64) * (-x).ln_1p();
+                        assert_relative_eq!(b.exp(), direct, max_relative = 1e-9);
+                    }
+                }
+            }
+        }
+        // Very deep tails stay finite and consistent between the two forms.
+        let a = ln_chain_tail(4, 5000, 0.99);
+        let b = ln_binomial_upper_tail(5000, 4, 0.99) - 5.0 * (-0.99f64).ln_1p();
+        assert_relative_eq!(a, b, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn product_series_matches_a_direct_convolution() {
+        let xs = [0.2, 0.55, 0.7, 0.31];
+        // c_j by explicit convolution of the geometric series, truncated far out.
+        let len = 4000;
+        let mut c = vec![0.0; len];
+        c[0] = 1.0;
+        for &x in &xs {
+            for j in 1..len {
+                c[j] += x * c[j - 1];
+            }
+        }
+        let mut scan = ProductSeriesTail::new(&xs);
+        for tau in 0..60u64 {
+            let direct: f64 = c[tau as usize..].iter().sum();
+            assert_relative_eq!(scan.tail(), direct, max_relative = 1e-10);
+            assert_eq!(scan.tau(), tau);
+            scan.advance();
+        }
+    }
+
+    #[test]
+    fn gauss_hermite_integrates_polynomials_and_matches_golub_welsch() {
+        let (t, w) = gauss_hermite(64);
+        assert_relative_eq!(
+            w.iter().sum::<f64>(),
+            std::f64::consts::PI.sqrt(),
+            max_relative = 1e-13
+        );
+        // ∫ e^{−t²} t^{2k} dt = Γ(k + 1/2), exact for degree < 128.
+        for k in 0..20 {
+            let q: f64 = t.iter().zip(&w).map(|(t, w)| w * t.powi(2 * k)).sum();
+            let exact = statrs::function::gamma::gamma(k as f64 + 0.5);
+            assert_relative_eq!(q, exact, max_relative = 1e-10);
+        }
+        // Golub–Welsch: nodes are the eigenvalues of the Jacobi matrix with off-diagonal √(j/2).
+        let n = 64;
+        let jac = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+            if i + 1 == j || j + 1 == i {
+                ((i.max(j)) as f64 / 2.0).sqrt()
+            } else {
+                0.0
+            }
+        });
+        let eig = nalgebra::SymmetricEigen::new(jac);
+        let mut nodes: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                let v0 = eig.eigenvectors[(0, i)];
+                (eig.eigenvalues[i], std::f64::consts::PI.sqrt() * v0 * v0)
+            })
+            .collect();
+        nodes.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (i, (x, wi)) in nodes.iter().enumerate() {
+            assert!((x - t[i]).abs() < 1e-10, "node {i}: {x} vs {}", t[i]);
+            // Eigenvector components carry an absolute error near 1e-16, so the tiny extreme
+            // weights (down to 1e-34) are compared absolutely.
+            assert!(
+                (wi - w[i]).abs() <= 1e-6 * w[i] + 1e-14,
+                "weight {i}: {wi} vs {}",
+                w[i]
+            );
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn yang_g_is_never_below_the_exact_tail(n in 0usize..12, tau in 0u64..400, x in 0.0f64..0.995) {
+            let t = ln_chain_tail(n, tau, x);
+            let g = ln_yang_g(n, tau, x);
+            proptest::prop_assert!(g >= t - 1e-9 * t.abs().max(1.0), "G = {g}, T = {t}");
+        }
     }
 }

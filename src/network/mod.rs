@@ -7,5 +7,7 @@
 //! inversion, tail integration) live once, in [`kernel`].
 
 pub mod kernel;
+pub mod mmwave;
 
 pub use kernel::DelayModel;
+pub use mmwave::{MmWaveChain, MmWaveParams};

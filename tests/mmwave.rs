@@ -1,0 +1,151 @@
+//! The mmWave chain bound against its fluid-tandem simulator (DESIGN §5) and its invariants.
+
+use _core::error::Error;
+use _core::montecarlo::{self, compare_tail, tail_quantile};
+use _core::network::mmwave::{ChainKernel, HopCombination};
+use _core::network::{DelayModel, MmWaveChain, MmWaveParams};
+
+/// Parameters with the worst hop loaded to `util` of its mean capacity.
+fn at_utilisation(mut p: MmWaveParams, util: f64) -> MmWaveParams {
+    p.arrival_rate = 1.0;
+    let u1 = MmWaveChain::new(p.clone()).unwrap().utilisation();
+    p.arrival_rate = util / u1;
+    p
+}
+
+fn grid_point(hops: usize, cross: bool, shadowing: f64, util: f64) -> MmWaveParams {
+    let mut p = MmWaveParams::new(hops + 1, 1.0);
+    p.cross_traffic = cross;
+    p.shadowing_db = shadowing;
+    if shadowing > 8.0 {
+        // The NLOS 28 GHz fit goes with the larger shadowing.
+        p.path_loss_exponent = 2.92;
+    }
+    at_utilisation(p, util)
+}
+
+#[test]
+fn bound_is_above_the_simulated_tail_on_the_grid() {
+    let mut points = 0;
+    let mut report = Vec::new();
+    let grid: &[(usize, bool, f64, f64)] = &[
+        (1, false, 5.8, 0.8),
+        (1, false, 8.7, 0.5),
+        (2, true, 5.8, 0.8),
+        (2, false, 8.7, 0.8),
+        (4, true, 5.8, 0.5),
+        (4, true, 8.7, 0.8),
+        (4, false, 5.8, 0.8),
+        (4, false, 8.7, 0.3),
+        (9, true, 5.8, 0.8),
+        (9, true, 8.7, 0.5),
+        (9, false, 5.8, 0.8),
+        (9, false, 8.7, 0.8),
+    ];
+    for (i, &(hops, cross, shadowing, util)) in grid.iter().enumerate() {
+        let p = grid_point(hops, cross, shadowing, util);
+        for combination in [HopCombination::Product, HopCombination::WorstHop] {
+            let mut p = p.clone();
+            p.combination = Some(combination);
+            let chain = MmWaveChain::new(p).unwrap();
+            let sample = montecarlo::mmwave::simulate(&chain, 200_000, 11 + i as u64).unwrap();
+            let tail = compare_tail(&chain, &sample, 25).unwrap();
+            assert!(!tail.is_empty(), "point {i}: no comparable delay");
+            for t in &tail {
+                assert!(
+                    t.is_sound(),
+                    "point {i} {combination:?} (hops {hops}, cross {cross}, v {shadowing}, util {util}): \
+                     bound {} < simulated {} at d = {} s",
+                    t.bound,
+                    t.empirical,
+                    t.delay_s
+                );
+            }
+            if combination == HopCombination::Product {
+                points += 1;
+                let q2 = tail_quantile(&sample, 1e-2);
+                let b2 = chain.delay_bound(1e-2).unwrap();
+                let q3 = tail_quantile(&sample, 1e-3);
+                let b3 = chain.delay_bound(1e-3).unwrap();
+                report.push(format!(
+                    "hops {hops} cross {cross} v {shadowing} util {util}: d(1e-2) = {:.3} ms \
+                     (sim {:?}), d(1e-3) = {:.3} ms (sim {:?})",
+                    b2 * 1e3,
+                    q2.map(|q| q * 1e3),
+                    b3 * 1e3,
+                    q3.map(|q| q * 1e3)
+                ));
+            }
+        }
+    }
+    assert!(points >= 12);
+    for line in report {
+        eprintln!("{line}");
+    }
+}
+
+#[test]
+fn the_yang_kernel_is_sound_and_above_the_exact_one() {
+    let mut p = grid_point(4, true, 5.8, 0.8);
+    let exact = MmWaveChain::new(p.clone()).unwrap();
+    p.kernel = ChainKernel::Yang;
+    let yang = MmWaveChain::new(p).unwrap();
+    let sample = montecarlo::mmwave::simulate(&yang, 200_000, 5).unwrap();
+    let tail = compare_tail(&yang, &sample, 20).unwrap();
+    assert!(!tail.is_empty());
+    assert!(tail.iter().all(|t| t.is_sound()));
+    for eps in [1e-2, 1e-5] {
+        assert!(yang.delay_bound(eps).unwrap() >= exact.delay_bound(eps).unwrap());
+    }
+}
+
+#[test]
+fn bound_is_monotone_in_epsilon_delay_rate_and_hops() {
+    let base = MmWaveParams::new(10, 20_000.0);
+    let chain = MmWaveChain::new(base.clone()).unwrap();
+    let mut last = 0.0;
+    for eps in [1e-1, 1e-2, 1e-3, 1e-5, 1e-8] {
+        let d = chain.delay_bound(eps).unwrap();
+        assert!(d >= last, "ε {eps}: {d} < {last}");
+        last = d;
+    }
+    let mut prev = 1.0;
+    for w in 0..40 {
+        let e = chain.violation_probability(w as f64 * base.slot_s).unwrap();
+        assert!((0.0..=1.0).contains(&e));
+        assert!(e <= prev, "w = {w}: {e} > {prev}");
+        prev = e;
+    }
+    let bound_at = |f: &dyn Fn(&mut MmWaveParams)| {
+        let mut p = base.clone();
+        f(&mut p);
+        MmWaveChain::new(p).unwrap().delay_bound(1e-4).unwrap()
+    };
+    let mut last = 0.0;
+    for rate in [1_000.0, 5_000.0, 10_000.0, 20_000.0, 25_000.0] {
+        let d = bound_at(&|p| p.arrival_rate = rate);
+        assert!(d >= last, "rate {rate}: {d} < {last}");
+        last = d;
+    }
+    let mut last = 0.0;
+    for hops in [1, 2, 4, 6, 9] {
+        let d = bound_at(&|p| p.hops = Some(hops));
+        assert!(d >= last, "hops {hops}: {d} < {last}");
+        last = d;
+    }
+}
+
+#[test]
+fn errors_name_the_parameter() {
+    let mut p = MmWaveParams::new(5, 1000.0);
+    p.hops = Some(7);
+    match MmWaveChain::new(p) {
+        Err(Error::InvalidParameter { name, expected, .. }) => {
+            assert_eq!(name, "hops");
+            assert!(expected.contains("[1, 4]"), "{expected}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let p = MmWaveParams::new(10, 1e6);
+    assert!(matches!(MmWaveChain::new(p), Err(Error::Unstable { .. })));
+}
