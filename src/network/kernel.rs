@@ -112,8 +112,14 @@ pub fn check_delay(delay_s: f64) -> Result<f64> {
 /// `f` may return `+∞` (outside the region where the bound is finite); the search treats it as a
 /// large value. Stops when the bracket is narrower than `THETA_REL_TOL·(hi − lo)`.
 pub fn minimize_unimodal(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
+    minimize_unimodal_to(f, lo, hi, THETA_REL_TOL)
+}
+
+/// [`minimize_unimodal`] stopping when the bracket is narrower than `rel_tol·(hi − lo)`: for
+/// objectives that need less precision (an integer delay, where every θ gives a valid bound).
+pub fn minimize_unimodal_to(f: impl Fn(f64) -> f64, lo: f64, hi: f64, rel_tol: f64) -> (f64, f64) {
     const INV_PHI: f64 = 0.618_033_988_749_894_9;
-    let tol = THETA_REL_TOL * (hi - lo);
+    let tol = rel_tol * (hi - lo);
     let (mut a, mut b) = (lo, hi);
     let mut c = b - INV_PHI * (b - a);
     let mut d = a + INV_PHI * (b - a);

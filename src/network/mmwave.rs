@@ -29,7 +29,7 @@ use std::sync::OnceLock;
 use crate::error::{check, Error, Result};
 use crate::network::kernel::{
     self, chernoff_violation, gauss_hermite, ln_chain_tail, ln_yang_g, log_sum_exp,
-    minimize_unimodal, stable_theta_limit, theta_interval, ProductSeriesTail,
+    minimize_unimodal_to, stable_theta_limit, theta_interval, ProductSeriesTail,
 };
 use crate::network::DelayModel;
 
@@ -278,6 +278,9 @@ pub struct MmWaveChain {
     scale_slots: f64,
 }
 
+/// Relative θ bracket at which the inversion's golden-section search stops.
+const INVERSION_THETA_TOL: f64 = 1e-4;
+
 /// Upper end of the θ search, in units of 1/b: e^{θb} stays far from overflow.
 const THETA_CAP_BITS: f64 = 600.0;
 
@@ -377,6 +380,17 @@ impl MmWaveChain {
         // Characteristic delay: the hop count plus the M/D/1-like queueing of the worst hop.
         chain.scale_slots = (n_hops as f64 / (1.0 - worst_util)).max(1.0);
         Ok(chain)
+    }
+
+    /// The same chain with another per-vehicle arrival rate (packets/s), e.g. the share a hybrid
+    /// sends over mmWave.
+    ///
+    /// # Errors
+    /// As [`MmWaveChain::new`].
+    pub fn with_arrival_rate(&self, arrival_rate: f64) -> Result<Self> {
+        let mut p = self.params.clone();
+        p.arrival_rate = arrival_rate;
+        MmWaveChain::new(p)
     }
 
     /// The parameters as given.
@@ -557,8 +571,9 @@ impl MmWaveChain {
             None => f64::INFINITY,
         };
         let (lo, hi) = theta_interval(self.theta_max);
-        // The θ search needs far less precision than ε(w) does: w is an integer.
-        let _ = minimize_unimodal(objective, lo, hi);
+        // The θ search needs far less precision than ε(w) does: w is an integer, and the
+        // interpolated objective is flat near its minimum.
+        let _ = minimize_unimodal_to(objective, lo, hi, INVERSION_THETA_TOL);
         if !found.get() {
             return Err(Error::Numerical {
                 routine: "MmWaveChain::delay_bound_slots",
@@ -670,7 +685,8 @@ mod tests {
                     -t * c * w as f64 - (-e.exp()).ln_1p()
                 }
             };
-            let (_, v) = minimize_unimodal(closed, 1e-9 / b, chain.theta_max() * (1.0 - 1e-9));
+            let (_, v) =
+                kernel::minimize_unimodal(closed, 1e-9 / b, chain.theta_max() * (1.0 - 1e-9));
             assert_relative_eq!(
                 chain.violation_probability_slots(w),
                 v.exp().min(1.0),

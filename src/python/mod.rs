@@ -7,10 +7,12 @@ use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod mmwave;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
+    mmwave::register(m)?;
     Ok(())
 }

@@ -1,0 +1,186 @@
+//! `safegap.MmWaveChain`: forwarding to [`crate::network::MmWaveChain`].
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+
+use crate::error::Error;
+use crate::montecarlo;
+use crate::network::mmwave::{ChainKernel, HopCombination};
+use crate::network::{DelayModel, MmWaveChain, MmWaveParams};
+use crate::python::convert::map_scalar_or_array;
+
+/// A Python integer argument as a count; a negative value is an invalid parameter.
+pub(crate) fn count(name: &str, value: i64, expected: &str) -> Result<usize, Error> {
+    usize::try_from(value).map_err(|_| Error::invalid(name, value, expected))
+}
+
+/// The multi-hop full-duplex mmWave chain bound (see the Rust `MmWaveChain`).
+#[pyclass(frozen, name = "MmWaveChain", module = "safegap._core")]
+pub struct PyMmWaveChain {
+    pub(crate) inner: MmWaveChain,
+}
+
+#[pymethods]
+impl PyMmWaveChain {
+    #[new]
+    #[pyo3(signature = (
+        *, n_vehicles, arrival_rate, packet_bits = 2400.0, slot_s = 0.125e-3,
+        symbols_per_slot = 12_500.0, snr_db = 20.0, reference_m = 5.0, link_m = 5.0,
+        path_loss_exponent = 2.0, shadowing_db = 5.8, self_interference = 0.01, hops = None,
+        cross_traffic = true, kernel = "exact", heterogeneous = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        n_vehicles: i64,
+        arrival_rate: f64,
+        packet_bits: f64,
+        slot_s: f64,
+        symbols_per_slot: f64,
+        snr_db: f64,
+        reference_m: f64,
+        link_m: f64,
+        path_loss_exponent: f64,
+        shadowing_db: f64,
+        self_interference: f64,
+        hops: Option<i64>,
+        cross_traffic: bool,
+        kernel: &str,
+        heterogeneous: Option<&str>,
+    ) -> PyResult<Self> {
+        let kernel = match kernel {
+            "exact" => ChainKernel::Exact,
+            "yang" => ChainKernel::Yang,
+            other => return Err(Error::invalid("kernel", other, "\"exact\" or \"yang\"").into()),
+        };
+        let combination = match heterogeneous {
+            None => None,
+            Some("product") => Some(HopCombination::Product),
+            Some("worst") => Some(HopCombination::WorstHop),
+            Some(other) => {
+                return Err(Error::invalid(
+                    "heterogeneous",
+                    other,
+                    "\"product\", \"worst\" or None",
+                )
+                .into())
+            }
+        };
+        let params = MmWaveParams {
+            n_vehicles: count("n_vehicles", n_vehicles, "an integer >= 2")?,
+            arrival_rate,
+            packet_bits,
+            slot_s,
+            symbols_per_slot,
+            snr_db,
+            reference_m,
+            link_m,
+            path_loss_exponent,
+            shadowing_db,
+            self_interference,
+            hops: hops
+                .map(|h| count("hops", h, "an integer in [1, n_vehicles - 1]"))
+                .transpose()?,
+            cross_traffic,
+            kernel,
+            combination,
+        };
+        Ok(PyMmWaveChain {
+            inner: MmWaveChain::new(params)?,
+        })
+    }
+
+    /// ε(d) ≥ P(D > d) for a delay in seconds (float or numpy array).
+    fn violation_probability<'py>(
+        &self,
+        py: Python<'py>,
+        delay_s: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        map_scalar_or_array(py, delay_s, |d| self.inner.violation_probability(d))
+    }
+
+    /// The smallest delay (s) whose violation probability is at most `epsilon`.
+    fn delay_bound(&self, py: Python<'_>, epsilon: f64) -> PyResult<f64> {
+        Ok(py.detach(|| self.inner.delay_bound(epsilon))?)
+    }
+
+    /// Upper bound on the mean delay (s).
+    fn mean_delay_bound_s(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(py.detach(|| self.inner.mean_delay_bound_s())?)
+    }
+
+    /// Simulated virtual delays (s) at every slot boundary of `slots` slots.
+    #[pyo3(signature = (*, slots, seed = 0))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        slots: i64,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let slots = u64::try_from(slots)
+            .map_err(|_| Error::invalid("slots", slots, "an integer in [1, 4294967296]"))?;
+        let sample = py.detach(|| montecarlo::mmwave::simulate(&self.inner, slots, seed))?;
+        Ok(sample.into_pyarray(py))
+    }
+
+    /// q̂(θ) = E[e^{−θC}] of a relay hop, θ in 1/bit.
+    fn qhat(&self, theta: f64) -> PyResult<f64> {
+        Ok(self.inner.qhat(theta)?)
+    }
+
+    /// Hops of the tagged path.
+    #[getter]
+    fn hops(&self) -> usize {
+        self.inner.hops().len()
+    }
+
+    /// Vehicles in the platoon.
+    #[getter]
+    fn n_vehicles(&self) -> usize {
+        self.inner.params().n_vehicles
+    }
+
+    /// Packets per second per vehicle.
+    #[getter]
+    fn arrival_rate(&self) -> f64 {
+        self.inner.params().arrival_rate
+    }
+
+    /// Seconds per slot.
+    #[getter]
+    fn slot_s(&self) -> f64 {
+        self.inner.params().slot_s
+    }
+
+    /// The largest hop utilisation (offered bits / mean capacity).
+    #[getter]
+    fn utilisation(&self) -> f64 {
+        self.inner.utilisation()
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "MmWaveChain(n_vehicles={}, arrival_rate={}, hops={}, snr_db={}, shadowing_db={}, \
+             cross_traffic={}, kernel={:?}, heterogeneous={:?})",
+            p.n_vehicles,
+            p.arrival_rate,
+            self.inner.hops().len(),
+            p.snr_db,
+            p.shadowing_db,
+            if p.cross_traffic { "True" } else { "False" },
+            match p.kernel {
+                ChainKernel::Exact => "exact",
+                ChainKernel::Yang => "yang",
+            },
+            match self.inner.combination() {
+                HopCombination::Product => "product",
+                HopCombination::WorstHop => "worst",
+            },
+        )
+    }
+}
+
+/// Adds the mmWave class to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMmWaveChain>()
+}
