@@ -4,6 +4,8 @@
 //! Every simulator is seeded ([`Rng::seed_from_u64`]) and reproducible: the same parameters and
 //! seed give the same sample on every platform.
 
+pub mod cellular;
+
 use rand::SeedableRng;
 
 use crate::network::DelayModel;

@@ -6,6 +6,7 @@
 //! mean-delay bound ∫ min(1, ε(d)) dd. The numerical routines (θ optimisation, stable θ interval,
 //! inversion, tail integration) live once, in [`kernel`].
 
+pub mod cellular;
 pub mod kernel;
 
 pub use kernel::DelayModel;
