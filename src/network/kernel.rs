@@ -521,6 +521,174 @@ impl ProductSeriesTail {
     }
 }
 
+/// The kernel R of a tandem bound ε(w) = inf_θ e^{−θρ(θ) w} R(w; x_1(θ), …, x_N(θ)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TandemKernel {
+    /// The exact product series of differing hops ([`ProductSeriesTail`]).
+    Product,
+    /// T_{N−1}(w; max_k x_k) ([`ln_chain_tail`]): every hop as bad as the worst, closed form.
+    WorstHopExact,
+    /// Yang's G_{w,N−1}(max_k x_k) ([`ln_yang_g`]) ≥ T_{N−1}.
+    WorstHopYang,
+}
+
+/// Relative θ bracket at which the tandem inversion's golden-section search stops: the delay is
+/// an integer number of steps and every θ gives a valid bound, so more precision only costs.
+pub const TANDEM_INVERSION_THETA_TOL: f64 = 1e-4;
+
+/// Largest delay (steps) the tandem inversion searches.
+pub const TANDEM_MAX_STEPS: u64 = 100_000_000;
+
+/// The bound of a tandem of N hops fed by one flow (DESIGN §3): for per-θ hop factors
+/// x_k(θ) = e^{θρ(θ)} E[e^{−θ S_k}] (S_k the hop's leftover service per step) and the flow's
+/// log-MGF per step θρ(θ),
+///
+/// ```text
+/// ln K(θ, w) = −θρ(θ) w + ln R(w; x(θ))
+/// ```
+///
+/// `ln_x` holds ln x_k; +∞ unless every x_k < 1.
+pub fn tandem_ln_bound(kernel: TandemKernel, ln_x: &[f64], theta_rho: f64, w: u64) -> f64 {
+    if ln_x.is_empty() || ln_x.iter().any(|&v| v >= 0.0 || v.is_nan()) {
+        return f64::INFINITY;
+    }
+    let n = ln_x.len() - 1;
+    let worst = ln_x.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
+    let ln_r = match kernel {
+        TandemKernel::WorstHopYang => ln_yang_g(n, w, worst),
+        TandemKernel::WorstHopExact => ln_chain_tail(n, w, worst),
+        TandemKernel::Product => {
+            let xs: Vec<f64> = ln_x.iter().map(|v| v.exp()).collect();
+            ProductSeriesTail::ln_tail_at(&xs, w)
+        }
+    };
+    -theta_rho * w as f64 + ln_r
+}
+
+/// ε(w) = min(1, inf_θ K(θ, w)) of [`tandem_ln_bound`], over the stable interval (0, θ_max);
+/// `factors(θ)` returns (ln x_k(θ) for every hop, θρ(θ)).
+pub fn tandem_violation(
+    kernel: TandemKernel,
+    factors: impl Fn(f64) -> (Vec<f64>, f64),
+    theta_max: f64,
+    w: u64,
+) -> f64 {
+    chernoff_violation(
+        |t| {
+            let (lx, tr) = factors(t);
+            tandem_ln_bound(kernel, &lx, tr, w)
+        },
+        theta_max,
+    )
+}
+
+/// For one θ: the smallest w ≤ `cap` with K(θ, w) ≤ ε, and a continuous version of it
+/// (log-linear interpolation between w−1 and w) for the θ search to minimise.
+fn tandem_steps_at_theta(
+    kernel: TandemKernel,
+    ln_x: &[f64],
+    theta_rho: f64,
+    ln_eps: f64,
+    cap: u64,
+) -> Option<(u64, f64)> {
+    if ln_x.is_empty() || ln_x.iter().any(|&v| v >= 0.0 || v.is_nan()) {
+        return None;
+    }
+    let interpolate = |w: u64, prev: f64, cur: f64| {
+        let frac = if cur < prev {
+            ((prev - ln_eps) / (prev - cur)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        (w, (w - 1) as f64 + frac)
+    };
+    match kernel {
+        TandemKernel::Product => {
+            let xs: Vec<f64> = ln_x.iter().map(|v| v.exp()).collect();
+            let mut scan = ProductSeriesTail::new(&xs);
+            let mut prev = scan.tail().ln();
+            // R(0) ≥ 1 > ε: w = 0 never satisfies the bound.
+            for w in 1..=cap {
+                scan.advance();
+                let cur = -theta_rho * w as f64 + scan.tail().ln();
+                if cur <= ln_eps {
+                    return Some(interpolate(w, prev, cur));
+                }
+                prev = cur;
+            }
+            None
+        }
+        TandemKernel::WorstHopExact | TandemKernel::WorstHopYang => {
+            // Exponential search + integer bisection: the closed forms cost O(1) per w.
+            let at = |w: u64| tandem_ln_bound(kernel, ln_x, theta_rho, w);
+            let (mut lo, mut hi) = (0u64, 1u64);
+            while at(hi) > ln_eps {
+                lo = hi;
+                hi = hi.saturating_mul(2);
+                if lo >= cap {
+                    return None;
+                }
+            }
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if at(mid) <= ln_eps {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            (hi <= cap).then(|| interpolate(hi, at(hi - 1), at(hi)))
+        }
+    }
+}
+
+/// The delay bound of a tandem in whole steps at violation probability ε:
+///
+/// ```text
+/// w(ε) = min_θ min{w ∈ ℕ : K(θ, w) ≤ ε}
+/// ```
+///
+/// by golden-section search over θ (the hop factors are computed once per θ, then the kernel is
+/// scanned in w). Every θ gives a valid bound, so the smallest w seen over all evaluated θ is
+/// returned; ε(w) ≤ ε holds for it by construction.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] unless 0 < ε < 1; [`Error::Numerical`] if no θ reaches ε within
+/// [`TANDEM_MAX_STEPS`] steps.
+pub fn tandem_delay_bound_steps(
+    kernel: TandemKernel,
+    factors: impl Fn(f64) -> (Vec<f64>, f64),
+    theta_max: f64,
+    epsilon: f64,
+) -> Result<u64> {
+    check::open_probability("epsilon", epsilon)?;
+    let ln_eps = epsilon.ln();
+    let best = std::cell::Cell::new(TANDEM_MAX_STEPS);
+    let found = std::cell::Cell::new(false);
+    let objective = |t: f64| {
+        let (lx, tr) = factors(t);
+        match tandem_steps_at_theta(kernel, &lx, tr, ln_eps, best.get()) {
+            Some((w, cont)) => {
+                if w <= best.get() {
+                    best.set(w);
+                    found.set(true);
+                }
+                cont
+            }
+            None => f64::INFINITY,
+        }
+    };
+    let (lo, hi) = theta_interval(theta_max);
+    let _ = minimize_unimodal_to(objective, lo, hi, TANDEM_INVERSION_THETA_TOL);
+    if !found.get() {
+        return Err(Error::Numerical {
+            routine: "tandem_delay_bound_steps",
+            detail: format!("no θ reaches ε = {epsilon} within {TANDEM_MAX_STEPS} steps"),
+        });
+    }
+    Ok(best.get())
+}
+
 /// Nodes and weights of n-point Gauss–Hermite quadrature, ∫ e^{−t²} f(t) dt ≈ Σ w_i f(t_i),
 /// nodes in decreasing order. Computed by Newton's method on the orthonormal Hermite recurrence
 /// with the classical asymptotic starting guesses (Numerical Recipes `gauher`).

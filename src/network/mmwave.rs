@@ -27,10 +27,7 @@
 use std::sync::OnceLock;
 
 use crate::error::{check, Error, Result};
-use crate::network::kernel::{
-    self, chernoff_violation, gauss_hermite, ln_chain_tail, ln_yang_g, log_sum_exp,
-    minimize_unimodal_to, stable_theta_limit, theta_interval, ProductSeriesTail,
-};
+use crate::network::kernel::{self, gauss_hermite, log_sum_exp, stable_theta_limit, TandemKernel};
 use crate::network::DelayModel;
 
 /// Number of Gauss–Hermite nodes of the q̂ quadrature.
@@ -278,9 +275,6 @@ pub struct MmWaveChain {
     scale_slots: f64,
 }
 
-/// Relative θ bracket at which the inversion's golden-section search stops.
-const INVERSION_THETA_TOL: f64 = 1e-4;
-
 /// Upper end of the θ search, in units of 1/b: e^{θb} stays far from overflow.
 const THETA_CAP_BITS: f64 = 600.0;
 
@@ -453,134 +447,38 @@ impl MmWaveChain {
             .collect()
     }
 
-    /// ln K(θ, w) = −θρ(θ) w + ln R(w; x(θ)); +∞ outside the stable region.
-    fn ln_bound(&self, theta: f64, w: u64) -> f64 {
-        let lx = self.ln_factors(theta);
-        if lx.iter().any(|&v| v >= 0.0 || v.is_nan()) {
-            return f64::INFINITY;
+    /// The tandem kernel of this chain.
+    fn tandem_kernel(&self) -> TandemKernel {
+        match (self.params.kernel, self.combination) {
+            (ChainKernel::Yang, _) => TandemKernel::WorstHopYang,
+            (ChainKernel::Exact, HopCombination::WorstHop) => TandemKernel::WorstHopExact,
+            (ChainKernel::Exact, HopCombination::Product) => TandemKernel::Product,
         }
-        let n = self.hops.len() - 1;
-        let worst = lx.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
-        let ln_r = match (self.params.kernel, self.combination) {
-            (ChainKernel::Yang, _) => ln_yang_g(n, w, worst),
-            (ChainKernel::Exact, HopCombination::WorstHop) => ln_chain_tail(n, w, worst),
-            (ChainKernel::Exact, HopCombination::Product) => {
-                let xs: Vec<f64> = lx.iter().map(|v| v.exp()).collect();
-                ProductSeriesTail::ln_tail_at(&xs, w)
-            }
-        };
-        -self.theta_rho(theta) * w as f64 + ln_r
     }
 
-    /// ε(w) for a delay of `w` whole slots.
+    /// (ln x_k(θ) for every hop, θρ(θ)): the per-θ input of the tandem routines.
+    fn factors(&self, theta: f64) -> (Vec<f64>, f64) {
+        (self.ln_factors(theta), self.theta_rho(theta))
+    }
+
+    /// ε(w) for a delay of `w` whole slots ([`kernel::tandem_violation`]).
     pub fn violation_probability_slots(&self, w: u64) -> f64 {
-        chernoff_violation(|t| self.ln_bound(t, w), self.theta_max)
+        kernel::tandem_violation(self.tandem_kernel(), |t| self.factors(t), self.theta_max, w)
     }
 
-    /// For one θ: the smallest w with K(θ, w) ≤ ε (searching no further than `cap`), and a
-    /// continuous version of it (log-linear interpolation between w−1 and w) that the θ search
-    /// minimises.
-    fn slots_at_theta(&self, theta: f64, ln_eps: f64, cap: u64) -> Option<(u64, f64)> {
-        let lx = self.ln_factors(theta);
-        if lx.iter().any(|&v| v >= 0.0 || v.is_nan()) {
-            return None;
-        }
-        let tr = self.theta_rho(theta);
-        let n = self.hops.len() - 1;
-        let worst = lx.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
-        let closed = |w: u64| -> f64 {
-            -tr * w as f64
-                + match self.params.kernel {
-                    ChainKernel::Yang => ln_yang_g(n, w, worst),
-                    ChainKernel::Exact => ln_chain_tail(n, w, worst),
-                }
-        };
-        let interpolate = |w: u64, prev: f64, cur: f64| {
-            let frac = if cur < prev {
-                ((prev - ln_eps) / (prev - cur)).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            (w, (w - 1) as f64 + frac)
-        };
-        match self.combination {
-            HopCombination::Product => {
-                let xs: Vec<f64> = lx.iter().map(|v| v.exp()).collect();
-                let mut scan = ProductSeriesTail::new(&xs);
-                let mut prev = scan.tail().ln();
-                // R(0) ≥ 1 > ε: w = 0 never satisfies the bound.
-                for w in 1..=cap {
-                    scan.advance();
-                    let cur = -tr * w as f64 + scan.tail().ln();
-                    if cur <= ln_eps {
-                        return Some(interpolate(w, prev, cur));
-                    }
-                    prev = cur;
-                }
-                None
-            }
-            HopCombination::WorstHop => {
-                // Exponential search + integer bisection; the closed forms cost O(1) per w.
-                let (mut lo, mut hi) = (0u64, 1u64);
-                while closed(hi) > ln_eps {
-                    lo = hi;
-                    hi = hi.saturating_mul(2);
-                    if lo >= cap {
-                        return None;
-                    }
-                }
-                while hi - lo > 1 {
-                    let mid = lo + (hi - lo) / 2;
-                    if closed(mid) <= ln_eps {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                (hi <= cap).then(|| interpolate(hi, closed(hi - 1), closed(hi)))
-            }
-        }
-    }
-
-    /// The delay bound in whole slots at violation probability ε:
-    ///
-    /// ```text
-    /// w(ε) = min_θ min{w ∈ ℕ : K(θ, w) ≤ ε}
-    /// ```
-    ///
-    /// by golden-section search over θ (q̂ is computed once per θ, then the kernel is scanned in
-    /// w). Every θ gives a valid bound, so the smallest w seen over all evaluated θ is returned;
-    /// ε(w) ≤ ε holds for it by construction.
+    /// The delay bound in whole slots at violation probability ε
+    /// ([`kernel::tandem_delay_bound_steps`]).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless 0 < ε < 1; [`Error::Numerical`] if no θ reaches ε
     /// within 10⁸ slots.
     pub fn delay_bound_slots(&self, epsilon: f64) -> Result<u64> {
-        check::open_probability("epsilon", epsilon)?;
-        let ln_eps = epsilon.ln();
-        let best = std::cell::Cell::new(100_000_000u64);
-        let found = std::cell::Cell::new(false);
-        let objective = |t: f64| match self.slots_at_theta(t, ln_eps, best.get()) {
-            Some((w, cont)) => {
-                if w <= best.get() {
-                    best.set(w);
-                    found.set(true);
-                }
-                cont
-            }
-            None => f64::INFINITY,
-        };
-        let (lo, hi) = theta_interval(self.theta_max);
-        // The θ search needs far less precision than ε(w) does: w is an integer, and the
-        // interpolated objective is flat near its minimum.
-        let _ = minimize_unimodal_to(objective, lo, hi, INVERSION_THETA_TOL);
-        if !found.get() {
-            return Err(Error::Numerical {
-                routine: "MmWaveChain::delay_bound_slots",
-                detail: format!("no θ reaches ε = {epsilon} within 1e8 slots"),
-            });
-        }
-        Ok(best.get())
+        kernel::tandem_delay_bound_steps(
+            self.tandem_kernel(),
+            |t| self.factors(t),
+            self.theta_max,
+            epsilon,
+        )
     }
 }
 
