@@ -12,6 +12,7 @@
 //! where A(t) counts the tagged bits that arrived in slots 0 … t−1. The sample is W(t)·slot_s for
 //! every slot boundary t = 1 … `slots` (the time-stationary virtual delay the bound covers).
 
+use rand::Rng as _;
 use rand_distr::{Distribution, Poisson, StandardNormal};
 
 use crate::error::{check, Error, Result};
@@ -27,40 +28,89 @@ pub(crate) fn poisson_count(law: &Option<Poisson<f64>>, r: &mut Rng) -> f64 {
     law.as_ref().map_or(0.0, |p| p.sample(r))
 }
 
-/// One hop's state: the capacity law, the cross-traffic law and both backlogs (bits).
+/// The per-step service law of one hop of a simulated tandem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HopService {
+    /// The mmWave capacity law, drawn `fading_draws` times per step (i.i.d. block fading).
+    pub law: FadingCapacity,
+    /// mmWave slots per step.
+    pub fading_draws: u32,
+    /// A contention link beside the mmWave one: `(p, trials)` delivers one packet in each of
+    /// `trials` sub-slots with probability `p` (the parallel hybrid's cellular service).
+    pub bernoulli: Option<(f64, u32)>,
+    /// Cross-traffic packets per step (Poisson mean), served before the tagged flow.
+    pub cross_per_step: f64,
+}
+
+/// A tandem of hops fed by Poisson packets: the system both [`MmWaveChain`] and the parallel
+/// hybrid bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TandemSpec {
+    /// The hops, in order.
+    pub hops: Vec<HopService>,
+    /// Tagged packets per step (Poisson mean).
+    pub arrivals_per_step: f64,
+    /// Bits per packet.
+    pub packet_bits: f64,
+    /// Seconds per step.
+    pub step_s: f64,
+}
+
+impl TandemSpec {
+    /// The tandem of an mmWave chain: one step per mmWave slot.
+    pub fn of_chain(chain: &MmWaveChain) -> Self {
+        let p = chain.params();
+        let lam = p.arrival_rate * p.slot_s;
+        TandemSpec {
+            hops: chain
+                .hops()
+                .iter()
+                .map(|h| HopService {
+                    law: chain.capacity_law(h.relay),
+                    fading_draws: 1,
+                    bernoulli: None,
+                    cross_per_step: lam * h.cross_flows as f64,
+                })
+                .collect(),
+            arrivals_per_step: lam,
+            packet_bits: p.packet_bits,
+            step_s: p.slot_s,
+        }
+    }
+}
+
+fn poisson_law(rate: f64) -> Result<Option<Poisson<f64>>> {
+    if rate > 0.0 {
+        Poisson::new(rate)
+            .map(Some)
+            .map_err(|_| Error::invalid("arrival_rate", rate, "a Poisson rate > 0"))
+    } else {
+        Ok(None)
+    }
+}
+
 struct HopState {
-    law: FadingCapacity,
+    service: HopService,
     cross: Option<Poisson<f64>>,
     cross_backlog: f64,
     backlog: f64,
 }
 
-/// The per-slot service of the tagged flow over the chain: feeds `arrival_bits` into hop 1 and
-/// returns the tagged bits leaving hop N in this slot.
+/// The per-step service of the tagged flow over the tandem.
 struct Tandem {
     hops: Vec<HopState>,
     bits: f64,
 }
 
 impl Tandem {
-    fn new(chain: &MmWaveChain) -> Result<Self> {
-        let lam = chain.params().arrival_rate * chain.params().slot_s;
-        let hops = chain
-            .hops()
+    fn new(spec: &TandemSpec) -> Result<Self> {
+        let hops = spec
+            .hops
             .iter()
             .map(|h| {
-                let rate = lam * h.cross_flows as f64;
-                let cross =
-                    if rate > 0.0 {
-                        Some(Poisson::new(rate).map_err(|_| {
-                            Error::invalid("arrival_rate", rate, "a Poisson rate > 0")
-                        })?)
-                    } else {
-                        None
-                    };
                 Ok(HopState {
-                    law: chain.capacity_law(h.relay),
-                    cross,
+                    service: *h,
+                    cross: poisson_law(h.cross_per_step)?,
                     cross_backlog: 0.0,
                     backlog: 0.0,
                 })
@@ -68,16 +118,27 @@ impl Tandem {
             .collect::<Result<Vec<_>>>()?;
         Ok(Tandem {
             hops,
-            bits: chain.params().packet_bits,
+            bits: spec.packet_bits,
         })
     }
 
+    /// Feeds `arrival_bits` into hop 1; returns the tagged bits leaving hop N in this step.
     fn step(&mut self, arrival_bits: f64, r: &mut Rng) -> f64 {
         let mut inflow = arrival_bits;
         for h in &mut self.hops {
-            let z: f64 = StandardNormal.sample(r);
-            let cap = h.law.sample(z);
-            // Cross traffic first.
+            let mut cap = 0.0;
+            for _ in 0..h.service.fading_draws {
+                let z: f64 = StandardNormal.sample(r);
+                cap += h.service.law.sample(z);
+            }
+            if let Some((p, trials)) = h.service.bernoulli {
+                for _ in 0..trials {
+                    if r.random::<f64>() < p {
+                        cap += self.bits;
+                    }
+                }
+            }
+            // Cross traffic first (the worst case for the tagged flow).
             let cross_in = poisson_count(&h.cross, r) * self.bits;
             let cross_out = (h.cross_backlog + cross_in).min(cap);
             h.cross_backlog = h.cross_backlog + cross_in - cross_out;
@@ -95,61 +156,68 @@ impl Tandem {
 }
 
 /// Simulates the chain for `slots` slots from empty and returns the virtual delay (seconds) at
-/// every slot boundary t = 1 … `slots`. Slots after `slots` are simulated (with arrivals going
-/// on) until every recorded boundary's bits have left, so no delay is cut short.
+/// every slot boundary t = 1 … `slots` ([`simulate_tandem`]).
 ///
 /// # Errors
 /// [`Error::InvalidParameter`] unless 1 ≤ `slots` ≤ 2³².
 pub fn simulate(chain: &MmWaveChain, slots: u64, seed: u64) -> Result<Vec<f64>> {
-    if !(1..=MAX_SLOTS).contains(&slots) {
+    simulate_tandem(&TandemSpec::of_chain(chain), slots, seed)
+}
+
+/// Simulates a tandem for `steps` steps from empty and returns the virtual delay (seconds) at
+/// every step boundary t = 1 … `steps`. Steps after `steps` are simulated (with arrivals going
+/// on) until every recorded boundary's bits have left, so no delay is cut short.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] unless 1 ≤ `steps` ≤ 2³²; [`Error::Numerical`] if the tandem
+/// does not drain within 10⁸ extra steps.
+pub fn simulate_tandem(spec: &TandemSpec, steps: u64, seed: u64) -> Result<Vec<f64>> {
+    if !(1..=MAX_SLOTS).contains(&steps) {
         return Err(Error::invalid(
             "slots",
-            slots,
+            steps,
             format!("an integer in [1, {MAX_SLOTS}]"),
         ));
     }
-    check::positive("slot_s", chain.params().slot_s)?;
+    check::positive("slot_s", spec.step_s)?;
     let mut r = rng(seed);
-    let lam = chain.params().arrival_rate * chain.params().slot_s;
-    let arrivals = Some(
-        Poisson::new(lam).map_err(|_| Error::invalid("arrival_rate", lam, "a Poisson rate > 0"))?,
-    );
-    let bits = chain.params().packet_bits;
-    let mut tandem = Tandem::new(chain)?;
+    let arrivals = poisson_law(spec.arrivals_per_step)?;
+    let bits = spec.packet_bits;
+    let mut tandem = Tandem::new(spec)?;
     // Cumulative tagged arrivals (whole packets, exact in f64) and departures.
     let mut arrived_packets = 0.0f64;
     let mut departed = 0.0f64;
     // Pending boundaries: (t, A(t)) whose bits have not all left.
     let mut pending: std::collections::VecDeque<(u64, f64)> = std::collections::VecDeque::new();
-    let mut delays = Vec::with_capacity(slots as usize);
+    let mut delays = Vec::with_capacity(steps as usize);
     let tol = 1e-9 * bits;
     let mut t: u64 = 0;
-    while t < slots || !pending.is_empty() {
-        // Slot t: arrivals, then service; the boundary t+1 follows.
+    while t < steps || !pending.is_empty() {
+        // Step t: arrivals, then service; the boundary t+1 follows.
         let a = poisson_count(&arrivals, &mut r);
         arrived_packets += a;
         departed += tandem.step(a * bits, &mut r);
         t += 1;
         let target = arrived_packets * bits;
         if tandem.empty() {
-            // Nothing in the chain: departures equal arrivals exactly (removes rounding drift).
+            // Nothing in the tandem: departures equal arrivals exactly (removes rounding drift).
             departed = target;
         }
-        if t <= slots {
+        if t <= steps {
             pending.push_back((t, target));
         }
         while let Some(&(t0, a0)) = pending.front() {
             if departed + tol >= a0 {
-                delays.push((t - t0) as f64 * chain.params().slot_s);
+                delays.push((t - t0) as f64 * spec.step_s);
                 pending.pop_front();
             } else {
                 break;
             }
         }
-        if t > slots + 100_000_000 {
+        if t > steps + 100_000_000 {
             return Err(Error::Numerical {
-                routine: "montecarlo::mmwave::simulate",
-                detail: "the chain did not drain within 1e8 extra slots".into(),
+                routine: "montecarlo::mmwave::simulate_tandem",
+                detail: "the tandem did not drain within 1e8 extra steps".into(),
             });
         }
     }

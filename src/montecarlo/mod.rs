@@ -5,6 +5,7 @@
 //! seed give the same sample on every platform.
 
 pub mod cellular;
+pub mod hybrid;
 pub mod mmwave;
 
 use rand::SeedableRng;

@@ -1,0 +1,349 @@
+//! The hybrid network (DESIGN §4): each vehicle has a cellular V2V link and an mmWave chain.
+//!
+//! Both component models are given at the vehicle's total arrival rate λ; the hybrid applies the
+//! split itself.
+//!
+//! * [`Combine::Split`]: each packet takes one link, mmWave with probability φ (independent
+//!   thinning keeps both sub-flows Poisson):
+//!
+//!   ```text
+//!   ε(d) = (1−φ) ε_cell(d; (1−φ)λ) + φ ε_mm(d; φλ)
+//!   ```
+//!
+//! * [`Combine::Parallel`]: one queue per hop served by both links at once. Time runs in common
+//!   steps of T = max(slot_cell, slot_mm) seconds (the shorter slot must divide the longer); per
+//!   step a hop offers r_m = T/slot_mm i.i.d. mmWave capacities and r_c = T/slot_cell cellular
+//!   sub-slots, each delivering one packet of b bits with the fixed point's per-slot success
+//!   probability p_succ. For independent links the service transform is the product,
+//!
+//!   ```text
+//!   q̂_k(θ) = q̂_mm,k(θ)^{r_m} · (1 − p_succ + p_succ e^{−θb})^{r_c}
+//!   ```
+//!
+//!   and the bound is the tandem of DESIGN §3 with these factors (the whole flow λ, no split).
+//!
+//! The paper's printed hybrid bound (an integral over x of a bound in x) is independent of x and
+//! mixes cellular time with mmWave bits (errata 10); it is not implemented.
+
+use crate::error::{check, Error, Result};
+use crate::network::cellular::CellularV2V;
+use crate::network::kernel::{self, stable_theta_limit, DelayModel, TandemKernel};
+use crate::network::mmwave::{ChainKernel, HopCombination};
+use crate::network::MmWaveChain;
+
+/// How the two links serve the vehicle's traffic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Combine {
+    /// Each packet on one link (share φ on mmWave).
+    Split,
+    /// One queue served by both links in parallel.
+    Parallel,
+}
+
+/// The parallel combination: a tandem whose hops are served by mmWave and cellular together.
+#[derive(Debug, Clone)]
+pub struct ParallelChain {
+    mmwave: MmWaveChain,
+    /// Seconds per common step.
+    step_s: f64,
+    mm_per_step: u32,
+    cell_per_step: u32,
+    p_success: f64,
+    kernel: TandemKernel,
+    theta_max: f64,
+    utilisation: f64,
+}
+
+/// Ratio `long/short` of two slot lengths as an integer, if it is one (to 1e-6).
+fn slot_ratio(long: f64, short: f64) -> Option<u32> {
+    let r = long / short;
+    let n = r.round();
+    ((r - n).abs() <= 1e-6 * n && (1.0..=1e6).contains(&n)).then_some(n as u32)
+}
+
+impl ParallelChain {
+    /// # Errors
+    /// [`Error::InvalidParameter`] when the slots are not integer multiples of one another;
+    /// [`Error::Unstable`] when a hop's load reaches its mean capacity.
+    pub fn new(cellular: &CellularV2V, mmwave: &MmWaveChain) -> Result<Self> {
+        let (sc, sm) = (cellular.params().slot_s, mmwave.params().slot_s);
+        let step_s = sc.max(sm);
+        let (mm_per_step, cell_per_step) = match (slot_ratio(step_s, sm), slot_ratio(step_s, sc)) {
+            (Some(a), Some(b)) => (a, b),
+            _ => {
+                return Err(Error::invalid(
+                    "slot_s",
+                    format!("cellular {sc} s, mmWave {sm} s"),
+                    "slot lengths of which the longer is an integer multiple of the shorter \
+                     (combine=\"parallel\" runs both on a common step)",
+                ))
+            }
+        };
+        let p_success = cellular.slot_success_probability();
+        check::in_closed("slot_success_probability", p_success, 0.0, 1.0)?;
+        let kernel = match (mmwave.params().kernel, mmwave.combination()) {
+            (ChainKernel::Yang, _) => TandemKernel::WorstHopYang,
+            (ChainKernel::Exact, HopCombination::WorstHop) => TandemKernel::WorstHopExact,
+            (ChainKernel::Exact, HopCombination::Product) => TandemKernel::Product,
+        };
+        let mut chain = ParallelChain {
+            mmwave: mmwave.clone(),
+            step_s,
+            mm_per_step,
+            cell_per_step,
+            p_success,
+            kernel,
+            theta_max: f64::NAN,
+            utilisation: f64::NAN,
+        };
+        let b = mmwave.params().packet_bits;
+        let lam = chain.arrivals_per_step();
+        let mut util: f64 = 0.0;
+        for h in mmwave.hops() {
+            let cap = f64::from(mm_per_step) * mmwave.capacity_law(h.relay).mean_bits()
+                + f64::from(cell_per_step) * p_success * b;
+            util = util.max(lam * (1 + h.cross_flows) as f64 * b / cap);
+        }
+        chain.utilisation = util;
+        if util >= 1.0 {
+            return Err(Error::unstable(
+                util,
+                format!("parallel hybrid hop utilisation {util:.4} >= 1"),
+            ));
+        }
+        chain.theta_max = stable_theta_limit(
+            |t| chain.factors(t).0.iter().all(|&v| v < 0.0),
+            1.0 / b,
+            600.0 / b,
+        )?;
+        Ok(chain)
+    }
+
+    /// Tagged packets per common step.
+    pub fn arrivals_per_step(&self) -> f64 {
+        self.mmwave.params().arrival_rate * self.step_s
+    }
+
+    /// Seconds per common step.
+    pub fn step_s(&self) -> f64 {
+        self.step_s
+    }
+
+    /// (mmWave slots, cellular slots) per common step.
+    pub fn slots_per_step(&self) -> (u32, u32) {
+        (self.mm_per_step, self.cell_per_step)
+    }
+
+    /// The cellular per-slot success probability used.
+    pub fn slot_success_probability(&self) -> f64 {
+        self.p_success
+    }
+
+    /// The mmWave chain (at the full arrival rate).
+    pub fn mmwave(&self) -> &MmWaveChain {
+        &self.mmwave
+    }
+
+    /// The largest hop utilisation.
+    pub fn utilisation(&self) -> f64 {
+        self.utilisation
+    }
+
+    /// ln of the combined per-step service transform of a relay hop (`relay`) or the tail's hop.
+    pub fn ln_qhat(&self, theta: f64, relay: bool) -> f64 {
+        let b = self.mmwave.params().packet_bits;
+        let cell = (self.p_success * (-theta * b).exp_m1()).ln_1p();
+        f64::from(self.mm_per_step) * self.mmwave.capacity_law(relay).ln_qhat(theta)
+            + f64::from(self.cell_per_step) * cell
+    }
+
+    fn factors(&self, theta: f64) -> (Vec<f64>, f64) {
+        let b = self.mmwave.params().packet_bits;
+        let tr = self.arrivals_per_step() * (theta * b).exp_m1();
+        let lq = [self.ln_qhat(theta, true), self.ln_qhat(theta, false)];
+        let lx = self
+            .mmwave
+            .hops()
+            .iter()
+            .map(|h| tr * (1 + h.cross_flows) as f64 + lq[usize::from(!h.relay)])
+            .collect();
+        (lx, tr)
+    }
+
+    /// ε(w) for a delay of `w` whole steps.
+    pub fn violation_probability_steps(&self, w: u64) -> f64 {
+        kernel::tandem_violation(self.kernel, |t| self.factors(t), self.theta_max, w)
+    }
+}
+
+impl DelayModel for ParallelChain {
+    fn violation_probability(&self, delay_s: f64) -> Result<f64> {
+        kernel::check_delay(delay_s)?;
+        let w = (delay_s / self.step_s * (1.0 + 1e-9)).floor().min(1e12);
+        Ok(self.violation_probability_steps(w as u64))
+    }
+
+    fn delay_scale_s(&self) -> f64 {
+        (self.mmwave.hops().len() as f64 / (1.0 - self.utilisation)) * self.step_s
+    }
+
+    fn resolution_s(&self) -> Option<f64> {
+        Some(self.step_s)
+    }
+
+    fn delay_bound(&self, epsilon: f64) -> Result<f64> {
+        let w = kernel::tandem_delay_bound_steps(
+            self.kernel,
+            |t| self.factors(t),
+            self.theta_max,
+            epsilon,
+        )?;
+        Ok(w as f64 * self.step_s)
+    }
+}
+
+/// The split combination: the two links at their shares of the traffic.
+#[derive(Debug, Clone)]
+pub struct SplitNetwork {
+    share: f64,
+    /// The cellular link at (1−φ)λ; `None` when φ = 1.
+    cellular: Option<CellularV2V>,
+    /// The mmWave chain at φλ; `None` when φ = 0.
+    mmwave: Option<MmWaveChain>,
+}
+
+impl SplitNetwork {
+    /// The cellular component at its share, if any.
+    pub fn cellular(&self) -> Option<&CellularV2V> {
+        self.cellular.as_ref()
+    }
+
+    /// The mmWave component at its share, if any.
+    pub fn mmwave(&self) -> Option<&MmWaveChain> {
+        self.mmwave.as_ref()
+    }
+
+    /// The mmWave share φ.
+    pub fn share(&self) -> f64 {
+        self.share
+    }
+}
+
+impl DelayModel for SplitNetwork {
+    fn violation_probability(&self, delay_s: f64) -> Result<f64> {
+        kernel::check_delay(delay_s)?;
+        let mut e = 0.0;
+        if let Some(c) = &self.cellular {
+            e += (1.0 - self.share) * c.violation_probability(delay_s)?;
+        }
+        if let Some(m) = &self.mmwave {
+            e += self.share * m.violation_probability(delay_s)?;
+        }
+        Ok(e.min(1.0))
+    }
+
+    fn delay_scale_s(&self) -> f64 {
+        let c = self.cellular.as_ref().map_or(0.0, |c| c.delay_scale_s());
+        let m = self.mmwave.as_ref().map_or(0.0, |m| m.delay_scale_s());
+        c.max(m)
+    }
+
+    /// Each component's ε is at most 1, so ∫ of the mixture is the mixture of the means.
+    fn mean_delay_bound_s(&self) -> Result<f64> {
+        let mut s = 0.0;
+        if let Some(c) = &self.cellular {
+            s += (1.0 - self.share) * c.mean_delay_bound_s()?;
+        }
+        if let Some(m) = &self.mmwave {
+            s += self.share * m.mean_delay_bound_s()?;
+        }
+        Ok(s)
+    }
+}
+
+/// The hybrid network's delay model.
+#[derive(Debug, Clone)]
+pub enum HybridNetwork {
+    /// See [`Combine::Split`].
+    Split(SplitNetwork),
+    /// See [`Combine::Parallel`].
+    Parallel(ParallelChain),
+}
+
+impl HybridNetwork {
+    /// Builds the hybrid from components given at the vehicle's total arrival rate λ.
+    /// `mmwave_share` φ ∈ [0, 1] is the mmWave share of `split`; `parallel` sends the whole flow
+    /// through the shared queue and ignores it.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] when φ is outside [0, 1] or the two components carry
+    /// different arrival rates; [`Error::Unstable`] when a used component (at its share) is
+    /// unstable.
+    pub fn new(
+        cellular: &CellularV2V,
+        mmwave: &MmWaveChain,
+        mmwave_share: f64,
+        combine: Combine,
+    ) -> Result<Self> {
+        check::in_closed("mmwave_share", mmwave_share, 0.0, 1.0)?;
+        let (lc, lm) = (cellular.params().arrival_rate, mmwave.params().arrival_rate);
+        if (lc - lm).abs() > 1e-9 * lc.max(lm) {
+            return Err(Error::invalid(
+                "arrival_rate",
+                format!("cellular {lc}, mmWave {lm}"),
+                "the same total arrival rate (packets/s per vehicle) in both components",
+            ));
+        }
+        match combine {
+            Combine::Split => {
+                let phi = mmwave_share;
+                let cell = if phi < 1.0 {
+                    let c = cellular.with_arrival_rate((1.0 - phi) * lc)?;
+                    // Fail early, like the mmWave constructor, rather than at the first query.
+                    c.theta_max()?;
+                    Some(c)
+                } else {
+                    None
+                };
+                let mm = if phi > 0.0 {
+                    Some(mmwave.with_arrival_rate(phi * lm)?)
+                } else {
+                    None
+                };
+                Ok(HybridNetwork::Split(SplitNetwork {
+                    share: phi,
+                    cellular: cell,
+                    mmwave: mm,
+                }))
+            }
+            Combine::Parallel => Ok(HybridNetwork::Parallel(ParallelChain::new(
+                cellular, mmwave,
+            )?)),
+        }
+    }
+
+    fn inner(&self) -> &dyn DelayModel {
+        match self {
+            HybridNetwork::Split(s) => s,
+            HybridNetwork::Parallel(p) => p,
+        }
+    }
+}
+
+impl DelayModel for HybridNetwork {
+    fn violation_probability(&self, delay_s: f64) -> Result<f64> {
+        self.inner().violation_probability(delay_s)
+    }
+    fn delay_scale_s(&self) -> f64 {
+        self.inner().delay_scale_s()
+    }
+    fn resolution_s(&self) -> Option<f64> {
+        self.inner().resolution_s()
+    }
+    fn delay_bound(&self, epsilon: f64) -> Result<f64> {
+        self.inner().delay_bound(epsilon)
+    }
+    fn mean_delay_bound_s(&self) -> Result<f64> {
+        self.inner().mean_delay_bound_s()
+    }
+}
