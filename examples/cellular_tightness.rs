@@ -6,7 +6,9 @@
 //! ```
 //!
 //! Prints one Markdown row per point: the worst ratio bound ÷ empirical tail over the compared
-//! points where the bound is below 1 (≥ 1 means sound; ∞ when it is 1 at every point) and delay_bound(ε) ÷ simulated ε-quantile at ε = 1e-2 and 1e-3.
+//! points where the bound is below 1 (≥ 1 means sound; ∞ when it is 1 at every point) and
+//! delay_bound(ε) ÷ simulated ε-quantile at ε = 1e-2 and 1e-3. A second table compares the
+//! service-time moments of the fully saturated simulator with the fixed-point model.
 
 use _core::montecarlo::cellular::simulate;
 use _core::montecarlo::{compare_tail, tail_quantile};
@@ -65,6 +67,30 @@ fn main() -> Result<(), _core::Error> {
                 );
             }
         }
+    }
+    // The decoupling approximation: every station saturated (the tagged one by an arrival rate
+    // far above its capacity), simulated service-time moments against the fixed-point model.
+    println!();
+    println!("| n | E[δ] model (s) | simulated | Var δ model (s²) | simulated | loss model | simulated |");
+    println!("|---|---|---|---|---|---|---|");
+    for &n in &[2usize, 4, 6, 10, 20] {
+        let m = CellularV2V::new(CellularParams {
+            n_vehicles: n,
+            arrival_rate: 1e4,
+            ..CellularParams::default()
+        })?;
+        let s = simulate(m.params(), packets, 1, true)?;
+        let k = s.service_s.len() as f64;
+        let mean = s.service_s.iter().sum::<f64>() / k;
+        let var = s.service_s.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0);
+        println!(
+            "| {n} | {:.5} | {mean:.5} ± {:.5} | {:.3e} | {var:.3e} | {:.4} | {:.4} |",
+            m.service_time_mean_s(),
+            (var / k).sqrt(),
+            m.service_time_var_s2(),
+            m.loss_probability(),
+            s.retry_drops as f64 / k,
+        );
     }
     Ok(())
 }

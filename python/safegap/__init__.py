@@ -7,11 +7,13 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 from __future__ import annotations
 
 from safegap import _core
+from safegap._core import CellularV2V
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
 
 __version__: str = _core.__version__
 
 __all__ = [
+    "CellularV2V",
     "InvalidParameterError",
     "ModelFileError",
     "SafegapError",

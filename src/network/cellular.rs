@@ -243,7 +243,7 @@ impl fmt::Display for CellularParams {
             f,
             "CellularV2V(n_vehicles={}, arrival_rate={:?}, slot_s={:?}, cw_min={}, \
              max_doublings={}, last_stage={}, idle_slots={:?}, success_slots={:?}, \
-             collision_slots={:?}, buffer={}, collision_model={:?})",
+             collision_slots={:?}, buffer={}, collision_model='{}')",
             self.n_vehicles,
             self.arrival_rate,
             self.slot_s,

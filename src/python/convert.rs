@@ -7,7 +7,6 @@ use crate::Result;
 
 /// Applies `f` to a float, or elementwise to a numpy array (any shape), returning a float or an
 /// array of the same shape. The GIL is released while an array is processed.
-#[expect(dead_code, reason = "the model wrappers use it as they land")]
 pub fn map_scalar_or_array<'py>(
     py: Python<'py>,
     value: &Bound<'py, PyAny>,

@@ -1,0 +1,71 @@
+//! Query cost of the delay bounds and throughput of their simulators.
+//!
+//! ```text
+//! cargo bench --bench bounds                 # everything
+//! cargo bench --bench bounds -- cellular     # the cellular groups only
+//! ```
+//!
+//! One criterion group per model (`cellular`, later `mmwave`, `hybrid`); simulators report
+//! simulated slots per second as throughput (`<model>_simulate`).
+
+use std::hint::black_box;
+
+use _core::montecarlo::cellular::simulate;
+use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V};
+use _core::network::DelayModel;
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+fn cellular(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cellular");
+    let params = CellularParams::default(); // n = 10, λ = 4 /s: the paper's setting
+    let model = CellularV2V::new(params.clone()).unwrap();
+    group.bench_function("new", |b| {
+        b.iter(|| CellularV2V::new(black_box(params.clone())).unwrap())
+    });
+    group.bench_function("delay_bound", |b| {
+        b.iter(|| model.delay_bound(black_box(1e-3)).unwrap())
+    });
+    group.bench_function("violation_probability", |b| {
+        b.iter(|| model.violation_probability(black_box(0.5)).unwrap())
+    });
+    group.bench_function("delay_bound_hoeffding", |b| {
+        b.iter(|| {
+            model
+                .delay_bound_with(BoundMethod::Hoeffding, black_box(1e-3))
+                .unwrap()
+        })
+    });
+    group.finish();
+}
+
+fn cellular_simulate(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cellular_simulate");
+    group.sample_size(10);
+    for &(n, saturated) in &[(10usize, false), (10, true)] {
+        let base = CellularV2V::new(CellularParams {
+            n_vehicles: n,
+            ..CellularParams::default()
+        })
+        .unwrap();
+        // ρ = 0.5 at the tagged station.
+        let model = base
+            .with_arrival_rate(0.5 / base.service_time_mean_s())
+            .unwrap();
+        let packets = 20_000;
+        let slots = simulate(model.params(), packets, 1, saturated)
+            .unwrap()
+            .simulated_slots;
+        group.throughput(Throughput::Elements(slots as u64));
+        let name = format!(
+            "n{n}_rho0.5_{}",
+            if saturated { "saturated" } else { "free" }
+        );
+        group.bench_function(name, |b| {
+            b.iter(|| simulate(model.params(), black_box(packets), 1, saturated).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, cellular, cellular_simulate);
+criterion_main!(benches);

@@ -1,0 +1,236 @@
+//! `safegap.CellularV2V`: the cellular V2V delay model and its simulator. Conversions only; the
+//! model is [`crate::network::cellular`].
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+
+use crate::error::{check, Error, Result};
+use crate::montecarlo::cellular::{simulate, MAX_PACKETS};
+use crate::network::cellular::{
+    check_count, BoundMethod, CellularParams, CellularV2V, CollisionModel,
+};
+use crate::network::DelayModel;
+
+use super::convert::map_scalar_or_array;
+
+/// Random access with exponential back-off: delay bounds (MGF or Hoeffding) and a simulator.
+#[pyclass(name = "CellularV2V", module = "safegap._core", frozen)]
+pub struct PyCellularV2V {
+    inner: CellularV2V,
+}
+
+fn method(name: &str) -> Result<BoundMethod> {
+    name.parse()
+}
+
+#[pymethods]
+impl PyCellularV2V {
+    #[new]
+    #[pyo3(signature = (
+        *, n_vehicles, arrival_rate, slot_s = 1e-3, cw_min = 4, max_doublings = 3,
+        last_stage = 5, idle_slots = 1.0, success_slots = 10.0, collision_slots = 5.0,
+        buffer = 100, collision_model = "exact"
+    ))]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "mirrors the keyword-only Python signature"
+    )]
+    fn new(
+        n_vehicles: i64,
+        arrival_rate: f64,
+        slot_s: f64,
+        cw_min: i64,
+        max_doublings: i64,
+        last_stage: i64,
+        idle_slots: f64,
+        success_slots: f64,
+        collision_slots: f64,
+        buffer: i64,
+        collision_model: &str,
+    ) -> PyResult<Self> {
+        let params = CellularParams {
+            n_vehicles: check_count("n_vehicles", n_vehicles)?,
+            arrival_rate,
+            slot_s,
+            cw_min: check_count("cw_min", cw_min)?,
+            max_doublings: check_count("max_doublings", max_doublings)?,
+            last_stage: check_count("last_stage", last_stage)?,
+            idle_slots,
+            success_slots,
+            collision_slots,
+            buffer: check_count("buffer", buffer)?,
+            collision_model: collision_model.parse::<CollisionModel>()?,
+        };
+        Ok(PyCellularV2V {
+            inner: CellularV2V::new(params)?,
+        })
+    }
+
+    /// The same model at another arrival rate (packets/s per vehicle).
+    fn with_arrival_rate(&self, arrival_rate: f64) -> PyResult<Self> {
+        Ok(PyCellularV2V {
+            inner: self.inner.with_arrival_rate(arrival_rate)?,
+        })
+    }
+
+    /// `(p_collision, p_attempt)` of the back-off fixed point.
+    fn fixed_point(&self) -> (f64, f64) {
+        self.inner.fixed_point()
+    }
+
+    #[getter]
+    fn service_time_mean_s(&self) -> f64 {
+        self.inner.service_time_mean_s()
+    }
+
+    #[getter]
+    fn service_time_var_s2(&self) -> f64 {
+        self.inner.service_time_var_s2()
+    }
+
+    #[getter]
+    fn loss_probability(&self) -> f64 {
+        self.inner.loss_probability()
+    }
+
+    #[getter]
+    fn utilisation(&self) -> f64 {
+        self.inner.utilisation()
+    }
+
+    #[getter]
+    fn slot_success_probability(&self) -> f64 {
+        self.inner.slot_success_probability()
+    }
+
+    #[getter]
+    fn mean_delay_s(&self) -> PyResult<f64> {
+        Ok(self.inner.mean_delay_s()?)
+    }
+
+    #[getter]
+    fn mean_delay_bound_s(&self) -> PyResult<f64> {
+        Ok(self.inner.mean_delay_bound_s()?)
+    }
+
+    /// ∫ min(1, ε(d)) dd for the given method, seconds.
+    #[pyo3(signature = (method = "mgf"))]
+    fn mean_delay_bound(&self, py: Python<'_>, method: &str) -> PyResult<f64> {
+        let m = self::method(method)?;
+        Ok(py.detach(|| self.inner.mean_delay_bound_with(m))?)
+    }
+
+    /// ε(d) for a delay in seconds (float or numpy array).
+    #[pyo3(signature = (delay_s, method = "mgf"))]
+    fn violation_probability<'py>(
+        &self,
+        py: Python<'py>,
+        delay_s: &Bound<'py, PyAny>,
+        method: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let m = self::method(method)?;
+        let inner = &self.inner;
+        map_scalar_or_array(py, delay_s, move |d| inner.violation_probability_with(m, d))
+    }
+
+    /// The smallest delay (seconds) whose violation probability is at most `epsilon`.
+    #[pyo3(signature = (epsilon, method = "mgf"))]
+    fn delay_bound(&self, epsilon: f64, method: &str) -> PyResult<f64> {
+        Ok(self
+            .inner
+            .delay_bound_with(self::method(method)?, epsilon)?)
+    }
+
+    /// Per-packet delays (seconds) of delivered packets from the discrete-event simulator.
+    #[pyo3(signature = (*, packets, seed, saturated = false))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        packets: i64,
+        seed: &Bound<'py, PyAny>,
+        saturated: bool,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let packets = usize::try_from(packets).map_err(|_| {
+            Error::invalid(
+                "packets",
+                packets,
+                format!("an integer in [1, {MAX_PACKETS}]"),
+            )
+        })?;
+        check::int_in("packets", packets, 1, MAX_PACKETS)?;
+        let seed: u64 = seed.extract().map_err(|_| {
+            Error::invalid(
+                "seed",
+                seed.repr().map(|r| r.to_string()).unwrap_or_default(),
+                "an integer in [0, 2**64 - 1]",
+            )
+        })?;
+        let params = self.inner.params().clone();
+        let sample = py.detach(|| simulate(&params, packets, seed, saturated))?;
+        Ok(sample.delays_s.into_pyarray(py))
+    }
+
+    #[getter]
+    fn n_vehicles(&self) -> usize {
+        self.inner.params().n_vehicles
+    }
+
+    #[getter]
+    fn arrival_rate(&self) -> f64 {
+        self.inner.params().arrival_rate
+    }
+
+    #[getter]
+    fn slot_s(&self) -> f64 {
+        self.inner.params().slot_s
+    }
+
+    #[getter]
+    fn cw_min(&self) -> usize {
+        self.inner.params().cw_min
+    }
+
+    #[getter]
+    fn max_doublings(&self) -> usize {
+        self.inner.params().max_doublings
+    }
+
+    #[getter]
+    fn last_stage(&self) -> usize {
+        self.inner.params().last_stage
+    }
+
+    #[getter]
+    fn idle_slots(&self) -> f64 {
+        self.inner.params().idle_slots
+    }
+
+    #[getter]
+    fn success_slots(&self) -> f64 {
+        self.inner.params().success_slots
+    }
+
+    #[getter]
+    fn collision_slots(&self) -> f64 {
+        self.inner.params().collision_slots
+    }
+
+    #[getter]
+    fn buffer(&self) -> usize {
+        self.inner.params().buffer
+    }
+
+    #[getter]
+    fn collision_model(&self) -> &'static str {
+        self.inner.params().collision_model.name()
+    }
+
+    fn __repr__(&self) -> String {
+        self.inner.params().to_string()
+    }
+}
+
+/// Adds the cellular classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyCellularV2V>()
+}
