@@ -146,6 +146,13 @@ fn errors_name_the_parameter() {
         }
         other => panic!("{other:?}"),
     }
-    let p = MmWaveParams::new(10, 1e6);
-    assert!(matches!(MmWaveChain::new(p), Err(Error::Unstable { .. })));
+    let heavy = MmWaveChain::new(MmWaveParams::new(10, 1e6)).unwrap();
+    assert!(matches!(
+        heavy.delay_bound(1e-3),
+        Err(Error::Unstable { .. })
+    ));
+    assert!(matches!(
+        montecarlo::mmwave::simulate(&heavy, 10, 1),
+        Err(Error::Unstable { .. })
+    ));
 }

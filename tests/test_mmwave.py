@@ -33,7 +33,7 @@ def test_delay_bound_is_a_multiple_of_the_slot_and_monotone(chain: safegap.MmWav
     for b in bounds:
         assert b / chain.slot_s == pytest.approx(round(b / chain.slot_s), abs=1e-9)
         assert chain.violation_probability(b) <= 1e-1
-    assert 0.0 < chain.mean_delay_bound_s() < bounds[1]
+    assert 0.0 < chain.mean_delay_bound_s < bounds[1]
 
 
 def test_bound_is_above_the_simulated_tail() -> None:
@@ -50,7 +50,7 @@ def test_bound_is_above_the_simulated_tail() -> None:
         checked += 1
     assert checked >= 3
     # The simulated mean stays below the mean-delay bound.
-    assert sample.mean() <= m.mean_delay_bound_s()
+    assert sample.mean() <= m.mean_delay_bound_s
 
 
 def test_qhat_is_a_decreasing_transform(chain: safegap.MmWaveChain) -> None:
@@ -95,5 +95,7 @@ def test_cli_prints_bounds(capsys: pytest.CaptureFixture[str]) -> None:
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["model"] == "mmwave"
+    assert out["hops"] == 9
     chain = safegap.MmWaveChain(n_vehicles=10, arrival_rate=20_000.0)
-    assert out["delay_bound_s"]["0.001"] == chain.delay_bound(1e-3)
+    assert out["delay_bound_s"] == chain.delay_bound(1e-3)
+    assert main(["bound", "mmwave", "--arrival-rate", "1e7"]) == 2

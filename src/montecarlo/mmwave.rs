@@ -159,8 +159,11 @@ impl Tandem {
 /// every slot boundary t = 1 … `slots` ([`simulate_tandem`]).
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] unless 1 ≤ `slots` ≤ 2³².
+/// [`Error::InvalidParameter`] unless 1 ≤ `slots` ≤ 2³²; [`Error::Unstable`] for an overloaded
+/// chain.
 pub fn simulate(chain: &MmWaveChain, slots: u64, seed: u64) -> Result<Vec<f64>> {
+    // An overloaded chain never drains: refuse it like the bound does.
+    chain.theta_max()?;
     simulate_tandem(&TandemSpec::of_chain(chain), slots, seed)
 }
 

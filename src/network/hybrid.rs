@@ -306,7 +306,9 @@ impl HybridNetwork {
                     None
                 };
                 let mm = if phi > 0.0 {
-                    Some(mmwave.with_arrival_rate(phi * lm)?)
+                    let m = mmwave.with_arrival_rate(phi * lm)?;
+                    m.theta_max()?;
+                    Some(m)
                 } else {
                     None
                 };

@@ -271,7 +271,9 @@ pub struct MmWaveChain {
     /// Tagged packets per slot, λ'.
     lambda_slot: f64,
     combination: HopCombination,
-    theta_max: f64,
+    /// Edge of the stable θ interval (1/bit), when every hop is stable.
+    theta_max: Option<f64>,
+    utilisation: f64,
     scale_slots: f64,
 }
 
@@ -342,37 +344,29 @@ impl MmWaveChain {
             let load = lambda_slot * (1 + h.cross_flows) as f64 * p.packet_bits;
             worst_util = worst_util.max(load / cap);
         }
-        if worst_util >= 1.0 {
-            return Err(Error::unstable(
-                worst_util,
-                format!(
-                    "mmWave hop utilisation {worst_util:.4} >= 1 (offered bits per slot at or above the mean capacity)"
-                ),
-            ));
-        }
         let mut chain = MmWaveChain {
             params,
             hops,
             laws,
             lambda_slot,
             combination,
-            theta_max: f64::NAN,
+            theta_max: None,
+            utilisation: worst_util,
             scale_slots: 1.0,
         };
-        let b = chain.params.packet_bits;
-        chain.theta_max = stable_theta_limit(
-            |t| chain.ln_factors(t).iter().all(|&lx| lx < 0.0),
-            1.0 / b,
-            THETA_CAP_BITS / b,
-        )
-        .map_err(|_| {
-            Error::unstable(
-                worst_util,
-                "no Chernoff parameter θ > 0 keeps every hop factor below 1",
+        // An unstable load is accepted here (a hybrid's parallel queue may still carry it); the
+        // bounds and the simulator then return Error::Unstable.
+        if worst_util < 1.0 {
+            let b = chain.params.packet_bits;
+            chain.theta_max = stable_theta_limit(
+                |t| chain.ln_factors(t).iter().all(|&lx| lx < 0.0),
+                1.0 / b,
+                THETA_CAP_BITS / b,
             )
-        })?;
+            .ok();
+        }
         // Characteristic delay: the hop count plus the M/D/1-like queueing of the worst hop.
-        chain.scale_slots = (n_hops as f64 / (1.0 - worst_util)).max(1.0);
+        chain.scale_slots = (n_hops as f64 / (1.0 - worst_util.min(0.999))).max(1.0);
         Ok(chain)
     }
 
@@ -408,19 +402,25 @@ impl MmWaveChain {
     }
 
     /// Upper edge θ_max (1/bit) of the stable interval.
-    pub fn theta_max(&self) -> f64 {
-        self.theta_max
+    ///
+    /// # Errors
+    /// [`Error::Unstable`] when some hop's offered load is at or above its mean capacity.
+    pub fn theta_max(&self) -> Result<f64> {
+        self.theta_max.ok_or_else(|| {
+            Error::unstable(
+                self.utilisation,
+                format!(
+                    "mmWave hop utilisation {:.4} >= 1 (offered bits per slot at or above the \
+                     mean capacity of a hop)",
+                    self.utilisation
+                ),
+            )
+        })
     }
 
     /// The largest hop utilisation (offered bits ÷ mean capacity).
     pub fn utilisation(&self) -> f64 {
-        self.hops
-            .iter()
-            .map(|h| {
-                self.lambda_slot * (1 + h.cross_flows) as f64 * self.params.packet_bits
-                    / self.laws[usize::from(!h.relay)].mean_bits()
-            })
-            .fold(0.0, f64::max)
+        self.utilisation
     }
 
     /// q̂(θ) = E[e^{−θ C}] of a relay hop (θ in 1/bit).
@@ -462,8 +462,17 @@ impl MmWaveChain {
     }
 
     /// ε(w) for a delay of `w` whole slots ([`kernel::tandem_violation`]).
-    pub fn violation_probability_slots(&self, w: u64) -> f64 {
-        kernel::tandem_violation(self.tandem_kernel(), |t| self.factors(t), self.theta_max, w)
+    ///
+    /// # Errors
+    /// [`Error::Unstable`] as [`MmWaveChain::theta_max`].
+    pub fn violation_probability_slots(&self, w: u64) -> Result<f64> {
+        let theta_max = self.theta_max()?;
+        Ok(kernel::tandem_violation(
+            self.tandem_kernel(),
+            |t| self.factors(t),
+            theta_max,
+            w,
+        ))
     }
 
     /// The delay bound in whole slots at violation probability ε
@@ -471,12 +480,13 @@ impl MmWaveChain {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless 0 < ε < 1; [`Error::Numerical`] if no θ reaches ε
-    /// within 10⁸ slots.
+    /// within 10⁸ slots; [`Error::Unstable`] as [`MmWaveChain::theta_max`].
     pub fn delay_bound_slots(&self, epsilon: f64) -> Result<u64> {
+        check::open_probability("epsilon", epsilon)?;
         kernel::tandem_delay_bound_steps(
             self.tandem_kernel(),
             |t| self.factors(t),
-            self.theta_max,
+            self.theta_max()?,
             epsilon,
         )
     }
@@ -488,10 +498,7 @@ impl DelayModel for MmWaveChain {
     fn violation_probability(&self, delay_s: f64) -> Result<f64> {
         kernel::check_delay(delay_s)?;
         let w = (delay_s / self.params.slot_s * (1.0 + 1e-9)).floor();
-        if w >= 1e12 {
-            return Ok(0.0f64.max(self.violation_probability_slots(1_000_000_000_000)));
-        }
-        Ok(self.violation_probability_slots(w as u64))
+        self.violation_probability_slots(w.min(1e12) as u64)
     }
 
     fn delay_scale_s(&self) -> f64 {
@@ -583,10 +590,13 @@ mod tests {
                     -t * c * w as f64 - (-e.exp()).ln_1p()
                 }
             };
-            let (_, v) =
-                kernel::minimize_unimodal(closed, 1e-9 / b, chain.theta_max() * (1.0 - 1e-9));
+            let (_, v) = kernel::minimize_unimodal(
+                closed,
+                1e-9 / b,
+                chain.theta_max().unwrap() * (1.0 - 1e-9),
+            );
             assert_relative_eq!(
-                chain.violation_probability_slots(w),
+                chain.violation_probability_slots(w).unwrap(),
                 v.exp().min(1.0),
                 max_relative = 1e-6
             );
@@ -601,9 +611,9 @@ mod tests {
             let chain = MmWaveChain::new(p).unwrap();
             for eps in [1e-2, 1e-4, 1e-8] {
                 let w = chain.delay_bound_slots(eps).unwrap();
-                assert!(chain.violation_probability_slots(w) <= eps);
+                assert!(chain.violation_probability_slots(w).unwrap() <= eps);
                 // One slot less violates ε (up to the θ search precision of the inversion).
-                assert!(w == 0 || chain.violation_probability_slots(w - 1) > eps * 0.999);
+                assert!(w == 0 || chain.violation_probability_slots(w - 1).unwrap() > eps * 0.999);
             }
         }
     }
@@ -619,9 +629,9 @@ mod tests {
         let yang = MmWaveChain::new(p).unwrap();
         for w in [5u64, 20, 60] {
             let (e, c, g) = (
-                exact.violation_probability_slots(w),
-                worst.violation_probability_slots(w),
-                yang.violation_probability_slots(w),
+                exact.violation_probability_slots(w).unwrap(),
+                worst.violation_probability_slots(w).unwrap(),
+                yang.violation_probability_slots(w).unwrap(),
             );
             assert!(
                 e <= c * (1.0 + 1e-9) && c <= g * (1.0 + 1e-9),
@@ -653,9 +663,17 @@ mod tests {
         ] {
             assert!(matches!(e, Error::InvalidParameter { .. }), "{e}");
         }
+        let mut heavy = ok.clone();
+        heavy.arrival_rate = 1e7;
+        let heavy = MmWaveChain::new(heavy).unwrap();
+        assert!(heavy.utilisation() > 1.0);
         assert!(matches!(
-            bad(&|p| p.arrival_rate = 1e7),
-            Error::Unstable { .. }
+            heavy.delay_bound(1e-3),
+            Err(Error::Unstable { .. })
+        ));
+        assert!(matches!(
+            heavy.violation_probability(1e-3),
+            Err(Error::Unstable { .. })
         ));
         let chain = MmWaveChain::new(ok).unwrap();
         assert!(chain.violation_probability(-1.0).is_err());

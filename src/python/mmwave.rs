@@ -104,6 +104,7 @@ impl PyMmWaveChain {
     }
 
     /// Upper bound on the mean delay (s).
+    #[getter]
     fn mean_delay_bound_s(&self, py: Python<'_>) -> PyResult<f64> {
         Ok(py.detach(|| self.inner.mean_delay_bound_s())?)
     }

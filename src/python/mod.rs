@@ -5,14 +5,18 @@
 
 use pyo3::prelude::*;
 
+mod cellular;
 mod convert;
 mod errors;
+mod hybrid;
 mod mmwave;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
+    cellular::register(m)?;
     mmwave::register(m)?;
+    hybrid::register(m)?;
     Ok(())
 }
