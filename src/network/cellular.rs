@@ -479,6 +479,12 @@ impl CellularV2V {
 
     /// ln φ_δ(θ), evaluated in logs (φ_δ can exceed f64 near θ_max of heavy loads).
     pub fn ln_service_mgf(&self, theta: f64) -> f64 {
+        let (success, drop) = self.ln_service_mgf_parts(theta);
+        log_sum_exp(&[success, drop])
+    }
+
+    /// The two parts of ln φ_δ(θ): ln E[e^{θδ}; success] and ln E[e^{θδ}; drop].
+    fn ln_service_mgf_parts(&self, theta: f64) -> (f64, f64) {
         let p = &self.params;
         let u = self.ln_decrement_mgf(theta);
         let ln_pc = self.p_collision.ln();
@@ -486,14 +492,13 @@ impl CellularV2V {
         let ln_coll = ln_pc + theta * p.collision_slots;
         // Running log of Π_{k≤j} U_k · (p_c e^{θ t_c})^j; terms are summed by log-sum-exp.
         let mut ln_prefix = 0.0;
-        let mut terms = [0.0f64; LAST_STAGE_RANGE.1 + 2];
+        let mut terms = [0.0f64; LAST_STAGE_RANGE.1 + 1];
         for (j, term) in terms.iter_mut().enumerate().take(p.last_stage + 1) {
             ln_prefix += ln_uniform_geometric(u, p.contention_window(j));
             *term = ln_prefix + ln_ok;
             ln_prefix += ln_coll;
         }
-        terms[p.last_stage + 1] = ln_prefix;
-        log_sum_exp(&terms[..p.last_stage + 2])
+        (log_sum_exp(&terms[..=p.last_stage]), ln_prefix)
     }
 
     /// ln E[e^{θR}] of the access residual R: the rest of the medium slot in progress when a
@@ -956,6 +961,25 @@ mod tests {
             "poisson".parse::<CollisionModel>(),
             Ok(CollisionModel::Poisson)
         );
+    }
+
+    /// docs/model.md, deviation 5: the bound (for every packet) covers the delivered ones
+    /// because a delivered packet's service is smaller in the MGF order than a dropped one's.
+    #[test]
+    fn delivered_packets_have_the_smaller_service_mgf() {
+        for &n in &[2usize, 4, 6, 10, 20, 50] {
+            let m = model(n, 1.0);
+            let loss = m.loss_probability();
+            let theta_max = m.theta_max().unwrap();
+            for i in 1..100 {
+                let t = theta_max * i as f64 / 100.0;
+                let (s, d) = m.ln_service_mgf_parts(t);
+                assert!(
+                    s - (-loss).ln_1p() <= d - loss.ln(),
+                    "n={n} θ={t}: E[e^θδ | success] > E[e^θδ | drop]"
+                );
+            }
+        }
     }
 
     #[test]
