@@ -103,7 +103,12 @@ fn split_is_the_mixture_and_bounds_are_monotone() {
     for d in [0.0, 0.01, 0.05, 0.2] {
         let mix =
             0.5 * c.violation_probability(d).unwrap() + 0.5 * m.violation_probability(d).unwrap();
-        assert_eq!(model.violation_probability(d).unwrap(), mix.min(1.0));
+        // Exact up to the documented 1e-6 relative floor of a negligible mmWave term, never below.
+        let v = model.violation_probability(d).unwrap();
+        assert!(
+            v >= mix.min(1.0) && v <= mix.min(1.0) * (1.0 + 1e-6),
+            "{v} vs {mix}"
+        );
     }
     let mut last = 0.0;
     for eps in [1e-1, 1e-2, 1e-3, 1e-5] {
@@ -127,7 +132,7 @@ fn split_is_the_mixture_and_bounds_are_monotone() {
     let (cell, mm) = components(5, 40_000.0);
     let par = HybridNetwork::new(&cell, &mm, 0.5, Combine::Parallel).unwrap();
     for eps in [1e-2, 1e-4] {
-        assert!(par.delay_bound(eps).unwrap() <= mm.delay_bound(eps).unwrap() + 1e-3);
+        assert!(par.delay_bound(eps).unwrap() <= mm.delay_bound(eps).unwrap());
     }
 }
 

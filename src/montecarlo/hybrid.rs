@@ -32,11 +32,11 @@ pub fn simulate(model: &HybridNetwork, slots: u64, seed: u64) -> Result<Vec<f64>
     }
 }
 
-/// The tandem the parallel bound describes: per step, r_m mmWave draws plus r_c cellular
-/// sub-slots each delivering a packet with probability p_succ.
+/// The tandem the parallel bound describes: per mmWave slot, one mmWave draw plus the cellular
+/// link's Bernoulli trials, each delivering a packet.
 pub fn parallel_spec(p: &ParallelChain) -> TandemSpec {
     let chain = p.mmwave();
-    let (mm, cell) = p.slots_per_step();
+    let (trials, p_trial) = p.cellular_trials();
     let lam = p.arrivals_per_step();
     TandemSpec {
         hops: chain
@@ -44,8 +44,8 @@ pub fn parallel_spec(p: &ParallelChain) -> TandemSpec {
             .iter()
             .map(|h| HopService {
                 law: chain.capacity_law(h.relay),
-                fading_draws: mm,
-                bernoulli: Some((p.slot_success_probability(), cell)),
+                fading_draws: 1,
+                bernoulli: Some((p_trial, trials)),
                 cross_per_step: lam * h.cross_flows as f64,
             })
             .collect(),

@@ -10,14 +10,17 @@
 //!   ε(d) = (1−φ) ε_cell(d; (1−φ)λ) + φ ε_mm(d; φλ)
 //!   ```
 //!
-//! * [`Combine::Parallel`]: one queue per hop served by both links at once. Time runs in common
-//!   steps of T = max(slot_cell, slot_mm) seconds (the shorter slot must divide the longer); per
-//!   step a hop offers r_m = T/slot_mm i.i.d. mmWave capacities and r_c = T/slot_cell cellular
-//!   sub-slots, each delivering one packet of b bits with the fixed point's per-slot success
-//!   probability p_succ. For independent links the service transform is the product,
+//! * [`Combine::Parallel`]: one queue per hop served by both links at once. Time runs in the
+//!   mmWave slot T = slot_mm (the finer grid, so the bound keeps the mmWave resolution). Per
+//!   step a hop offers one mmWave capacity and the cellular link's r_c Bernoulli trials, each
+//!   delivering one packet of b bits with probability p: with the fixed point's per-cellular-slot
+//!   success probability p_succ, r_c = 1 and p = p_succ·T/slot_cell when the cellular slot is
+//!   the longer (its success rate per second spread evenly over the mmWave slots), else
+//!   r_c = T/slot_cell (an integer) and p = p_succ. For independent links the service transform
+//!   is the product,
 //!
 //!   ```text
-//!   q̂_k(θ) = q̂_mm,k(θ)^{r_m} · (1 − p_succ + p_succ e^{−θb})^{r_c}
+//!   q̂_k(θ) = q̂_mm,k(θ) · (1 − p + p e^{−θb})^{r_c}
 //!   ```
 //!
 //!   and the bound is the tandem of DESIGN §3 with these factors (the whole flow λ, no split).
@@ -44,11 +47,11 @@ pub enum Combine {
 #[derive(Debug, Clone)]
 pub struct ParallelChain {
     mmwave: MmWaveChain,
-    /// Seconds per common step.
+    /// Seconds per common step (the mmWave slot).
     step_s: f64,
-    mm_per_step: u32,
+    /// Cellular Bernoulli trials per step and their success probability.
     cell_per_step: u32,
-    p_success: f64,
+    p_trial: f64,
     kernel: TandemKernel,
     theta_max: f64,
     utilisation: f64,
@@ -63,24 +66,28 @@ fn slot_ratio(long: f64, short: f64) -> Option<u32> {
 
 impl ParallelChain {
     /// # Errors
-    /// [`Error::InvalidParameter`] when the slots are not integer multiples of one another;
-    /// [`Error::Unstable`] when a hop's load reaches its mean capacity.
+    /// [`Error::InvalidParameter`] when the cellular slot is shorter than the mmWave slot but
+    /// does not divide it; [`Error::Unstable`] when a hop's load reaches its mean capacity.
     pub fn new(cellular: &CellularV2V, mmwave: &MmWaveChain) -> Result<Self> {
         let (sc, sm) = (cellular.params().slot_s, mmwave.params().slot_s);
-        let step_s = sc.max(sm);
-        let (mm_per_step, cell_per_step) = match (slot_ratio(step_s, sm), slot_ratio(step_s, sc)) {
-            (Some(a), Some(b)) => (a, b),
-            _ => {
-                return Err(Error::invalid(
-                    "slot_s",
-                    format!("cellular {sc} s, mmWave {sm} s"),
-                    "slot lengths of which the longer is an integer multiple of the shorter \
-                     (combine=\"parallel\" runs both on a common step)",
-                ))
-            }
-        };
+        let step_s = sm;
         let p_success = cellular.slot_success_probability();
         check::in_closed("slot_success_probability", p_success, 0.0, 1.0)?;
+        let (cell_per_step, p_trial) = if sc >= sm {
+            (1, p_success * sm / sc)
+        } else {
+            match slot_ratio(sm, sc) {
+                Some(r) => (r, p_success),
+                None => {
+                    return Err(Error::invalid(
+                        "slot_s",
+                        format!("cellular {sc} s, mmWave {sm} s"),
+                        "a cellular slot at least the mmWave slot, or one that divides it \
+                         (combine=\"parallel\" runs both on the mmWave slot)",
+                    ))
+                }
+            }
+        };
         let kernel = match (mmwave.params().kernel, mmwave.combination()) {
             (ChainKernel::Yang, _) => TandemKernel::WorstHopYang,
             (ChainKernel::Exact, HopCombination::WorstHop) => TandemKernel::WorstHopExact,
@@ -89,9 +96,8 @@ impl ParallelChain {
         let mut chain = ParallelChain {
             mmwave: mmwave.clone(),
             step_s,
-            mm_per_step,
             cell_per_step,
-            p_success,
+            p_trial,
             kernel,
             theta_max: f64::NAN,
             utilisation: f64::NAN,
@@ -100,8 +106,8 @@ impl ParallelChain {
         let lam = chain.arrivals_per_step();
         let mut util: f64 = 0.0;
         for h in mmwave.hops() {
-            let cap = f64::from(mm_per_step) * mmwave.capacity_law(h.relay).mean_bits()
-                + f64::from(cell_per_step) * p_success * b;
+            let cap =
+                mmwave.capacity_law(h.relay).mean_bits() + f64::from(cell_per_step) * p_trial * b;
             util = util.max(lam * (1 + h.cross_flows) as f64 * b / cap);
         }
         chain.utilisation = util;
@@ -129,14 +135,9 @@ impl ParallelChain {
         self.step_s
     }
 
-    /// (mmWave slots, cellular slots) per common step.
-    pub fn slots_per_step(&self) -> (u32, u32) {
-        (self.mm_per_step, self.cell_per_step)
-    }
-
-    /// The cellular per-slot success probability used.
-    pub fn slot_success_probability(&self) -> f64 {
-        self.p_success
+    /// The cellular service per step: (Bernoulli trials, success probability of each).
+    pub fn cellular_trials(&self) -> (u32, f64) {
+        (self.cell_per_step, self.p_trial)
     }
 
     /// The mmWave chain (at the full arrival rate).
@@ -152,9 +153,8 @@ impl ParallelChain {
     /// ln of the combined per-step service transform of a relay hop (`relay`) or the tail's hop.
     pub fn ln_qhat(&self, theta: f64, relay: bool) -> f64 {
         let b = self.mmwave.params().packet_bits;
-        let cell = (self.p_success * (-theta * b).exp_m1()).ln_1p();
-        f64::from(self.mm_per_step) * self.mmwave.capacity_law(relay).ln_qhat(theta)
-            + f64::from(self.cell_per_step) * cell
+        let cell = (self.p_trial * (-theta * b).exp_m1()).ln_1p();
+        self.mmwave.capacity_law(relay).ln_qhat(theta) + f64::from(self.cell_per_step) * cell
     }
 
     fn factors(&self, theta: f64) -> (Vec<f64>, f64) {
@@ -210,7 +210,12 @@ pub struct SplitNetwork {
     cellular: Option<CellularV2V>,
     /// The mmWave chain at φλ; `None` when φ = 0.
     mmwave: Option<MmWaveChain>,
+    /// (d_f, ε_mm(d_f)): a delay where the mmWave bound is already negligible, and its value.
+    mm_floor: (f64, f64),
 }
+
+/// Violation probability at which the split precomputes the mmWave floor.
+const MM_FLOOR_EPSILON: f64 = 1e-15;
 
 impl SplitNetwork {
     /// The cellular component at its share, if any.
@@ -230,16 +235,28 @@ impl SplitNetwork {
 }
 
 impl DelayModel for SplitNetwork {
+    /// The mixture. Beyond `floor_s`, ε_mm(d) ≤ ε_mm(floor_s) (the bound is non-increasing),
+    /// and that constant replaces the exact value whenever it is below 10⁻⁶ of the cellular
+    /// term: the result stays an upper bound, within a relative 10⁻⁶ of the exact mixture, and
+    /// the product-series scan over thousands of mmWave slots is skipped at cellular delays.
     fn violation_probability(&self, delay_s: f64) -> Result<f64> {
         kernel::check_delay(delay_s)?;
-        let mut e = 0.0;
-        if let Some(c) = &self.cellular {
-            e += (1.0 - self.share) * c.violation_probability(delay_s)?;
-        }
-        if let Some(m) = &self.mmwave {
-            e += self.share * m.violation_probability(delay_s)?;
-        }
-        Ok(e.min(1.0))
+        let cell = match &self.cellular {
+            Some(c) => (1.0 - self.share) * c.violation_probability(delay_s)?,
+            None => 0.0,
+        };
+        let mm = match &self.mmwave {
+            Some(m) => {
+                let cheap = self.share * self.mm_floor.1;
+                if delay_s >= self.mm_floor.0 && cheap <= 1e-6 * cell {
+                    cheap
+                } else {
+                    self.share * m.violation_probability(delay_s)?
+                }
+            }
+            None => 0.0,
+        };
+        Ok((cell + mm).min(1.0))
     }
 
     fn delay_scale_s(&self) -> f64 {
@@ -305,17 +322,19 @@ impl HybridNetwork {
                 } else {
                     None
                 };
-                let mm = if phi > 0.0 {
+                let (mm, mm_floor) = if phi > 0.0 {
                     let m = mmwave.with_arrival_rate(phi * lm)?;
-                    m.theta_max()?;
-                    Some(m)
+                    let d = m.delay_bound(MM_FLOOR_EPSILON)?;
+                    let e = m.violation_probability(d)?;
+                    (Some(m), (d, e))
                 } else {
-                    None
+                    (None, (0.0, 0.0))
                 };
                 Ok(HybridNetwork::Split(SplitNetwork {
                     share: phi,
                     cellular: cell,
                     mmwave: mm,
+                    mm_floor,
                 }))
             }
             Combine::Parallel => Ok(HybridNetwork::Parallel(ParallelChain::new(
