@@ -80,8 +80,12 @@ def test_invalid_arguments_name_the_parameter(kwargs: dict[str, object], name: s
 
 
 def test_overload_is_unstable_and_bad_queries_are_rejected(chain: safegap.MmWaveChain) -> None:
+    heavy = safegap.MmWaveChain(n_vehicles=10, arrival_rate=1e6)
+    assert heavy.utilisation > 1.0
     with pytest.raises(safegap.UnstableError):
-        safegap.MmWaveChain(n_vehicles=10, arrival_rate=1e6)
+        heavy.delay_bound(1e-3)
+    with pytest.raises(safegap.UnstableError):
+        heavy.simulate(slots=10)
     with pytest.raises(safegap.InvalidParameterError):
         chain.delay_bound(0.0)
     with pytest.raises(safegap.InvalidParameterError):

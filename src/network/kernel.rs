@@ -511,13 +511,75 @@ impl ProductSeriesTail {
         self.tau += 1;
     }
 
-    /// `ln R(τ)` for the factors `xs`, in O(N·τ).
+    /// `ln R(τ)` for the factors `xs`: by the scan in O(N·τ), or for large τ in O(N³ log τ) by
+    /// powering the step matrix. One step maps c^(·)_{i−1} to c^(·)_i linearly,
+    ///
+    /// ```text
+    /// c_i = M c_{i−1},   M = L·diag(x),   L lower-triangular of ones   (c^(k)_i = Σ_{l≤k} x_l c^(l)_{i−1})
+    /// ```
+    ///
+    /// so c_{τ−1} = M^{τ−1}·1. All entries are non-negative (no cancellation); the powers are
+    /// renormalised as they are formed and the scale is carried in logs, so deep tails stay
+    /// finite.
     pub fn ln_tail_at(xs: &[f64], tau: u64) -> f64 {
-        let mut s = ProductSeriesTail::new(xs);
-        for _ in 0..tau {
-            s.advance();
+        let n = xs.len();
+        let n2 = (n * n) as f64;
+        if tau < 2 || (tau as f64) < 4.0 * n2 * (tau as f64).log2() {
+            let mut s = ProductSeriesTail::new(xs);
+            for _ in 0..tau {
+                s.advance();
+            }
+            return s.tail().ln();
         }
-        s.tail().ln()
+        let (c, ln_scale) = Self::powered_state(xs, tau - 1);
+        let mut r = 0.0;
+        for (x, c) in xs.iter().zip(&c) {
+            r = (r + x * c) / (1.0 - x);
+        }
+        r.ln() + ln_scale
+    }
+
+    /// (v, s) with M^p·1 = e^s·v, max(v) = 1.
+    fn powered_state(xs: &[f64], mut p: u64) -> (Vec<f64>, f64) {
+        let n = xs.len();
+        // base = L·diag(x): base[k][l] = x_l for l ≤ k.
+        let mut base: Vec<f64> = (0..n * n)
+            .map(|i| if i % n <= i / n { xs[i % n] } else { 0.0 })
+            .collect();
+        let mut ln_base = 0.0;
+        let mut v = vec![1.0; n];
+        let mut ln_v = 0.0;
+        let renorm = |a: &mut [f64]| -> f64 {
+            let m = a.iter().copied().fold(0.0, f64::max);
+            if m > 0.0 {
+                a.iter_mut().for_each(|e| *e /= m);
+                m.ln()
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        while p > 0 {
+            if p & 1 == 1 {
+                let w: Vec<f64> = (0..n)
+                    .map(|k| (0..=k).map(|l| base[k * n + l] * v[l]).sum())
+                    .collect();
+                v = w;
+                ln_v += ln_base + renorm(&mut v);
+            }
+            p >>= 1;
+            if p > 0 {
+                // Lower-triangular product: (B²)[k][l] = Σ_{l ≤ m ≤ k} B[k][m] B[m][l].
+                let mut sq = vec![0.0; n * n];
+                for k in 0..n {
+                    for l in 0..=k {
+                        sq[k * n + l] = (l..=k).map(|m| base[k * n + m] * base[m * n + l]).sum();
+                    }
+                }
+                base = sq;
+                ln_base = 2.0 * ln_base + renorm(&mut base);
+            }
+        }
+        (v, ln_v)
     }
 }
 
@@ -892,6 +954,30 @@ mod tests {
         let a = ln_chain_tail(4, 5000, 0.99);
         let b = ln_binomial_upper_tail(5000, 4, 0.99) - 5.0 * (-0.99f64).ln_1p();
         assert_relative_eq!(a, b, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn powered_product_series_matches_the_scan() {
+        let xs = [0.91, 0.95, 0.97, 0.93, 0.99];
+        for tau in [3u64, 17, 500, 4096, 10_001] {
+            let mut scan = ProductSeriesTail::new(&xs);
+            for _ in 0..tau {
+                scan.advance();
+            }
+            let (c, s) = ProductSeriesTail::powered_state(&xs, tau - 1);
+            let mut r = 0.0;
+            for (x, c) in xs.iter().zip(&c) {
+                r = (r + x * c) / (1.0 - x);
+            }
+            assert_relative_eq!(r.ln() + s, scan.tail().ln(), max_relative = 1e-10);
+        }
+        // Deep tails: finite in logs where the linear scan underflows.
+        let deep = ProductSeriesTail::ln_tail_at(&[0.5, 0.6], 5000);
+        let closed = 5000.0 * 0.6f64.ln(); // the slower factor dominates
+        assert!(
+            deep.is_finite() && (deep - closed).abs() < 5.0,
+            "{deep} vs {closed}"
+        );
     }
 
     #[test]

@@ -1,0 +1,92 @@
+"""Figures from tidy result tables.
+
+Every function takes a :class:`pandas.DataFrame` (as written to CSV by
+:mod:`safegap.figures`) and returns a :class:`matplotlib.figure.Figure` built without pyplot, so
+no global matplotlib state (rcParams, current figure) is touched. Save with :func:`save`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = ["ccdf_figure", "mean_delay_figure", "save"]
+
+
+def _new_axes(title: str) -> tuple[Figure, Axes]:
+    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    return fig, ax
+
+
+def ccdf_figure(table: pd.DataFrame, title: str, *, time_unit: str = "ms") -> Figure:
+    """Bound ε(d) (solid) and simulated P(D > d) (markers) per ``series`` on a log scale.
+
+    ``table`` columns: ``series``, ``delay_s``, ``bound``, ``simulated`` (NaN where the
+    simulation has no sample beyond d).
+    """
+    scale = {"s": 1.0, "ms": 1e3}[time_unit]
+    fig, ax = _new_axes(title)
+    for i, (series, group) in enumerate(table.groupby("series", sort=False)):
+        color = f"C{i}"
+        d = group["delay_s"].to_numpy() * scale
+        ax.step(d, group["bound"], where="post", color=color, label=f"{series}: bound")
+        sim = group["simulated"].to_numpy(dtype=float)
+        keep = np.isfinite(sim) & (sim > 0)
+        ax.plot(
+            d[keep],
+            sim[keep],
+            linestyle="none",
+            marker="o",
+            markersize=3,
+            color=color,
+            label=f"{series}: simulated",
+        )
+    ax.set_yscale("log")
+    ax.set_xlabel(f"delay d ({time_unit})")
+    ax.set_ylabel("P(D > d)")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def mean_delay_figure(table: pd.DataFrame, title: str) -> Figure:
+    """Mean-delay bound (solid) and simulated mean (markers) against the arrival rate.
+
+    ``table`` columns: ``network``, ``arrival_rate``, ``mean_bound_s``, ``mean_simulated_s``.
+    """
+    fig, ax = _new_axes(title)
+    for i, (network, group) in enumerate(table.groupby("network", sort=False)):
+        color = f"C{i}"
+        lam = group["arrival_rate"].to_numpy()
+        ax.plot(
+            lam, group["mean_bound_s"] * 1e3, color=color, marker="s", label=f"{network}: bound"
+        )
+        sim = group["mean_simulated_s"].to_numpy(dtype=float) * 1e3
+        keep = np.isfinite(sim) & (sim > 0)
+        ax.plot(
+            lam[keep],
+            sim[keep],
+            linestyle="--",
+            marker="o",
+            color=color,
+            label=f"{network}: simulated",
+        )
+    ax.set_yscale("log")
+    ax.set_xlabel("arrival rate λ (packets/s per vehicle)")
+    ax.set_ylabel("mean delay (ms)")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def save(fig: Figure, path: Path) -> Path:
+    """Writes ``fig`` as PNG to ``path`` and returns the path."""
+    fig.savefig(path, dpi=150)
+    return path
