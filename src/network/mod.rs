@@ -6,6 +6,10 @@
 //! mean-delay bound ∫ min(1, ε(d)) dd. The numerical routines (θ optimisation, stable θ interval,
 //! inversion, tail integration) live once, in [`kernel`].
 
+pub mod cellular;
+pub mod hybrid;
 pub mod kernel;
+pub mod mmwave;
 
 pub use kernel::DelayModel;
+pub use mmwave::{MmWaveChain, MmWaveParams};

@@ -1,0 +1,113 @@
+//! `safegap.Hybrid`: forwarding to [`crate::network::hybrid::HybridNetwork`].
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+
+use crate::error::Error;
+use crate::montecarlo;
+use crate::network::hybrid::{Combine, HybridNetwork};
+use crate::network::DelayModel;
+use crate::python::cellular::PyCellularV2V;
+use crate::python::convert::map_scalar_or_array;
+use crate::python::mmwave::PyMmWaveChain;
+
+/// The hybrid cellular + mmWave network (see the Rust `HybridNetwork`).
+#[pyclass(frozen, name = "Hybrid", module = "safegap._core")]
+pub struct PyHybrid {
+    inner: HybridNetwork,
+    share: f64,
+    combine: Combine,
+}
+
+#[pymethods]
+impl PyHybrid {
+    #[new]
+    #[pyo3(signature = (*, cellular, mmwave, mmwave_share = 0.5, combine = "split"))]
+    fn new(
+        cellular: PyRef<'_, PyCellularV2V>,
+        mmwave: PyRef<'_, PyMmWaveChain>,
+        mmwave_share: f64,
+        combine: &str,
+    ) -> PyResult<Self> {
+        let combine = match combine {
+            "split" => Combine::Split,
+            "parallel" => Combine::Parallel,
+            other => {
+                return Err(Error::invalid("combine", other, "\"split\" or \"parallel\"").into())
+            }
+        };
+        Ok(PyHybrid {
+            inner: HybridNetwork::new(&cellular.inner, &mmwave.inner, mmwave_share, combine)?,
+            share: mmwave_share,
+            combine,
+        })
+    }
+
+    /// ε(d) ≥ P(D > d) for a delay in seconds (float or numpy array).
+    fn violation_probability<'py>(
+        &self,
+        py: Python<'py>,
+        delay_s: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        map_scalar_or_array(py, delay_s, |d| self.inner.violation_probability(d))
+    }
+
+    /// The smallest delay (s) whose violation probability is at most `epsilon`.
+    fn delay_bound(&self, py: Python<'_>, epsilon: f64) -> PyResult<f64> {
+        Ok(py.detach(|| self.inner.delay_bound(epsilon))?)
+    }
+
+    /// Upper bound on the mean delay (s).
+    #[getter]
+    fn mean_delay_bound_s(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(py.detach(|| self.inner.mean_delay_bound_s())?)
+    }
+
+    /// Simulated delays (s): `slots` mmWave slots (split) or common steps (parallel).
+    #[pyo3(signature = (*, slots, seed = 0))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        slots: i64,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let slots = u64::try_from(slots)
+            .map_err(|_| Error::invalid("slots", slots, "an integer in [1, 4294967296]"))?;
+        let sample = py.detach(|| montecarlo::hybrid::simulate(&self.inner, slots, seed))?;
+        Ok(sample.into_pyarray(py))
+    }
+
+    /// "split" or "parallel".
+    #[getter]
+    fn combine(&self) -> &'static str {
+        match self.combine {
+            Combine::Split => "split",
+            Combine::Parallel => "parallel",
+        }
+    }
+
+    /// The mmWave share φ (used by "split").
+    #[getter]
+    fn mmwave_share(&self) -> f64 {
+        self.share
+    }
+
+    /// Seconds per step of a slotted bound ("parallel"), else None.
+    #[getter]
+    fn resolution_s(&self) -> Option<f64> {
+        self.inner.resolution_s()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Hybrid(mmwave_share={}, combine={:?})",
+            self.share,
+            self.combine()
+        )
+    }
+}
+
+/// Adds the hybrid class to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyHybrid>()
+}
