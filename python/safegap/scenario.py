@@ -128,16 +128,18 @@ class Network:
 
 @dataclass(frozen=True)
 class Communication:
-    """Messaging: beacon period and how message delays are drawn.
+    """Messaging: every vehicle broadcasts its state once per simulation step; how the message
+    delays are drawn.
 
     ``delays``: ``"simulated"`` (drawn from the Monte Carlo simulator for the current conditions),
     ``"within_bound"`` (the same, redrawn until at or below the delay bound: the bound's premise
-    made true), or ``"none"`` (instant delivery).
+    made true), or ``"none"`` (instant delivery). ``saturated``: simulate the cellular channel
+    with the other stations always backlogged (the worst case the bound assumes).
     """
 
-    beacon_period_s: float = 0.1
     delays: str = "simulated"
     delay_samples: int = 20000
+    saturated: bool = False
 
 
 @dataclass(frozen=True)
@@ -379,9 +381,9 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
 
     cr = r.table_of("communication")
     communication = Communication(
-        beacon_period_s=cr.number("beacon_period_s", 0.1, lo=0.0, lo_open=True),
         delays=cr.string("delays", "simulated", choices=("simulated", "within_bound", "none")),
         delay_samples=cr.integer("delay_samples", 20000, lo=100),
+        saturated=cr.boolean("saturated", False),
     )
     cr.finish()
 

@@ -267,7 +267,8 @@ class PlatoonRun:
         controller = (
             make_controller(self.controller_name, sc, seed=self.seed) if controlled else None
         )
-        sampler = DelaySampler(sc, rng=rng, seed=self.seed) if controlled else None
+        epsilon = float(sc.controller_params("idc").get("violation_probability", 0.01))
+        sampler = DelaySampler(sc, rng=rng, seed=self.seed, epsilon=epsilon) if controlled else None
 
         rec = {k: np.full((total, n), np.nan) for k in _ARRAY_COLUMNS}
         rec_emergency = np.zeros((total, n), dtype=bool)
