@@ -205,3 +205,36 @@ def test_bound_command_reports_errors(capsys: pytest.CaptureFixture[str]) -> Non
     assert "unstable" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["bound"])
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"n_vehicles": 2, "arrival_rate": 1e-9},
+        {"n_vehicles": 1000, "arrival_rate": 1e-3},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "cw_min": 1, "max_doublings": 0, "last_stage": 0},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "collision_slots": 1e-3, "success_slots": 0.5},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "buffer": 1},
+        {
+            "n_vehicles": 30,
+            "arrival_rate": 0.1,
+            "cw_min": 1024,
+            "max_doublings": 16,
+            "last_stage": 64,
+        },
+        {"n_vehicles": 10, "arrival_rate": 7.2},
+    ],
+)
+def test_extreme_parameters_give_finite_non_negative_results(kwargs: dict[str, float]) -> None:
+    model = CellularV2V(**kwargs)  # type: ignore[arg-type]
+    values = [
+        model.delay_bound(1e-3),
+        model.delay_bound(1e-9),
+        model.delay_bound(1e-3, method="hoeffding"),
+        model.mean_delay_s,
+        model.mean_delay_bound_s,
+        *model.fixed_point(),
+        *model.violation_probability(np.array([0.0, 1e-3, 1.0, 1e3])),
+    ]
+    assert all(math.isfinite(v) and v >= 0.0 for v in values), values
+    assert model.mean_delay_bound_s >= model.mean_delay_s

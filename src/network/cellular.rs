@@ -638,8 +638,12 @@ impl DelayModel for CellularV2V {
         ))
     }
 
+    /// max(E[δ], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
+    /// decay length; it exceeds E[δ] by orders of magnitude when rare late stages have huge
+    /// windows, and the tail integration must step on that scale.
     fn delay_scale_s(&self) -> f64 {
-        self.service_time_mean_s()
+        let decay = self.theta_max.map_or(0.0, |t| self.params.slot_s / t);
+        self.service_time_mean_s().max(decay)
     }
 
     /// Closed-form inversion per θ: d(ε) = inf_θ (ln k(θ) − ln ε)/θ, one golden-section search.
@@ -908,6 +912,23 @@ mod tests {
         ));
         assert!(matches!(m.mean_delay_s(), Err(Error::Unstable { .. })));
         assert!(m.hoeffding().delay_bound(1e-3).is_err());
+    }
+
+    #[test]
+    fn huge_late_windows_give_a_finite_mean_bound() {
+        // W = 1024, m = 16, M = 64: rare late stages with 67M-slot windows make the bound decay
+        // on a scale ~10⁵ times E[δ]; the tail integration must still converge.
+        let m = CellularV2V::new(CellularParams {
+            n_vehicles: 30,
+            arrival_rate: 0.1,
+            cw_min: 1024,
+            max_doublings: 16,
+            last_stage: 64,
+            ..CellularParams::default()
+        })
+        .unwrap();
+        let mean = m.mean_delay_bound_s().unwrap();
+        assert!(mean.is_finite() && mean >= m.mean_delay_s().unwrap());
     }
 
     #[test]
