@@ -8,7 +8,8 @@
 //! Prints one Markdown row per point: the worst ratio bound ÷ empirical tail over the compared
 //! points where the bound is below 1 (≥ 1 means sound; ∞ when it is 1 at every point) and
 //! delay_bound(ε) ÷ simulated ε-quantile at ε = 1e-2 and 1e-3. A second table compares the
-//! service-time moments of the fully saturated simulator with the fixed-point model.
+//! mean delays (P-K, simulated, mean-delay bound), a third the service-time moments of the
+//! fully saturated simulator with the fixed-point model.
 
 use _core::montecarlo::cellular::simulate;
 use _core::montecarlo::{compare_tail, tail_quantile};
@@ -25,6 +26,7 @@ fn main() -> Result<(), _core::Error> {
          bound/quantile 1e-2 | 1e-3 | hoeffding 1e-2 | 1e-3 |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut means = Vec::new();
     for &n in &[4usize, 6, 10, 20] {
         for &rho in &[0.2, 0.5, 0.8] {
             for &saturated in &[false, true] {
@@ -57,6 +59,13 @@ fn main() -> Result<(), _core::Error> {
                         None => "–".into(),
                     }
                 };
+                let sim_mean = sample.delays_s.iter().sum::<f64>() / sample.delays_s.len() as f64;
+                means.push(format!(
+                    "| {n} | {rho} | {} | {:.4} | {sim_mean:.4} | {:.4} |",
+                    if saturated { "yes" } else { "no" },
+                    model.mean_delay_s()?,
+                    model.mean_delay_bound_s()?,
+                ));
                 println!(
                     "| {n} | {rho} | {} | {packets} | {points} | {w_mgf:.3} | {w_h:.3} | {} | {} | {} | {} |",
                     if saturated { "yes" } else { "no" },
@@ -67,6 +76,12 @@ fn main() -> Result<(), _core::Error> {
                 );
             }
         }
+    }
+    println!();
+    println!("| n | ρ | saturated | P-K mean (s) | simulated mean (s) | mean-delay bound (s) |");
+    println!("|---|---|---|---|---|---|");
+    for row in &means {
+        println!("{row}");
     }
     // The decoupling approximation: every station saturated (the tagged one by an arrival rate
     // far above its capacity), simulated service-time moments against the fixed-point model.
