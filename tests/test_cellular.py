@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def test_violation_probability_accepts_floats_and_arrays(model: CellularV2V) -> 
 @pytest.mark.parametrize("method", ["mgf", "hoeffding"])
 @pytest.mark.parametrize("epsilon", [1e-1, 1e-3, 1e-6])
 def test_delay_bound_inverts_the_violation_probability(
-    model: CellularV2V, method: str, epsilon: float
+    model: CellularV2V, method: Literal["mgf", "hoeffding"], epsilon: float
 ) -> None:
     d = model.delay_bound(epsilon, method=method)
     assert d > 0.0
