@@ -477,10 +477,41 @@ impl CellularV2V {
         self.ln_service_mgf(theta).exp()
     }
 
-    /// ln φ_δ(θ), evaluated in logs (φ_δ can exceed f64 near θ_max of heavy loads).
+    /// ln φ_δ(θ). Evaluated in the linear domain (one exp_m1 per distinct window), falling back to
+    /// a log-domain sum when that overflows (φ_δ can exceed f64 beyond θ_max of heavy loads).
     pub fn ln_service_mgf(&self, theta: f64) -> f64 {
-        let (success, drop) = self.ln_service_mgf_parts(theta);
-        log_sum_exp(&[success, drop])
+        self.ln_service_mgf_with(theta, self.decrement_mgf_minus_one(theta))
+    }
+
+    /// ln φ_δ(θ) given x1 = φ_X(θ) − 1 (shared with the residual in the bound kernel).
+    fn ln_service_mgf_with(&self, theta: f64, x1: f64) -> f64 {
+        let p = &self.params;
+        let u = x1.ln_1p();
+        let success = (-self.p_collision).ln_1p().exp() * (theta * p.success_slots).exp();
+        let collide = self.p_collision * (theta * p.collision_slots).exp();
+        // Σ_j [Π_{k≤j} U_k] collide^j success + [Π_{k≤M} U_k] collide^(M+1); windows repeat
+        // from stage m on, so U_k is computed once per distinct window.
+        let (mut prefix, mut total) = (1.0f64, 0.0f64);
+        let mut window = usize::MAX;
+        let mut uk = 1.0;
+        for j in 0..=p.last_stage {
+            let cw = p.contention_window(j);
+            if cw != window {
+                window = cw;
+                uk = uniform_geometric(u, x1, cw);
+            }
+            prefix *= uk;
+            total += prefix * success;
+            prefix *= collide;
+        }
+        total += prefix;
+        let ln = total.ln();
+        if ln.is_finite() {
+            ln
+        } else {
+            let (s, d) = self.ln_service_mgf_parts(theta);
+            log_sum_exp(&[s, d])
+        }
     }
 
     /// The two parts of ln φ_δ(θ): ln E[e^{θδ}; success] and ln E[e^{θδ}; drop].
@@ -525,13 +556,15 @@ impl CellularV2V {
     /// +∞ outside the stable interval.
     pub fn ln_bound_kernel(&self, theta: f64) -> f64 {
         let lam = self.params.arrival_rate_per_slot();
-        let ln_phi = self.ln_service_mgf(theta);
-        let ln_g = ln_phi + lam.ln() - (lam + theta).ln();
+        let x1 = self.decrement_mgf_minus_one(theta);
+        let ln_phi = self.ln_service_mgf_with(theta, x1);
+        let ln_g = ln_phi + (lam / (lam + theta)).ln();
         // NaN (never expected) is treated as unstable too.
         if ln_g.is_nan() || ln_g >= 0.0 {
             return f64::INFINITY;
         }
-        self.ln_residual_mgf(theta) + ln_phi - (-ln_g.exp()).ln_1p()
+        let ln_residual = (x1 / (theta * self.mean_decrement)).ln();
+        ln_residual + ln_phi - (-ln_g.exp()).ln_1p()
     }
 
     /// The edge θ_max (per slot) of the stable interval, where φ_δ(θ) λ'/(λ'+θ) = 1.
@@ -709,6 +742,18 @@ impl DelayModel for CellularHoeffding<'_> {
     }
 }
 
+/// (1/(C+1)) Σ_{c=0}^{C} e^{c u} given u and x1 = e^u − 1 (computed without cancellation).
+fn uniform_geometric(u: f64, x1: f64, cw: usize) -> f64 {
+    let c1 = (cw + 1) as f64;
+    if cw == 0 || u == 0.0 {
+        return 1.0;
+    }
+    if (u * c1).abs() < 1e-3 {
+        return ln_uniform_geometric(u, cw).exp();
+    }
+    (c1 * u).exp_m1() / (c1 * x1)
+}
+
 /// ln( (1/(C+1)) Σ_{c=0}^{C} e^{c u} ), stable for u near 0 and for large u.
 fn ln_uniform_geometric(u: f64, cw: usize) -> f64 {
     let c1 = (cw + 1) as f64;
@@ -865,6 +910,29 @@ mod tests {
         let (p_c, p_a) = model(10, 4.0).fixed_point();
         assert!((p_c - 0.698).abs() < 5e-4, "p_c = {p_c}");
         assert!((p_a - 0.1246).abs() < 5e-5, "p_a = {p_a}");
+    }
+
+    #[test]
+    fn linear_and_log_domain_mgf_agree() {
+        for &n in &[2usize, 4, 10, 20, 50] {
+            let m = model(n, 1.0);
+            let theta_max = m.theta_max().unwrap();
+            for i in 0..=120 {
+                // Up to 1.2 θ_max and a few tiny θ.
+                let t = if i == 0 {
+                    1e-9
+                } else {
+                    theta_max * i as f64 / 100.0
+                };
+                let (s, d) = m.ln_service_mgf_parts(t);
+                assert_relative_eq!(
+                    m.ln_service_mgf(t),
+                    log_sum_exp(&[s, d]),
+                    max_relative = 1e-9,
+                    epsilon = 1e-15
+                );
+            }
+        }
     }
 
     #[test]
