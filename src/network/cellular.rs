@@ -395,7 +395,7 @@ impl CellularV2V {
         self.p_collision.powi(self.params.last_stage as i32 + 1)
     }
 
-    /// Mean service time E[δ] in seconds (head of line → success or drop).
+    /// Mean service time E\[δ\] in seconds (head of line → success or drop).
     pub fn service_time_mean_s(&self) -> f64 {
         self.mean_service * self.params.slot_s
     }
@@ -410,7 +410,7 @@ impl CellularV2V {
         self.mean_service
     }
 
-    /// Utilisation ρ = λ E[δ] of the tagged station's queue.
+    /// Utilisation ρ = λ E\[δ\] of the tagged station's queue.
     pub fn utilisation(&self) -> f64 {
         self.params.arrival_rate * self.service_time_mean_s()
     }
@@ -671,8 +671,8 @@ impl DelayModel for CellularV2V {
         ))
     }
 
-    /// max(E[δ], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
-    /// decay length; it exceeds E[δ] by orders of magnitude when rare late stages have huge
+    /// max(E\[δ\], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
+    /// decay length; it exceeds E\[δ\] by orders of magnitude when rare late stages have huge
     /// windows, and the tail integration must step on that scale.
     fn delay_scale_s(&self) -> f64 {
         let decay = self.theta_max.map_or(0.0, |t| self.params.slot_s / t);
