@@ -60,7 +60,12 @@ class CellularV2V:
     def delay_bound(self, epsilon: float, method: _BoundMethod = "mgf") -> float: ...
     def simulate(
         self, *, packets: int, seed: int, saturated: bool = False
-    ) -> npt.NDArray[np.float64]: ...
+    ) -> npt.NDArray[np.float64]:
+        """Delays (s) of ``packets`` delivered packets after a warm-up of ``packets // 10``.
+
+        ``saturated=False`` records every station's packets (all have Poisson arrivals);
+        ``saturated=True`` keeps the other stations backlogged and records the tagged one only.
+        """
     @property
     def n_vehicles(self) -> int: ...
     @property
