@@ -9,7 +9,10 @@
 pub mod error;
 pub mod montecarlo;
 pub mod network;
+pub mod nn;
 pub mod prec;
+pub mod predict;
+pub mod trace;
 
 #[cfg(feature = "python")]
 mod python;
