@@ -28,3 +28,36 @@ pub fn map_scalar_or_array<'py>(
     let result: Bound<'py, PyArrayDyn<f64>> = output.into_pyarray(py);
     Ok(result.into_any())
 }
+
+/// A float sequence from a 1-D numpy float array (fast path) or any sequence of numbers.
+pub fn f64_vec(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    if let Ok(array) = value.extract::<numpy::PyReadonlyArray1<'_, f64>>() {
+        return Ok(array.as_array().to_vec());
+    }
+    value.extract::<Vec<f64>>()
+}
+
+/// A non-negative Python integer as `usize`, or [`crate::Error::InvalidParameter`] naming it
+/// (so a negative count gets the same error as any other out-of-range value).
+pub fn to_usize(name: &str, value: i64) -> crate::Result<usize> {
+    usize::try_from(value)
+        .map_err(|_| crate::Error::invalid(name, value, "an integer >= 0 in range"))
+}
+
+/// A JSON value as the equivalent Python object (dict, list, str, float, int, bool, None).
+pub fn json_to_py<'py>(py: Python<'py>, value: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?
+        .call_method1("loads", (value.to_string(),))
+}
+
+/// A Python object (dict, list, …) as a JSON value, through the `json` module.
+pub fn py_to_json(value: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+    let text: String = value
+        .py()
+        .import("json")?
+        .call_method1("dumps", (value,))?
+        .extract()?;
+    serde_json::from_str(&text).map_err(|e| {
+        crate::Error::invalid("params", e.to_string(), "a JSON-serialisable mapping").into()
+    })
+}

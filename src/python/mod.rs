@@ -7,10 +7,16 @@ use pyo3::prelude::*;
 
 mod convert;
 mod errors;
+mod nn;
+mod predict;
+mod trace;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
+    nn::register(m)?;
+    predict::register(m)?;
+    trace::register(m)?;
     Ok(())
 }

@@ -1,0 +1,316 @@
+//! Binding of the Markov-chain parameter predictor (`safegap.MarkovPredictor`).
+
+use std::path::PathBuf;
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::convert::{f64_vec, to_usize};
+use crate::predict::{Direction, MarkovPredictor, PredictorConfig, Source};
+use crate::Error;
+
+/// An n-order Markov-chain predictor of one discretised network parameter, with the confidence
+/// factor and a neural fit of the transition rows.
+#[pyclass(name = "MarkovPredictor", module = "safegap._core")]
+pub struct PyMarkovPredictor {
+    inner: MarkovPredictor,
+}
+
+fn levels_arg(history_levels: Vec<i64>) -> crate::Result<Vec<usize>> {
+    history_levels
+        .into_iter()
+        .map(|l| to_usize("history_levels", l))
+        .collect()
+}
+
+fn array<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    v.into_pyarray(py)
+}
+
+fn source(name: &str) -> crate::Result<Source> {
+    Ok(match name {
+        "persistence" => Source::Persistence,
+        "frequency_table" => Source::FrequencyTable,
+        "smoothed_table" => Source::SmoothedTable,
+        "neural" => Source::Neural,
+        "predictor" => Source::Predictor,
+        _ => {
+            return Err(Error::invalid(
+                "source",
+                name,
+                "one of \"persistence\", \"frequency_table\", \"smoothed_table\", \"neural\", \
+                 \"predictor\"",
+            ))
+        }
+    })
+}
+
+#[pymethods]
+impl PyMarkovPredictor {
+    #[new]
+    #[pyo3(signature = (
+        *, low, high, order = 2, levels = 8, zeta = -0.5, hidden = vec![32, 32, 32], seed = 0,
+        epochs = 400, batch_size = 16, learning_rate = 3e-3
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        low: f64,
+        high: f64,
+        order: i64,
+        levels: i64,
+        zeta: f64,
+        hidden: Vec<i64>,
+        seed: u64,
+        epochs: i64,
+        batch_size: i64,
+        learning_rate: f64,
+    ) -> PyResult<Self> {
+        let mut config = PredictorConfig::new(low, high);
+        config.order = to_usize("order", order)?;
+        config.levels = to_usize("levels", levels)?;
+        config.zeta = zeta;
+        config.hidden = hidden
+            .into_iter()
+            .map(|h| to_usize("hidden", h))
+            .collect::<crate::Result<_>>()?;
+        config.seed = seed;
+        config.train.epochs = to_usize("epochs", epochs)?;
+        config.train.batch_size = to_usize("batch_size", batch_size)?;
+        config.train.learning_rate = learning_rate;
+        Ok(PyMarkovPredictor {
+            inner: MarkovPredictor::new(config)?,
+        })
+    }
+
+    /// Counts the transitions of `values` (replacing earlier counts) and trains the network.
+    fn fit(&mut self, py: Python<'_>, values: &Bound<'_, PyAny>) -> PyResult<()> {
+        let values = f64_vec(values)?;
+        let inner = &mut self.inner;
+        py.detach(|| inner.fit(&values))?;
+        Ok(())
+    }
+
+    /// Counts one new value online (the network is not retrained).
+    fn observe(&mut self, value: f64) -> PyResult<()> {
+        Ok(self.inner.observe(value)?)
+    }
+
+    /// Retrains the network on the current counts.
+    fn train_network(&mut self, py: Python<'_>) -> PyResult<()> {
+        let inner = &mut self.inner;
+        py.detach(|| inner.train_network())?;
+        Ok(())
+    }
+
+    fn level_of(&self, value: f64) -> PyResult<usize> {
+        Ok(self.inner.level_of(value)?)
+    }
+
+    fn level_value(&self, level: i64) -> PyResult<f64> {
+        Ok(self.inner.level_value(to_usize("level", level)?)?)
+    }
+
+    #[pyo3(signature = (level, *, direction = "high_is_worse"))]
+    fn level_worst_value(&self, level: i64, direction: &str) -> PyResult<f64> {
+        let d = Direction::parse(direction)?;
+        Ok(self.inner.level_worst_value(to_usize("level", level)?, d)?)
+    }
+
+    fn history_count(&self, history_levels: Vec<i64>) -> PyResult<u64> {
+        Ok(self.inner.history_count(&levels_arg(history_levels)?)?)
+    }
+
+    fn confidence(&self, history_levels: Vec<i64>) -> PyResult<f64> {
+        Ok(self.inner.confidence(&levels_arg(history_levels)?)?)
+    }
+
+    fn frequency_row<'py>(
+        &self,
+        py: Python<'py>,
+        history_levels: Vec<i64>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        let row = self.inner.frequency_row(&levels_arg(history_levels)?)?;
+        Ok(row.map(|r| array(py, r)))
+    }
+
+    fn smoothed_row<'py>(
+        &self,
+        py: Python<'py>,
+        history_levels: Vec<i64>,
+    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        let row = self.inner.smoothed_row(&levels_arg(history_levels)?)?;
+        Ok(row.map(|r| array(py, r)))
+    }
+
+    fn neural_row<'py>(
+        &self,
+        py: Python<'py>,
+        history_levels: Vec<i64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array(
+            py,
+            self.inner.neural_row(&levels_arg(history_levels)?)?,
+        ))
+    }
+
+    fn transition_row<'py>(
+        &self,
+        py: Python<'py>,
+        history_levels: Vec<i64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(array(
+            py,
+            self.inner.transition_row(&levels_arg(history_levels)?)?,
+        ))
+    }
+
+    fn predict_next<'py>(
+        &self,
+        py: Python<'py>,
+        history_values: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let h = f64_vec(history_values)?;
+        Ok(array(py, self.inner.predict_next(&h)?))
+    }
+
+    #[pyo3(signature = (history_levels, *, horizon_steps, direction = "high_is_worse"))]
+    fn horizon_exceedance<'py>(
+        &self,
+        py: Python<'py>,
+        history_levels: Vec<i64>,
+        horizon_steps: i64,
+        direction: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let h = levels_arg(history_levels)?;
+        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let d = Direction::parse(direction)?;
+        let inner = &self.inner;
+        let e = py.detach(|| inner.horizon_exceedance(&h, horizon, d))?;
+        Ok(array(py, e))
+    }
+
+    #[pyo3(signature = (history_values, *, horizon_steps, threshold = 0.05, direction = "high_is_worse"))]
+    fn worst_case(
+        &self,
+        py: Python<'_>,
+        history_values: &Bound<'_, PyAny>,
+        horizon_steps: i64,
+        threshold: f64,
+        direction: &str,
+    ) -> PyResult<f64> {
+        let h = f64_vec(history_values)?;
+        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let d = Direction::parse(direction)?;
+        let inner = &self.inner;
+        Ok(py.detach(|| inner.worst_case(&h, horizon, threshold, d))?)
+    }
+
+    /// Log-loss and top-1 accuracy of `source` on held-out `values`.
+    #[pyo3(signature = (values, *, source = "predictor"))]
+    fn evaluate<'py>(
+        &self,
+        py: Python<'py>,
+        values: &Bound<'py, PyAny>,
+        source: &str,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let v = f64_vec(values)?;
+        let s = self::source(source)?;
+        let inner = &self.inner;
+        let e = py.detach(|| inner.evaluate(&v, s))?;
+        let out = PyDict::new(py);
+        out.set_item("log_loss", e.log_loss)?;
+        out.set_item("top1", e.top1)?;
+        out.set_item("samples", e.samples)?;
+        out.set_item("zero_probability", e.zero_probability)?;
+        Ok(out)
+    }
+
+    /// Writes the fitted predictor as a model file of kind "predictor".
+    #[pyo3(signature = (path, *, command = None))]
+    fn save(&self, path: PathBuf, command: Option<String>) -> PyResult<()> {
+        let command = command.unwrap_or_else(|| self.inner.describe());
+        Ok(self.inner.save(&path, &command)?)
+    }
+
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let inner = py.detach(|| MarkovPredictor::load(&path))?;
+        Ok(PyMarkovPredictor { inner })
+    }
+
+    #[getter]
+    fn order(&self) -> usize {
+        self.inner.config().order
+    }
+
+    #[getter]
+    fn levels(&self) -> usize {
+        self.inner.config().levels
+    }
+
+    #[getter]
+    fn low(&self) -> f64 {
+        self.inner.config().low
+    }
+
+    #[getter]
+    fn high(&self) -> f64 {
+        self.inner.config().high
+    }
+
+    #[getter]
+    fn zeta(&self) -> f64 {
+        self.inner.config().zeta
+    }
+
+    #[getter]
+    fn hidden(&self) -> Vec<usize> {
+        self.inner.config().hidden.clone()
+    }
+
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.config().seed
+    }
+
+    #[getter]
+    fn clipped(&self) -> u64 {
+        self.inner.clipped()
+    }
+
+    #[getter]
+    fn transitions(&self) -> u64 {
+        self.inner.transitions()
+    }
+
+    #[getter]
+    fn seen_histories(&self) -> usize {
+        self.inner.seen_histories()
+    }
+
+    #[getter]
+    fn is_trained(&self) -> bool {
+        self.inner.is_trained()
+    }
+
+    #[getter]
+    fn recent_levels(&self) -> Vec<usize> {
+        self.inner.recent_levels()
+    }
+
+    #[getter]
+    fn metrics(&self) -> std::collections::BTreeMap<String, f64> {
+        self.inner.metrics().clone()
+    }
+
+    fn __repr__(&self) -> String {
+        self.inner.describe()
+    }
+}
+
+/// Adds the class to `_core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMarkovPredictor>()?;
+    Ok(())
+}

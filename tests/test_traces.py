@@ -1,0 +1,88 @@
+"""safegap.traces: generation, CSV round trip and CSV validation naming file, line and column."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from safegap import InvalidParameterError, traces
+
+
+def test_generated_trace_has_the_named_columns_and_is_reproducible() -> None:
+    a = traces.generate_trace(5_000, seed=3)
+    b = traces.generate_trace(5_000, seed=3)
+    assert list(a.columns) == [*traces.TRACE_COLUMNS, "weather"]
+    pd.testing.assert_frame_equal(a, b)
+    assert not a["snr_db"].equals(traces.generate_trace(5_000, seed=4)["snr_db"])
+    assert np.all(np.diff(a["time_s"]) == 1.0)
+    assert a["n_vehicles"].dtype == np.int64
+    assert (a["arrival_rate"] > 0).all()
+    # Rain lowers the mean SNR below clear weather (default means 12 dB vs 24 dB).
+    by_weather = a.groupby("weather", observed=True)["snr_db"].mean()
+    assert by_weather["rain"] < by_weather["clear"] - 5
+
+
+def test_parameters_override_the_defaults_and_are_validated() -> None:
+    params = traces.default_trace_params()
+    assert params["step_s"] == 1.0
+    fast = traces.generate_trace(100, params={"step_s": 0.1})
+    assert fast["time_s"].iloc[-1] == pytest.approx(9.9)
+    with pytest.raises(InvalidParameterError, match="snr_corr_s"):
+        traces.generate_trace(100, params={"snr_corr_s": -1.0})
+    with pytest.raises(InvalidParameterError, match="unknown field"):
+        traces.generate_trace(100, params={"no_such_field": 1})
+    with pytest.raises(InvalidParameterError, match="n_steps"):
+        traces.generate_trace(-5)
+
+
+def test_csv_round_trip_is_exact(tmp_path: Path) -> None:
+    trace = traces.generate_trace(2_000, seed=5)
+    path = tmp_path / "trace.csv"
+    traces.write_trace_csv(trace, path)
+    assert path.read_text().splitlines()[0] == "time_s,snr_db,arrival_rate,n_vehicles,weather"
+    back = traces.read_trace_csv(path)
+    pd.testing.assert_frame_equal(back, trace)
+    # Only the four required columns also work.
+    traces.write_trace_csv(trace[list(traces.TRACE_COLUMNS)], path)
+    pd.testing.assert_frame_equal(traces.read_trace_csv(path), trace[list(traces.TRACE_COLUMNS)])
+
+
+@pytest.mark.parametrize(
+    ("body", "line", "column"),
+    [
+        ("time_s,snr_db,arrival_rate\n0,1,2\n", 1, "n_vehicles"),
+        ("time_s,snr_db,arrival_rate,n_vehicles,extra\n0,1,2,3,4\n", 1, "extra"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,2,3\n1,abc,2,3\n", 3, "snr_db"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,2,3\n1,nan,2,3\n", 3, "snr_db"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,2,3\n0,1,2,3\n", 3, "time_s"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,-2,3\n", 2, "arrival_rate"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,2,3\n1,1,2,3\n2,1,2,3.5\n", 4, "n_vehicles"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n0,1,2\n", 2, "row"),
+        ("time_s,snr_db,arrival_rate,n_vehicles,weather\n0,1,2,3,snow\n", 2, "weather"),
+        ("time_s,snr_db,arrival_rate,n_vehicles\n", 2, "time_s"),
+        ("", 1, "header"),
+    ],
+)
+def test_bad_csv_errors_name_file_line_and_column(
+    tmp_path: Path, body: str, line: int, column: str
+) -> None:
+    path = tmp_path / "bad.csv"
+    path.write_text(body)
+    with pytest.raises(InvalidParameterError) as info:
+        traces.read_trace_csv(path)
+    message = str(info.value)
+    assert str(path) in message
+    assert f"line {line}," in message
+    assert f"column {column}:" in message
+    assert info.value.parameter == column
+
+
+def test_writing_an_invalid_trace_is_refused(tmp_path: Path) -> None:
+    trace = traces.generate_trace(10, seed=1)
+    trace.loc[4, "arrival_rate"] = -1.0
+    with pytest.raises(InvalidParameterError, match="line 6, column arrival_rate"):
+        traces.write_trace_csv(trace, tmp_path / "t.csv")
+    assert not (tmp_path / "t.csv").exists()
