@@ -43,12 +43,9 @@ use crate::trace::Trace;
 /// The model-file `kind` of a predictor.
 pub const PREDICTOR_KIND: &str = "predictor";
 
-/// Paths of probability below this are dropped from the horizon roll-out; their mass is added to
-/// every exceedance probability, so dropping only makes the worst case more severe.
-pub const ROLLOUT_PRUNE: f64 = 1e-12;
-
-/// Largest number of histories K^n a predictor may have (keeps the roll-out tractable).
-pub const MAX_HISTORIES: usize = 1 << 20;
+/// Largest K^(n+1) (histories × levels) a predictor may have: the transition table is kept dense
+/// (8 MiB at the limit) so a roll-out step is a few array passes.
+pub const MAX_TABLE: usize = 1 << 20;
 
 /// Which end of a parameter's scale means a larger delay.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -139,15 +136,15 @@ impl PredictorConfig {
         if !(self.zeta.is_finite() || self.zeta == f64::NEG_INFINITY) || self.zeta >= 0.0 {
             return Err(Error::invalid("zeta", self.zeta, "a number < 0 (or -inf)"));
         }
-        let histories = (self.levels as f64).powi(self.order as i32);
-        if histories > MAX_HISTORIES as f64 {
+        let table = (self.levels as f64).powi(self.order as i32 + 1);
+        if table > MAX_TABLE as f64 {
             return Err(Error::invalid(
                 "levels",
                 self.levels,
                 format!(
-                    "levels^order <= {MAX_HISTORIES} (order = {}: levels <= {})",
+                    "levels^(order+1) <= {MAX_TABLE} (order = {}: levels <= {})",
                     self.order,
-                    (MAX_HISTORIES as f64).powf(1.0 / self.order as f64).floor()
+                    ((MAX_TABLE as f64).powf(1.0 / (self.order + 1) as f64) + 1e-9).floor()
                 ),
             ));
         }
@@ -202,6 +199,9 @@ pub struct MarkovPredictor {
     network: Option<Mlp>,
     metrics: BTreeMap<String, f64>,
     profile: serde_json::Value,
+    /// The predictor's row of every history, K^n × K, derived from the counts and the network
+    /// (history index Σ_i l_i K^(n−1−i), oldest level most significant).
+    rows: Vec<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -227,6 +227,8 @@ impl MarkovPredictor {
     /// [`Error::InvalidParameter`] for an invalid config.
     pub fn new(config: PredictorConfig) -> Result<Self> {
         config.validate()?;
+        let k = config.levels;
+        let table = k.pow(config.order as u32 + 1);
         Ok(MarkovPredictor {
             config,
             counts: BTreeMap::new(),
@@ -235,7 +237,64 @@ impl MarkovPredictor {
             network: None,
             metrics: BTreeMap::new(),
             profile: serde_json::Value::Null,
+            rows: vec![1.0 / k as f64; table],
         })
+    }
+
+    fn histories(&self) -> usize {
+        self.config.levels.pow(self.config.order as u32)
+    }
+
+    fn index_of(&self, h: &[u16]) -> usize {
+        h.iter()
+            .fold(0, |i, &l| i * self.config.levels + l as usize)
+    }
+
+    fn history_at(&self, mut index: usize) -> Vec<u16> {
+        let k = self.config.levels;
+        let mut h = vec![0u16; self.config.order];
+        for slot in h.iter_mut().rev() {
+            *slot = (index % k) as u16;
+            index /= k;
+        }
+        h
+    }
+
+    /// Recomputes the stored row of one history from its counts (or the network / uniform).
+    fn refresh_row(&mut self, h: &[u16]) -> Result<()> {
+        let k = self.config.levels;
+        let row = match self.counts.get(h) {
+            Some(c) => self.smooth(c),
+            None if self.network.is_some() => self.net_row(h)?,
+            None => vec![1.0 / k as f64; k],
+        };
+        let i = self.index_of(h);
+        self.rows[i * k..(i + 1) * k].copy_from_slice(&row);
+        Ok(())
+    }
+
+    fn refresh_all_rows(&mut self) -> Result<()> {
+        let k = self.config.levels;
+        let uniform = vec![1.0 / k as f64; k];
+        let mut rows = vec![0.0; self.histories() * k];
+        let mut ws = self.network.as_ref().map(Mlp::workspace);
+        let mut x = vec![0.0; self.config.order];
+        for i in 0..self.histories() {
+            let h = self.history_at(i);
+            let out = &mut rows[i * k..(i + 1) * k];
+            match (self.counts.get(&h), &self.network, ws.as_mut()) {
+                (Some(c), _, _) => out.copy_from_slice(&self.smooth(c)),
+                (None, Some(net), Some(ws)) => {
+                    for (xi, &l) in x.iter_mut().zip(&h) {
+                        *xi = f64::from(l);
+                    }
+                    out.copy_from_slice(net.forward_into(&x, ws)?);
+                }
+                _ => out.copy_from_slice(&uniform),
+            }
+        }
+        self.rows = rows;
+        Ok(())
     }
 
     /// The settings.
@@ -399,6 +458,7 @@ impl MarkovPredictor {
         if self.recent.len() == self.config.order {
             let history: Vec<u16> = self.recent.iter().copied().collect();
             self.count(&history, level);
+            self.refresh_row(&history)?;
             self.recent.pop_front();
         }
         self.recent.push_back(level);
@@ -459,6 +519,7 @@ impl MarkovPredictor {
         };
         let report = net.train(&data, &train)?;
         self.network = Some(net);
+        self.refresh_all_rows()?;
         let (tv_mean, tv_max) = self.neural_table_distance()?;
         self.metrics = BTreeMap::from([
             ("train_loss_initial".to_string(), report.initial_loss),
@@ -588,11 +649,12 @@ impl MarkovPredictor {
     }
 
     fn row(&self, h: &[u16]) -> Result<Vec<f64>> {
-        match self.counts.get(h) {
-            Some(c) => Ok(self.smooth(c)),
-            None if self.network.is_some() => self.net_row(h),
-            None => Ok(vec![1.0 / self.config.levels as f64; self.config.levels]),
-        }
+        Ok(self.row_slice(self.index_of(h)).to_vec())
+    }
+
+    fn row_slice(&self, index: usize) -> &[f64] {
+        let k = self.config.levels;
+        &self.rows[index * k..(index + 1) * k]
     }
 
     /// The predictor's distribution of the next level after `history_levels`: the smoothed row
@@ -622,9 +684,8 @@ impl MarkovPredictor {
     /// E_H(ℓ) = P( max_{1≤t≤H} sev(X_t) ≥ sev(ℓ) | h ),   sev(ℓ) = ℓ or K−1−ℓ
     /// ```
     ///
-    /// computed exactly by rolling the chain forward on (history, worst so far), except that
-    /// paths below [`ROLLOUT_PRUNE`] are dropped and their mass added to every E_H(ℓ). E_H is
-    /// non-decreasing in H and in the severity order it is non-increasing.
+    /// computed exactly by rolling the chain forward on (history, worst so far): O(H·K^(n+2))
+    /// operations on dense arrays. E_H is non-decreasing in H and non-increasing in severity.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for a bad history or `horizon_steps` outside 1 ..= 100 000.
@@ -641,51 +702,45 @@ impl MarkovPredictor {
     fn exceedance(&self, h: &[u16], horizon: usize, direction: Direction) -> Result<Vec<f64>> {
         check::int_in("horizon_steps", horizon, 1, 100_000)?;
         let k = self.config.levels;
+        let histories = self.histories();
         let severity = |l: usize| match direction {
             Direction::HighIsWorse => l,
             Direction::LowIsWorse => k - 1 - l,
         };
-        const NONE: u16 = u16::MAX;
-        let mut rows: HashMap<Vec<u16>, Vec<f64>> = HashMap::new();
-        let mut state: HashMap<(Vec<u16>, u16), f64> = HashMap::from([((h.to_vec(), NONE), 1.0)]);
-        let mut pruned = 0.0;
-        for _ in 0..horizon {
-            let mut next: HashMap<(Vec<u16>, u16), f64> = HashMap::with_capacity(state.len() * 2);
-            for ((hist, worst), p) in state {
-                if !rows.contains_key(&hist) {
-                    let r = self.row(&hist)?;
-                    rows.insert(hist.clone(), r);
-                }
-                let row = &rows[&hist];
-                for (x, &q) in row.iter().enumerate() {
-                    let mass = p * q;
-                    if mass <= 0.0 {
+        // Dense distribution over (history index, worst severity so far): p[i·K + w].
+        let mut p = vec![0.0; histories * k];
+        let mut next = vec![0.0; histories * k];
+        let tail = histories / k; // K^(n−1): drop the oldest level by i mod tail
+        let start = self.index_of(h);
+        for (x, &q) in self.row_slice(start).iter().enumerate() {
+            p[((start % tail) * k + x) * k + severity(x)] += q;
+        }
+        for _ in 1..horizon {
+            next.iter_mut().for_each(|v| *v = 0.0);
+            for i in 0..histories {
+                let base = (i % tail) * k;
+                let row = self.row_slice(i);
+                for w in 0..k {
+                    let mass = p[i * k + w];
+                    if mass == 0.0 {
                         continue;
                     }
-                    if mass < ROLLOUT_PRUNE {
-                        pruned += mass;
-                        continue;
+                    for (x, &q) in row.iter().enumerate() {
+                        next[(base + x) * k + w.max(severity(x))] += mass * q;
                     }
-                    let s = severity(x) as u16;
-                    let w = if worst == NONE { s } else { worst.max(s) };
-                    let mut nh = Vec::with_capacity(hist.len());
-                    nh.extend_from_slice(&hist[1..]);
-                    nh.push(x as u16);
-                    *next.entry((nh, w)).or_insert(0.0) += mass;
                 }
             }
-            state = next;
+            std::mem::swap(&mut p, &mut next);
         }
-        // by_severity[s] = P(worst severity == s); exceedance by level via cumulative sums.
         let mut by_severity = vec![0.0; k];
-        for ((_, w), p) in state {
-            by_severity[w as usize] += p;
+        for (j, &mass) in p.iter().enumerate() {
+            by_severity[j % k] += mass;
         }
         let mut at_least = vec![0.0; k];
         let mut acc = 0.0;
         for s in (0..k).rev() {
             acc += by_severity[s];
-            at_least[s] = (acc + pruned).min(1.0);
+            at_least[s] = acc.min(1.0);
         }
         Ok((0..k).map(|l| at_least[severity(l)]).collect())
     }
@@ -963,15 +1018,16 @@ impl MarkovPredictor {
                 "recent history inconsistent with the config".to_string(),
             ));
         }
-        Ok(MarkovPredictor {
-            config,
-            counts,
-            clipped: state.clipped,
-            recent: state.recent.into_iter().collect(),
-            network: Some(file.network()),
-            metrics: file.metrics.clone(),
-            profile: file.profile.clone(),
-        })
+        let mut p = MarkovPredictor::new(config)
+            .map_err(|e| fail(format!("invalid predictor config: {e}")))?;
+        p.counts = counts;
+        p.clipped = state.clipped;
+        p.recent = state.recent.into_iter().collect();
+        p.network = Some(file.network());
+        p.metrics = file.metrics.clone();
+        p.profile = file.profile.clone();
+        p.refresh_all_rows()?;
+        Ok(p)
     }
 
     /// A one-line description of the settings, recorded as the provenance command by default.

@@ -86,3 +86,15 @@ def test_writing_an_invalid_trace_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InvalidParameterError, match="line 6, column arrival_rate"):
         traces.write_trace_csv(trace, tmp_path / "t.csv")
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_generate_by_duration_for_the_scenario_runner() -> None:
+    frame = traces.generate(duration_s=10.0, seed=2, step_s=0.5)
+    assert len(frame) == 21
+    assert frame["time_s"].iloc[-1] == pytest.approx(10.0)
+    pd.testing.assert_frame_equal(frame, traces.generate_trace(21, seed=2, params={"step_s": 0.5}))
+    assert traces.read_csv is traces.read_trace_csv
+    with pytest.raises(InvalidParameterError, match="duration_s"):
+        traces.generate(duration_s=-1.0)
+    with pytest.raises(InvalidParameterError, match="step_s"):
+        traces.generate(duration_s=1.0, step_s=0.0)

@@ -26,8 +26,11 @@ __all__ = [
     "OPTIONAL_COLUMNS",
     "TRACE_COLUMNS",
     "default_trace_params",
+    "generate",
     "generate_trace",
+    "read_csv",
     "read_trace_csv",
+    "write_csv",
     "write_trace_csv",
 ]
 
@@ -58,6 +61,31 @@ def generate_trace(
     frame = pd.DataFrame({name: columns[name] for name in TRACE_COLUMNS})
     frame["weather"] = pd.Categorical(columns["weather"], categories=["clear", "rain", "fog"])
     return frame
+
+
+def generate(*, duration_s: float, seed: int = 0, **params: Any) -> pd.DataFrame:
+    """A generated trace covering ``[0, duration_s]`` (the scenario runner's entry point).
+
+    ``params`` are fields of :func:`default_trace_params`; the number of samples is
+    ``floor(duration_s / step_s) + 1``.
+    """
+    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
+        raise InvalidParameterError(
+            f"duration_s = {duration_s} is invalid: expected a finite number > 0",
+            "duration_s",
+            str(duration_s),
+            "a finite number > 0",
+        )
+    step_s = params.get("step_s", default_trace_params()["step_s"])
+    if not (isinstance(step_s, int | float) and math.isfinite(step_s) and step_s > 0):
+        raise InvalidParameterError(
+            f"step_s = {step_s} is invalid: expected a finite number > 0",
+            "step_s",
+            str(step_s),
+            "a finite number > 0",
+        )
+    n_steps = math.floor(duration_s / step_s + 1e-9) + 1
+    return generate_trace(n_steps, seed=seed, params=params)
 
 
 def _error(path: Path, line: int, column: str, value: str, expected: str) -> InvalidParameterError:
@@ -157,3 +185,10 @@ def write_trace_csv(trace: pd.DataFrame, path: str | os.PathLike[str]) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+read_csv = read_trace_csv
+"""Alias of :func:`read_trace_csv` (the name the scenario runner uses)."""
+
+write_csv = write_trace_csv
+"""Alias of :func:`write_trace_csv`."""
