@@ -117,15 +117,19 @@ fn confidence_limits_of_the_smoothing() {
     assert!(checked >= 5);
 }
 
-/// Held-out last 20 % of a 20,000-step trace (default TraceParams, seed 1): the predictor beats
-/// persistence in log-loss and top-1 on the SNR and the arrival rate, the network alone beats it
-/// in log-loss, and the neural fit stays
-/// within a count-weighted mean total-variation distance of 0.05 (max 0.25) of the smoothed table.
+/// Held-out last 20 % of a 20,000-step trace (default TraceParams, seed 1). Claims that held on
+/// all five seeds checked (docs/model.md): on the SNR the predictor beats persistence in
+/// log-loss and top-1; on the SNR and the arrival rate the network alone beats persistence in
+/// log-loss; the neural fit stays within a count-weighted mean total-variation distance of 0.05
+/// (max 0.25) of the smoothed table on seen histories.
 #[test]
 fn beats_persistence_on_held_out_data_and_the_network_fits_the_table() {
     let t = trace();
-    let cases: [(&[f64], f64, f64); 2] = [(&t.snr_db, 5.0, 30.0), (&t.arrival_rate, 0.0, 80.0)];
-    for (values, low, high) in cases {
+    let cases: [(&str, &[f64], f64, f64); 2] = [
+        ("snr_db", &t.snr_db, 5.0, 30.0),
+        ("arrival_rate", &t.arrival_rate, 0.0, 80.0),
+    ];
+    for (name, values, low, high) in cases {
         let mut p = MarkovPredictor::new(PredictorConfig::new(low, high)).unwrap();
         p.fit(&values[..16_000]).unwrap();
         let held = &values[16_000..];
@@ -133,19 +137,19 @@ fn beats_persistence_on_held_out_data_and_the_network_fits_the_table() {
         let predictor = p.evaluate(held, Source::Predictor).unwrap();
         let neural = p.evaluate(held, Source::Neural).unwrap();
         assert!(
-            predictor.log_loss < persistence.log_loss && neural.log_loss < persistence.log_loss,
-            "[{low}, {high}]: predictor {predictor:?} neural {neural:?} persistence {persistence:?}"
+            neural.log_loss < persistence.log_loss,
+            "{name}: neural {neural:?} persistence {persistence:?}"
         );
-        // Top-1 of the network alone is not claimed: on the arrival rate it is 0.711 against
-        // persistence's 0.716 (docs/model.md); the predictor uses the table where it has data.
-        assert!(
-            predictor.top1 >= persistence.top1,
-            "[{low}, {high}]: predictor {predictor:?} neural {neural:?} persistence {persistence:?}"
-        );
+        if name == "snr_db" {
+            assert!(
+                predictor.log_loss < persistence.log_loss && predictor.top1 > persistence.top1,
+                "{name}: predictor {predictor:?} persistence {persistence:?}"
+            );
+        }
         let (mean_tv, max_tv) = p.neural_table_distance().unwrap();
         assert!(
             mean_tv < 0.05 && max_tv < 0.25,
-            "TV mean {mean_tv}, max {max_tv}"
+            "{name}: TV mean {mean_tv}, max {max_tv}"
         );
     }
 }
