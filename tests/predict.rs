@@ -418,3 +418,54 @@ fn invalid_arguments_are_named() {
         "predictor"
     );
 }
+
+mod invariants {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// For any data and settings: every row (seen or unseen history) is a distribution, the
+        /// exceedance is 1 at the least severe level, non-increasing in severity and
+        /// non-decreasing in the horizon.
+        #[test]
+        fn rows_are_distributions_and_exceedance_is_monotone(
+            values in prop::collection::vec(0.0f64..10.0, 3..150),
+            order in 1usize..3,
+            levels in 2usize..6,
+            zeta in -3.0f64..-0.01,
+            seed in 0u64..1000,
+        ) {
+            let mut c = PredictorConfig::new(0.0, 10.0);
+            c.order = order;
+            c.levels = levels;
+            c.zeta = zeta;
+            c.hidden = vec![4];
+            c.train.epochs = 3;
+            c.seed = seed;
+            let mut p = MarkovPredictor::new(c).unwrap();
+            p.fit(&values).unwrap();
+            for h in all_histories(order, levels) {
+                let row = p.transition_row(&h).unwrap();
+                prop_assert!(row.iter().all(|&x| (0.0..=1.0).contains(&x)));
+                prop_assert!((row.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                for d in [Direction::HighIsWorse, Direction::LowIsWorse] {
+                    let e1 = p.horizon_exceedance(&h, 1, d).unwrap();
+                    let e4 = p.horizon_exceedance(&h, 4, d).unwrap();
+                    let by_severity: Vec<usize> = match d {
+                        Direction::HighIsWorse => (0..levels).collect(),
+                        Direction::LowIsWorse => (0..levels).rev().collect(),
+                    };
+                    prop_assert!((e1[by_severity[0]] - 1.0).abs() < 1e-12);
+                    for w in by_severity.windows(2) {
+                        prop_assert!(e4[w[1]] <= e4[w[0]] + 1e-12);
+                    }
+                    for l in 0..levels {
+                        prop_assert!(e4[l] >= e1[l] - 1e-12, "{h:?} {d:?} level {l}");
+                    }
+                }
+            }
+        }
+    }
+}
