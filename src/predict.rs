@@ -1119,9 +1119,22 @@ impl ConditionPredictors {
     /// # Errors
     /// As [`MarkovPredictor::fit`].
     pub fn fit(&mut self, trace: &Trace) -> Result<()> {
-        self.snr_db.fit(&trace.snr_db)?;
-        self.arrival_rate.fit(&trace.arrival_rate)?;
-        self.n_vehicles.fit(&trace.n_vehicles_f64())?;
+        self.fit_series(&trace.snr_db, &trace.arrival_rate, &trace.n_vehicles_f64())
+    }
+
+    /// Fits each predictor to its own series (the series may differ in length).
+    ///
+    /// # Errors
+    /// As [`MarkovPredictor::fit`].
+    pub fn fit_series(
+        &mut self,
+        snr_db: &[f64],
+        arrival_rate: &[f64],
+        n_vehicles: &[f64],
+    ) -> Result<()> {
+        self.snr_db.fit(snr_db)?;
+        self.arrival_rate.fit(arrival_rate)?;
+        self.n_vehicles.fit(n_vehicles)?;
         Ok(())
     }
 

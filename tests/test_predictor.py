@@ -160,3 +160,28 @@ def test_invalid_call_arguments(fitted: MarkovPredictor) -> None:
         fitted.evaluate([1.0, 2.0, 3.0], source="oracle")  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match="predictor"):
         MarkovPredictor(low=0.0, high=1.0).save("never.json")
+
+
+def test_condition_predictors_give_the_worst_conditions_over_a_horizon() -> None:
+    trace = traces.generate_trace(6_000, seed=2)
+    c = safegap.ConditionPredictors(epochs=50)
+    c.fit(
+        snr_db=trace["snr_db"].to_numpy(),
+        arrival_rate=trace["arrival_rate"].to_numpy(),
+        n_vehicles=trace["n_vehicles"].to_numpy(dtype=float),
+    )
+    short = c.worst_conditions_recent(horizon_steps=1)
+    long = c.worst_conditions_recent(horizon_steps=50)
+    assert long[0] <= short[0]  # SNR: low is worse
+    assert long[1] >= short[1]  # arrival rate: high is worse
+    assert long[2] >= short[2]  # vehicles: high is worse
+    assert isinstance(long[2], int)
+    tail = trace.iloc[-10:]
+    explicit = c.worst_conditions(
+        tail["snr_db"], tail["arrival_rate"], tail["n_vehicles"].astype(float), horizon_steps=50
+    )
+    assert explicit == long
+    c.observe(3.0, 70.0, 20.0)
+    assert c.worst_conditions_recent(horizon_steps=1)[0] <= short[0]
+    with pytest.raises(InvalidParameterError, match=r"snr_db\.high"):
+        safegap.ConditionPredictors(snr_db=(10.0, 5.0))

@@ -7,12 +7,13 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 from __future__ import annotations
 
 from safegap import _core, traces
-from safegap._core import MarkovPredictor, model_file_info
+from safegap._core import ConditionPredictors, MarkovPredictor, model_file_info
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
 
 __version__: str = _core.__version__
 
 __all__ = [
+    "ConditionPredictors",
     "InvalidParameterError",
     "MarkovPredictor",
     "ModelFileError",

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "ConditionPredictors",
     "MarkovPredictor",
     "__version__",
     "check_trace_columns",
@@ -111,3 +112,33 @@ class MarkovPredictor:
     def recent_levels(self) -> list[int]: ...
     @property
     def metrics(self) -> dict[str, float]: ...
+
+@final
+class ConditionPredictors:
+    def __new__(
+        cls,
+        *,
+        snr_db: tuple[float, float] = ...,  # (5.0, 30.0) dB
+        arrival_rate: tuple[float, float] = ...,  # (0.0, 80.0) packets/s
+        n_vehicles: tuple[float, float] = ...,  # (0.0, 24.0)
+        order: int = 2,
+        levels: int = 8,
+        zeta: float = ...,  # -0.5
+        hidden: Sequence[int] = ...,
+        seed: int = 0,
+        epochs: int = 400,
+    ) -> ConditionPredictors: ...
+    def fit(self, *, snr_db: _Floats, arrival_rate: _Floats, n_vehicles: _Floats) -> None: ...
+    def observe(self, snr_db: float, arrival_rate: float, n_vehicles: float) -> None: ...
+    def worst_conditions(
+        self,
+        snr_db: _Floats,
+        arrival_rate: _Floats,
+        n_vehicles: _Floats,
+        *,
+        horizon_steps: int,
+        threshold: float = 0.05,
+    ) -> tuple[float, float, int]: ...
+    def worst_conditions_recent(
+        self, *, horizon_steps: int, threshold: float = 0.05
+    ) -> tuple[float, float, int]: ...

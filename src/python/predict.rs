@@ -7,7 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::convert::{f64_vec, to_usize};
-use crate::predict::{Direction, MarkovPredictor, PredictorConfig, Source};
+use crate::predict::{
+    ConditionPredictors, Conditions, Direction, MarkovPredictor, PredictorConfig, Source,
+};
 use crate::Error;
 
 /// An n-order Markov-chain predictor of one discretised network parameter, with the confidence
@@ -312,5 +314,135 @@ impl PyMarkovPredictor {
 /// Adds the class to `_core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMarkovPredictor>()?;
+    m.add_class::<PyConditionPredictors>()?;
     Ok(())
+}
+
+/// One predictor per network condition with fixed severity directions (SNR low is worse,
+/// arrival rate and vehicle count high are worse): the worst conditions over a horizon.
+#[pyclass(name = "ConditionPredictors", module = "safegap._core")]
+pub struct PyConditionPredictors {
+    inner: ConditionPredictors,
+}
+
+fn range_config(
+    name: &str,
+    range: (f64, f64),
+    base: &PredictorConfig,
+) -> crate::Result<PredictorConfig> {
+    let mut c = base.clone();
+    c.low = range.0;
+    c.high = range.1;
+    c.validate().map_err(|e| match e {
+        Error::InvalidParameter {
+            name: field,
+            value,
+            expected,
+        } if field == "low" || field == "high" => {
+            Error::invalid(format!("{name}.{field}"), value, expected)
+        }
+        other => other,
+    })?;
+    Ok(c)
+}
+
+#[pymethods]
+impl PyConditionPredictors {
+    #[new]
+    #[pyo3(signature = (
+        *, snr_db = (5.0, 30.0), arrival_rate = (0.0, 80.0), n_vehicles = (0.0, 24.0), order = 2,
+        levels = 8, zeta = -0.5, hidden = vec![32, 32, 32], seed = 0, epochs = 400
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        snr_db: (f64, f64),
+        arrival_rate: (f64, f64),
+        n_vehicles: (f64, f64),
+        order: i64,
+        levels: i64,
+        zeta: f64,
+        hidden: Vec<i64>,
+        seed: u64,
+        epochs: i64,
+    ) -> PyResult<Self> {
+        let mut base = PredictorConfig::new(0.0, 1.0);
+        base.order = to_usize("order", order)?;
+        base.levels = to_usize("levels", levels)?;
+        base.zeta = zeta;
+        base.hidden = hidden
+            .into_iter()
+            .map(|h| to_usize("hidden", h))
+            .collect::<crate::Result<_>>()?;
+        base.seed = seed;
+        base.train.epochs = to_usize("epochs", epochs)?;
+        let inner = ConditionPredictors::new(
+            range_config("snr_db", snr_db, &base)?,
+            range_config("arrival_rate", arrival_rate, &base)?,
+            range_config("n_vehicles", n_vehicles, &base)?,
+        )?;
+        Ok(PyConditionPredictors { inner })
+    }
+
+    /// Fits each predictor to its series (replacing earlier counts) and trains the networks.
+    #[pyo3(signature = (*, snr_db, arrival_rate, n_vehicles))]
+    fn fit(
+        &mut self,
+        py: Python<'_>,
+        snr_db: &Bound<'_, PyAny>,
+        arrival_rate: &Bound<'_, PyAny>,
+        n_vehicles: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let (s, r, n) = (
+            f64_vec(snr_db)?,
+            f64_vec(arrival_rate)?,
+            f64_vec(n_vehicles)?,
+        );
+        let inner = &mut self.inner;
+        py.detach(|| inner.fit_series(&s, &r, &n))?;
+        Ok(())
+    }
+
+    /// Counts one new observation of every condition.
+    fn observe(&mut self, snr_db: f64, arrival_rate: f64, n_vehicles: f64) -> PyResult<()> {
+        Ok(self.inner.observe(Conditions {
+            snr_db,
+            arrival_rate,
+            n_vehicles,
+        })?)
+    }
+
+    /// (snr_db, arrival_rate, n_vehicles): the worst conditions within the horizon given the
+    /// recent values of each condition.
+    #[pyo3(signature = (snr_db, arrival_rate, n_vehicles, *, horizon_steps, threshold = 0.05))]
+    fn worst_conditions(
+        &self,
+        py: Python<'_>,
+        snr_db: &Bound<'_, PyAny>,
+        arrival_rate: &Bound<'_, PyAny>,
+        n_vehicles: &Bound<'_, PyAny>,
+        horizon_steps: i64,
+        threshold: f64,
+    ) -> PyResult<(f64, f64, u64)> {
+        let (s, r, n) = (
+            f64_vec(snr_db)?,
+            f64_vec(arrival_rate)?,
+            f64_vec(n_vehicles)?,
+        );
+        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let inner = &self.inner;
+        let c = py.detach(|| inner.worst_conditions(&s, &r, &n, horizon, threshold))?;
+        Ok((c.snr_db, c.arrival_rate, c.n_vehicles as u64))
+    }
+
+    /// As `worst_conditions`, from the histories recorded by `fit` / `observe`.
+    #[pyo3(signature = (*, horizon_steps, threshold = 0.05))]
+    fn worst_conditions_recent(
+        &self,
+        horizon_steps: i64,
+        threshold: f64,
+    ) -> PyResult<(f64, f64, u64)> {
+        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let c = self.inner.worst_conditions_recent(horizon, threshold)?;
+        Ok((c.snr_db, c.arrival_rate, c.n_vehicles as u64))
+    }
 }
