@@ -1,5 +1,9 @@
 """Type stubs of the compiled core, checked with ``python -m mypy.stubtest safegap._core``."""
 
+__all__ = ["__version__"]
+
+__version__: str
+
 from collections.abc import Sequence
 from os import PathLike
 from typing import Any, Literal, final
@@ -7,17 +11,14 @@ from typing import Any, Literal, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = [
+__all__ += [
     "ConditionPredictors",
     "MarkovPredictor",
-    "__version__",
     "check_trace_columns",
     "default_trace_params",
     "generate_trace",
     "model_file_info",
 ]
-
-__version__: str
 
 _Direction = Literal["high_is_worse", "low_is_worse"]
 _Source = Literal["persistence", "frequency_table", "smoothed_table", "neural", "predictor"]
