@@ -323,8 +323,11 @@ impl TrainConfig {
         check::at_least("epochs", self.epochs, 1)?;
         check::at_least("batch_size", self.batch_size, 1)?;
         check::positive("learning_rate", self.learning_rate)?;
-        check::in_closed("beta1", self.beta1, 0.0, 1.0 - f64::EPSILON)?;
-        check::in_closed("beta2", self.beta2, 0.0, 1.0 - f64::EPSILON)?;
+        for (name, beta) in [("beta1", self.beta1), ("beta2", self.beta2)] {
+            if !(beta.is_finite() && (0.0..1.0).contains(&beta)) {
+                return Err(Error::invalid(name, beta, "a number in [0, 1)"));
+            }
+        }
         check::positive("adam_epsilon", self.adam_epsilon)?;
         Ok(())
     }

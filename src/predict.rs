@@ -190,6 +190,26 @@ pub struct Evaluation {
 }
 
 /// An n-order Markov-chain predictor of one discretised parameter.
+///
+/// # Examples
+///
+/// ```
+/// use _core::predict::{Direction, MarkovPredictor, PredictorConfig};
+/// use _core::trace::{generate, TraceParams};
+///
+/// let trace = generate(&TraceParams::default(), 3_000, 7)?;
+/// let mut config = PredictorConfig::new(5.0, 30.0); // SNR levels on [5, 30] dB
+/// config.train.epochs = 50;
+/// let mut snr = MarkovPredictor::new(config)?;
+/// snr.fit(&trace.snr_db)?;
+/// let next = snr.predict_next(&trace.snr_db[2_990..])?;
+/// assert!((next.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+/// // The lowest SNR reached with probability > 5 % within 10 steps, never above the 1-step one.
+/// let h = &trace.snr_db[2_990..];
+/// let low10 = snr.worst_case(h, 10, 0.05, Direction::LowIsWorse)?;
+/// assert!(low10 <= snr.worst_case(h, 1, 0.05, Direction::LowIsWorse)?);
+/// # Ok::<(), _core::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarkovPredictor {
     config: PredictorConfig,
