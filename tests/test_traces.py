@@ -98,3 +98,23 @@ def test_generate_by_duration_for_the_scenario_runner() -> None:
         traces.generate(duration_s=-1.0)
     with pytest.raises(InvalidParameterError, match="step_s"):
         traces.generate(duration_s=1.0, step_s=0.0)
+
+
+def test_generate_trace_command_writes_a_readable_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    traces.add_parser(parser.add_subparsers())
+    out = tmp_path / "t.csv"
+    argv = ["generate-trace", "--n-steps", "50", "--seed", "4", "--out", str(out)]
+    args = parser.parse_args([*argv, "--set", "step_s=0.5", "--set", "load_rate_pps=[5, 20]"])
+    assert args.handler(args) == 0
+    assert "wrote 50 samples" in capsys.readouterr().out
+    written = traces.read_trace_csv(out)
+    params = {"step_s": 0.5, "load_rate_pps": [5, 20]}
+    pd.testing.assert_frame_equal(written, traces.generate_trace(50, seed=4, params=params))
+    bad = parser.parse_args(["generate-trace", "--n-steps", "5", "--out", str(out), "--set", "x"])
+    with pytest.raises(InvalidParameterError, match="KEY=JSON"):
+        bad.handler(bad)
