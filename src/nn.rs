@@ -451,12 +451,13 @@ impl Mlp {
                 format!("{} inputs", self.architecture.inputs),
             ));
         }
+        // Compared layer by layer without building the widths vector: no allocation per query.
         let widths_match = ws.activations.len() == self.weights.len() + 1
-            && ws
-                .activations
+            && ws.activations[0].len() == self.architecture.inputs
+            && ws.activations[1..]
                 .iter()
-                .zip(self.architecture.widths())
-                .all(|(a, w)| a.len() == w);
+                .zip(&self.weights)
+                .all(|(a, w)| a.len() == w.nrows());
         if !widths_match {
             return Err(Error::invalid(
                 "workspace",

@@ -12,6 +12,65 @@ use _core::nn::{
 use _core::Error;
 use rand::Rng as _;
 
+/// Counts heap allocations per thread, to check that a single forward pass allocates nothing.
+mod counting {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    thread_local! {
+        pub static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    }
+
+    pub struct Counting;
+
+    // SAFETY: forwards every call to the system allocator unchanged; only counts.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+            // SAFETY: same contract as the caller's.
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            // SAFETY: same contract as the caller's.
+            unsafe { System.dealloc(ptr, layout) }
+        }
+    }
+
+    #[global_allocator]
+    static GLOBAL: Counting = Counting;
+
+    pub fn count() -> usize {
+        ALLOCATIONS.with(Cell::get)
+    }
+}
+
+#[test]
+fn single_forward_does_not_allocate() {
+    for output in [OutputActivation::Identity, OutputActivation::Softmax] {
+        let arch = Architecture {
+            inputs: 6,
+            hidden: vec![64, 64, 64],
+            outputs: 4,
+            output,
+        };
+        let net = Mlp::new(arch, Normalisation::identity(6), 3).unwrap();
+        let mut ws = net.workspace();
+        let x = [0.1, 0.2, -0.3, 0.4, 0.5, -0.6];
+        net.forward_into(&x, &mut ws).unwrap();
+        let before = counting::count();
+        let mut sum = 0.0;
+        for _ in 0..100 {
+            sum += net.forward_into(&x, &mut ws).unwrap()[0];
+        }
+        assert_eq!(
+            counting::count() - before,
+            0,
+            "{output:?}: allocations in 100 forwards"
+        );
+        assert!(sum.is_finite());
+    }
+}
+
 fn temp_path(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("safegap-nn-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
