@@ -443,6 +443,58 @@ mod tests {
         }
     }
 
+    /// The sampled chains have the dynamics their parameters state: mean sojourn in each weather
+    /// state ≈ its dwell time (≈ 500+ sojourns per state, so ±15 % is over 3 standard errors)
+    /// and the SNR's lag-1 autocorrelation within clear weather ≈ exp(−Δ/τ).
+    #[test]
+    fn generator_dynamics_match_the_parameters() {
+        let p = TraceParams::default();
+        let t = generate(&p, 1_000_000, 11).unwrap();
+        for (i, w) in Weather::ALL.iter().enumerate() {
+            let mut runs = Vec::new();
+            let mut len = 0usize;
+            for x in &t.weather {
+                if x == w {
+                    len += 1;
+                } else if len > 0 {
+                    runs.push(len);
+                    len = 0;
+                }
+            }
+            let mean = runs.iter().sum::<usize>() as f64 / runs.len() as f64;
+            // A sojourn of the continuous-time chain sampled every Δ is geometric with mean
+            // 1 / (1 − exp(−Δ/dwell)) ≈ dwell/Δ + 1/2.
+            let expected = 1.0 / (1.0 - (-p.step_s / p.weather[i].mean_dwell_s).exp());
+            assert!(runs.len() > 400, "{w:?}: {} sojourns", runs.len());
+            assert!(
+                (mean / expected - 1.0).abs() < 0.15,
+                "{w:?}: mean sojourn {mean} steps, expected {expected}"
+            );
+        }
+        // Lag-1 autocorrelation of the SNR around the clear-weather mean, on consecutive clear
+        // samples at least 30 s (10 τ) after a weather change.
+        let m = p.weather[0].snr_mean_db;
+        let (mut num, mut den) = (0.0, 0.0);
+        let mut since_change = 0usize;
+        for i in 1..t.len() {
+            since_change = if t.weather[i] == t.weather[i - 1] {
+                since_change + 1
+            } else {
+                0
+            };
+            if t.weather[i] == Weather::Clear && since_change > 30 {
+                num += (t.snr_db[i] - m) * (t.snr_db[i - 1] - m);
+                den += (t.snr_db[i - 1] - m) * (t.snr_db[i - 1] - m);
+            }
+        }
+        let a = (-p.step_s / p.snr_corr_s).exp();
+        assert!(
+            (num / den - a).abs() < 0.02,
+            "lag-1 correlation {} vs {a}",
+            num / den
+        );
+    }
+
     #[test]
     fn invalid_columns_and_parameters_are_named() {
         let d = check_columns(&[0.0, 1.0, 1.0], &[1.0; 3], &[1.0; 3], &[3.0; 3]).unwrap();
