@@ -6,8 +6,15 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 
 from __future__ import annotations
 
-from safegap import _core
-from safegap._core import CellularV2V, Hybrid, MmWaveChain
+from safegap import _core, traces
+from safegap._core import (
+    CellularV2V,
+    ConditionPredictors,
+    Hybrid,
+    MarkovPredictor,
+    MmWaveChain,
+    model_file_info,
+)
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
 
 __version__: str = _core.__version__
@@ -17,8 +24,12 @@ __all__ = [
     "Hybrid",
     "InvalidParameterError",
     "MmWaveChain",
+    "ConditionPredictors",
+    "MarkovPredictor",
     "ModelFileError",
     "SafegapError",
     "UnstableError",
     "__version__",
+    "model_file_info",
+    "traces",
 ]

@@ -10,6 +10,9 @@ mod convert;
 mod errors;
 mod hybrid;
 mod mmwave;
+mod nn;
+mod predict;
+mod trace;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
@@ -18,5 +21,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     cellular::register(m)?;
     mmwave::register(m)?;
     hybrid::register(m)?;
+    nn::register(m)?;
+    predict::register(m)?;
+    trace::register(m)?;
     Ok(())
 }
