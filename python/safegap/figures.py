@@ -136,7 +136,8 @@ def _figure_c(cfg: DelayFigureConfig) -> pd.DataFrame:
     )
     m = _mmwave(n, lam)
     entries.append((f"mmWave only, n={n}", m, lambda s: m.simulate(slots=cfg.mmwave_slots, seed=s)))
-    hi = max(e[1].delay_bound(1e-6) for e in entries)
+    # The hybrids' tails (the plot's subject), not the far slower pure cellular one.
+    hi = max(e[1].delay_bound(1e-6) for e in entries[:-2])
     parts = []
     for i, (label, model, simulate) in enumerate(entries):
         sample = simulate(cfg.seed + 10 + i)

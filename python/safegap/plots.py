@@ -27,8 +27,11 @@ def _new_axes(title: str) -> tuple[Figure, Axes]:
     return fig, ax
 
 
-def ccdf_figure(table: pd.DataFrame, title: str, *, time_unit: str = "ms") -> Figure:
-    """Bound ε(d) (solid) and simulated P(D > d) (markers) per ``series`` on a log scale.
+def ccdf_figure(
+    table: pd.DataFrame, title: str, *, time_unit: str = "ms", floor: float = 1e-7
+) -> Figure:
+    """Bound ε(d) (solid) and simulated P(D > d) (markers) per ``series`` on a log scale,
+    drawn down to ``floor``.
 
     ``table`` columns: ``series``, ``delay_s``, ``bound``, ``simulated`` (NaN where the
     simulation has no sample beyond d).
@@ -51,9 +54,10 @@ def ccdf_figure(table: pd.DataFrame, title: str, *, time_unit: str = "ms") -> Fi
             label=f"{series}: simulated",
         )
     ax.set_yscale("log")
+    ax.set_ylim(floor, 2.0)
     ax.set_xlabel(f"delay d ({time_unit})")
     ax.set_ylabel("P(D > d)")
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", loc="upper right")
     return fig
 
 
@@ -82,7 +86,7 @@ def mean_delay_figure(table: pd.DataFrame, title: str) -> Figure:
     ax.set_yscale("log")
     ax.set_xlabel("arrival rate λ (packets/s per vehicle)")
     ax.set_ylabel("mean delay (ms)")
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", loc="upper right")
     return fig
 
 

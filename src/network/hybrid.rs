@@ -265,6 +265,32 @@ impl DelayModel for SplitNetwork {
         c.max(m)
     }
 
+    /// Where the mmWave term is at its negligible floor (see `violation_probability`), the
+    /// mixture is (1−φ)ε_cell(d) + φ ε_mm(d_f), and its inverse is the cellular closed-form
+    /// inverse at (ε − φ ε_mm(d_f))/(1−φ). That candidate is returned when it lies in the floor
+    /// region and the mixture there is verified ≤ ε; otherwise the generic inversion runs.
+    fn delay_bound(&self, epsilon: f64) -> Result<f64> {
+        check::open_probability("epsilon", epsilon)?;
+        if let (Some(c), Some(_)) = (&self.cellular, &self.mmwave) {
+            let floor_term = self.share * self.mm_floor.1;
+            let target = (epsilon - floor_term) / (1.0 - self.share);
+            if target > 0.0 && target < 1.0 {
+                let d = c.delay_bound(target)?;
+                if d >= self.mm_floor.0 {
+                    let cell = (1.0 - self.share) * c.violation_probability(d)?;
+                    if floor_term <= 1e-6 * cell && cell + floor_term <= epsilon {
+                        return Ok(d);
+                    }
+                }
+            }
+        }
+        kernel::invert_decreasing(
+            |d| self.violation_probability(d),
+            epsilon,
+            self.delay_scale_s(),
+        )
+    }
+
     /// Each component's ε is at most 1, so ∫ of the mixture is the mixture of the means.
     fn mean_delay_bound_s(&self) -> Result<f64> {
         let mut s = 0.0;
