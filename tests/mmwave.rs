@@ -156,3 +156,17 @@ fn errors_name_the_parameter() {
         Err(Error::Unstable { .. })
     ));
 }
+
+#[test]
+fn the_soundness_check_catches_a_bound_that_ignores_cross_traffic() {
+    // Negative control: the bound of the chain without cross traffic is beaten by the simulated
+    // chain that carries it, so the grid test above can fail.
+    let with_cross = grid_point(9, true, 5.8, 0.8);
+    let mut without = with_cross.clone();
+    without.cross_traffic = false;
+    let sample =
+        montecarlo::mmwave::simulate(&MmWaveChain::new(with_cross).unwrap(), 200_000, 3).unwrap();
+    let wrong = MmWaveChain::new(without).unwrap();
+    let tail = compare_tail(&wrong, &sample, 25).unwrap();
+    assert!(tail.iter().any(|t| !t.is_sound()));
+}
