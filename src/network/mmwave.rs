@@ -262,6 +262,18 @@ impl FadingCapacity {
 }
 
 /// The multi-hop mmWave delay model. Build with [`MmWaveChain::new`].
+///
+/// # Examples
+///
+/// ```
+/// use _core::network::{DelayModel, MmWaveChain, MmWaveParams};
+/// // Leader → tail of a 10-vehicle platoon, 20 000 beacons/s per vehicle.
+/// let chain = MmWaveChain::new(MmWaveParams::new(10, 20_000.0)).unwrap();
+/// let d = chain.delay_bound(1e-3).unwrap();
+/// assert!(chain.violation_probability(d).unwrap() <= 1e-3);
+/// // Whole slots of 0.125 ms.
+/// assert!((d / 0.125e-3 - (d / 0.125e-3).round()).abs() < 1e-9);
+/// ```
 #[derive(Debug, Clone)]
 pub struct MmWaveChain {
     params: MmWaveParams,
