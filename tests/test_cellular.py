@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -67,7 +68,7 @@ def test_violation_probability_accepts_floats_and_arrays(model: CellularV2V) -> 
 @pytest.mark.parametrize("method", ["mgf", "hoeffding"])
 @pytest.mark.parametrize("epsilon", [1e-1, 1e-3, 1e-6])
 def test_delay_bound_inverts_the_violation_probability(
-    model: CellularV2V, method: str, epsilon: float
+    model: CellularV2V, method: Literal["mgf", "hoeffding"], epsilon: float
 ) -> None:
     d = model.delay_bound(epsilon, method=method)
     assert d > 0.0
@@ -205,3 +206,36 @@ def test_bound_command_reports_errors(capsys: pytest.CaptureFixture[str]) -> Non
     assert "unstable" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["bound"])
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"n_vehicles": 2, "arrival_rate": 1e-9},
+        {"n_vehicles": 1000, "arrival_rate": 1e-3},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "cw_min": 1, "max_doublings": 0, "last_stage": 0},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "collision_slots": 1e-3, "success_slots": 0.5},
+        {"n_vehicles": 5, "arrival_rate": 3.0, "buffer": 1},
+        {
+            "n_vehicles": 30,
+            "arrival_rate": 0.1,
+            "cw_min": 1024,
+            "max_doublings": 16,
+            "last_stage": 64,
+        },
+        {"n_vehicles": 10, "arrival_rate": 7.2},
+    ],
+)
+def test_extreme_parameters_give_finite_non_negative_results(kwargs: dict[str, float]) -> None:
+    model = CellularV2V(**kwargs)  # type: ignore[arg-type]
+    values = [
+        model.delay_bound(1e-3),
+        model.delay_bound(1e-9),
+        model.delay_bound(1e-3, method="hoeffding"),
+        model.mean_delay_s,
+        model.mean_delay_bound_s,
+        *model.fixed_point(),
+        *model.violation_probability(np.array([0.0, 1e-3, 1.0, 1e3])),
+    ]
+    assert all(math.isfinite(v) and v >= 0.0 for v in values), values
+    assert model.mean_delay_bound_s >= model.mean_delay_s

@@ -395,7 +395,7 @@ impl CellularV2V {
         self.p_collision.powi(self.params.last_stage as i32 + 1)
     }
 
-    /// Mean service time E[δ] in seconds (head of line → success or drop).
+    /// Mean service time E\[δ\] in seconds (head of line → success or drop).
     pub fn service_time_mean_s(&self) -> f64 {
         self.mean_service * self.params.slot_s
     }
@@ -410,7 +410,7 @@ impl CellularV2V {
         self.mean_service
     }
 
-    /// Utilisation ρ = λ E[δ] of the tagged station's queue.
+    /// Utilisation ρ = λ E\[δ\] of the tagged station's queue.
     pub fn utilisation(&self) -> f64 {
         self.params.arrival_rate * self.service_time_mean_s()
     }
@@ -477,10 +477,41 @@ impl CellularV2V {
         self.ln_service_mgf(theta).exp()
     }
 
-    /// ln φ_δ(θ), evaluated in logs (φ_δ can exceed f64 near θ_max of heavy loads).
+    /// ln φ_δ(θ). Evaluated in the linear domain (one exp_m1 per distinct window), falling back to
+    /// a log-domain sum when that overflows (φ_δ can exceed f64 beyond θ_max of heavy loads).
     pub fn ln_service_mgf(&self, theta: f64) -> f64 {
-        let (success, drop) = self.ln_service_mgf_parts(theta);
-        log_sum_exp(&[success, drop])
+        self.ln_service_mgf_with(theta, self.decrement_mgf_minus_one(theta))
+    }
+
+    /// ln φ_δ(θ) given x1 = φ_X(θ) − 1 (shared with the residual in the bound kernel).
+    fn ln_service_mgf_with(&self, theta: f64, x1: f64) -> f64 {
+        let p = &self.params;
+        let u = x1.ln_1p();
+        let success = (-self.p_collision).ln_1p().exp() * (theta * p.success_slots).exp();
+        let collide = self.p_collision * (theta * p.collision_slots).exp();
+        // Σ_j [Π_{k≤j} U_k] collide^j success + [Π_{k≤M} U_k] collide^(M+1); windows repeat
+        // from stage m on, so U_k is computed once per distinct window.
+        let (mut prefix, mut total) = (1.0f64, 0.0f64);
+        let mut window = usize::MAX;
+        let mut uk = 1.0;
+        for j in 0..=p.last_stage {
+            let cw = p.contention_window(j);
+            if cw != window {
+                window = cw;
+                uk = uniform_geometric(u, x1, cw);
+            }
+            prefix *= uk;
+            total += prefix * success;
+            prefix *= collide;
+        }
+        total += prefix;
+        let ln = total.ln();
+        if ln.is_finite() {
+            ln
+        } else {
+            let (s, d) = self.ln_service_mgf_parts(theta);
+            log_sum_exp(&[s, d])
+        }
     }
 
     /// The two parts of ln φ_δ(θ): ln E[e^{θδ}; success] and ln E[e^{θδ}; drop].
@@ -525,13 +556,15 @@ impl CellularV2V {
     /// +∞ outside the stable interval.
     pub fn ln_bound_kernel(&self, theta: f64) -> f64 {
         let lam = self.params.arrival_rate_per_slot();
-        let ln_phi = self.ln_service_mgf(theta);
-        let ln_g = ln_phi + lam.ln() - (lam + theta).ln();
+        let x1 = self.decrement_mgf_minus_one(theta);
+        let ln_phi = self.ln_service_mgf_with(theta, x1);
+        let ln_g = ln_phi + (lam / (lam + theta)).ln();
         // NaN (never expected) is treated as unstable too.
         if ln_g.is_nan() || ln_g >= 0.0 {
             return f64::INFINITY;
         }
-        self.ln_residual_mgf(theta) + ln_phi - (-ln_g.exp()).ln_1p()
+        let ln_residual = (x1 / (theta * self.mean_decrement)).ln();
+        ln_residual + ln_phi - (-ln_g.exp()).ln_1p()
     }
 
     /// The edge θ_max (per slot) of the stable interval, where φ_δ(θ) λ'/(λ'+θ) = 1.
@@ -638,8 +671,12 @@ impl DelayModel for CellularV2V {
         ))
     }
 
+    /// max(E\[δ\], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
+    /// decay length; it exceeds E\[δ\] by orders of magnitude when rare late stages have huge
+    /// windows, and the tail integration must step on that scale.
     fn delay_scale_s(&self) -> f64 {
-        self.service_time_mean_s()
+        let decay = self.theta_max.map_or(0.0, |t| self.params.slot_s / t);
+        self.service_time_mean_s().max(decay)
     }
 
     /// Closed-form inversion per θ: d(ε) = inf_θ (ln k(θ) − ln ε)/θ, one golden-section search.
@@ -703,6 +740,18 @@ impl DelayModel for CellularHoeffding<'_> {
         let (_, b) = self.model.service_range_slots();
         b * self.terms() * self.model.params.slot_s
     }
+}
+
+/// (1/(C+1)) Σ_{c=0}^{C} e^{c u} given u and x1 = e^u − 1 (computed without cancellation).
+fn uniform_geometric(u: f64, x1: f64, cw: usize) -> f64 {
+    let c1 = (cw + 1) as f64;
+    if cw == 0 || u == 0.0 {
+        return 1.0;
+    }
+    if (u * c1).abs() < 1e-3 {
+        return ln_uniform_geometric(u, cw).exp();
+    }
+    (c1 * u).exp_m1() / (c1 * x1)
 }
 
 /// ln( (1/(C+1)) Σ_{c=0}^{C} e^{c u} ), stable for u near 0 and for large u.
@@ -864,6 +913,29 @@ mod tests {
     }
 
     #[test]
+    fn linear_and_log_domain_mgf_agree() {
+        for &n in &[2usize, 4, 10, 20, 50] {
+            let m = model(n, 1.0);
+            let theta_max = m.theta_max().unwrap();
+            for i in 0..=120 {
+                // Up to 1.2 θ_max and a few tiny θ.
+                let t = if i == 0 {
+                    1e-9
+                } else {
+                    theta_max * i as f64 / 100.0
+                };
+                let (s, d) = m.ln_service_mgf_parts(t);
+                assert_relative_eq!(
+                    m.ln_service_mgf(t),
+                    log_sum_exp(&[s, d]),
+                    max_relative = 1e-9,
+                    epsilon = 1e-15
+                );
+            }
+        }
+    }
+
+    #[test]
     fn moments_match_derivatives_of_the_mgf() {
         let m = model(10, 4.0);
         let h = 1e-5;
@@ -908,6 +980,23 @@ mod tests {
         ));
         assert!(matches!(m.mean_delay_s(), Err(Error::Unstable { .. })));
         assert!(m.hoeffding().delay_bound(1e-3).is_err());
+    }
+
+    #[test]
+    fn huge_late_windows_give_a_finite_mean_bound() {
+        // W = 1024, m = 16, M = 64: rare late stages with 67M-slot windows make the bound decay
+        // on a scale ~10⁵ times E[δ]; the tail integration must still converge.
+        let m = CellularV2V::new(CellularParams {
+            n_vehicles: 30,
+            arrival_rate: 0.1,
+            cw_min: 1024,
+            max_doublings: 16,
+            last_stage: 64,
+            ..CellularParams::default()
+        })
+        .unwrap();
+        let mean = m.mean_delay_bound_s().unwrap();
+        assert!(mean.is_finite() && mean >= m.mean_delay_s().unwrap());
     }
 
     #[test]
