@@ -268,12 +268,16 @@ impl DelayModel for SplitNetwork {
     /// Where the mmWave term is at its negligible floor (see `violation_probability`), the
     /// mixture is (1−φ)ε_cell(d) + φ ε_mm(d_f), and its inverse is the cellular closed-form
     /// inverse at (ε − φ ε_mm(d_f))/(1−φ). That candidate is returned when it lies in the floor
-    /// region and the mixture there is verified ≤ ε; otherwise the generic inversion runs.
+    /// region and the mixture there is verified ≤ ε; otherwise the generic inversion runs. The
+    /// target is lowered by a relative 1e-5 to absorb the cellular inversion's tolerance, so the
+    /// delay can exceed the exact inverse by the amount ε changes over 1e-5 of itself.
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
         if let (Some(c), Some(_)) = (&self.cellular, &self.mmwave) {
             let floor_term = self.share * self.mm_floor.1;
-            let target = (epsilon - floor_term) / (1.0 - self.share);
+            // The cellular closed-form inverse meets its target to about 1e-6 relative; aim
+            // 1e-5 lower so the verification below passes (d moves by far less than a slot).
+            let target = (epsilon - floor_term) / (1.0 - self.share) * (1.0 - 1e-5);
             if target > 0.0 && target < 1.0 {
                 let d = c.delay_bound(target)?;
                 if d >= self.mm_floor.0 {

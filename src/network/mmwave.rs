@@ -27,7 +27,7 @@
 use std::sync::OnceLock;
 
 use crate::error::{check, Error, Result};
-use crate::network::kernel::{self, gauss_hermite, log_sum_exp, stable_theta_limit, TandemKernel};
+use crate::network::kernel::{self, gauss_hermite, stable_theta_limit, TandemKernel};
 use crate::network::DelayModel;
 
 /// Number of Gauss–Hermite nodes of the q̂ quadrature.
@@ -141,6 +141,16 @@ fn hermite() -> &'static (Vec<f64>, Vec<f64>) {
     NODES.get_or_init(|| gauss_hermite(HERMITE_NODES))
 }
 
+/// The Gauss–Hermite nodes t_i and ln w_i + t_i² (the adaptive rule's node weights).
+fn hermite_log_weights() -> &'static (Vec<f64>, Vec<f64>) {
+    static NODES: OnceLock<(Vec<f64>, Vec<f64>)> = OnceLock::new();
+    NODES.get_or_init(|| {
+        let (t, w) = hermite();
+        let lw = t.iter().zip(w).map(|(t, w)| w.ln() + t * t).collect();
+        (t.clone(), lw)
+    })
+}
+
 /// ln(1 + e^u) without overflow.
 fn softplus(u: f64) -> f64 {
     if u > 35.0 {
@@ -216,13 +226,16 @@ impl FadingCapacity {
             z = next;
         }
         let s = 1.0 / (-d2g(z)).sqrt();
-        let (t, w) = hermite();
-        let terms: Vec<f64> = t
+        // ln w_i + t_i² is precomputed; the sum is taken relative to g(z*), the largest term
+        // up to the O(1) factor e^{t²}·w, so no term overflows.
+        let (t, lw) = hermite_log_weights();
+        let g0 = g(z);
+        let sum: f64 = t
             .iter()
-            .zip(w)
-            .map(|(t, w)| w.ln() + g(z + std::f64::consts::SQRT_2 * s * t) + t * t)
-            .collect();
-        s.ln() - 0.5 * std::f64::consts::PI.ln() + log_sum_exp(&terms)
+            .zip(lw)
+            .map(|(t, lw)| (lw + g(z + std::f64::consts::SQRT_2 * s * t) - g0).exp())
+            .sum();
+        s.ln() - 0.5 * std::f64::consts::PI.ln() + g0 + sum.ln()
     }
 
     /// The CDF of γ (linear): F(x) = P(γ ≤ x) = Φ((10 log10 x − m)/v).
@@ -529,6 +542,7 @@ impl DelayModel for MmWaveChain {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::network::kernel::log_sum_exp;
     use approx::assert_relative_eq;
 
     fn law(v: f64) -> FadingCapacity {
