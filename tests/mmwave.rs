@@ -170,3 +170,37 @@ fn the_soundness_check_catches_a_bound_that_ignores_cross_traffic() {
     let tail = compare_tail(&wrong, &sample, 25).unwrap();
     assert!(tail.iter().any(|t| !t.is_sound()));
 }
+
+#[test]
+fn bound_also_covers_relayed_cross_traffic_on_these_points() {
+    // The physical chain: upstream flows reach hop k as hop k−1's departures, not as fresh
+    // Poisson traffic. The bound is proven only for the latter; this is an empirical check of
+    // the former (largest sim/bound 0.96, at utilisation 0.9, when written), not a proof.
+    let points: &[(usize, f64, f64)] = &[
+        (4, 5.8, 0.8),
+        (9, 5.8, 0.8),
+        (9, 8.7, 0.5),
+        (4, 8.7, 0.8),
+        (9, 5.8, 0.9),
+    ];
+    for (i, &(hops, shadowing, util)) in points.iter().enumerate() {
+        let chain = MmWaveChain::new(grid_point(hops, true, shadowing, util)).unwrap();
+        let mut spec = montecarlo::mmwave::TandemSpec::of_chain(&chain);
+        spec.relayed_cross = true;
+        let sample = montecarlo::mmwave::simulate_tandem(&spec, 200_000, 50 + i as u64).unwrap();
+        let tail = compare_tail(&chain, &sample, 25).unwrap();
+        assert!(!tail.is_empty());
+        let worst = tail
+            .iter()
+            .map(|t| t.empirical / t.bound)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "relayed hops {hops} v {shadowing} util {util}: {} points, max sim/bound {worst:.3}",
+            tail.len()
+        );
+        assert!(
+            tail.iter().all(|t| t.is_sound()),
+            "hops {hops} v {shadowing} util {util}"
+        );
+    }
+}

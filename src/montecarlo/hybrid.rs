@@ -52,6 +52,7 @@ pub fn parallel_spec(p: &ParallelChain) -> TandemSpec {
         arrivals_per_step: lam,
         packet_bits: chain.params().packet_bits,
         step_s: p.step_s(),
+        relayed_cross: false,
     }
 }
 

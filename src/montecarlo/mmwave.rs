@@ -54,6 +54,11 @@ pub struct TandemSpec {
     pub packet_bits: f64,
     /// Seconds per step.
     pub step_s: f64,
+    /// Cross traffic that travels down the chain: hop k receives the cross bits hop k−1 sent
+    /// plus only the flows injected at its own transmitter (rate `cross_per_step` of hop k minus
+    /// that of hop k−1), instead of fresh Poisson traffic at its whole cross rate. This is the
+    /// physical chain; the bound is proven for the fresh-Poisson model (`false`).
+    pub relayed_cross: bool,
 }
 
 impl TandemSpec {
@@ -75,6 +80,7 @@ impl TandemSpec {
             arrivals_per_step: lam,
             packet_bits: p.packet_bits,
             step_s: p.slot_s,
+            relayed_cross: false,
         }
     }
 }
@@ -100,6 +106,7 @@ struct HopState {
 struct Tandem {
     hops: Vec<HopState>,
     bits: f64,
+    relayed: bool,
 }
 
 impl Tandem {
@@ -107,10 +114,21 @@ impl Tandem {
         let hops = spec
             .hops
             .iter()
-            .map(|h| {
+            .enumerate()
+            .map(|(k, h)| {
+                let rate = if spec.relayed_cross {
+                    let upstream = if k == 0 {
+                        0.0
+                    } else {
+                        spec.hops[k - 1].cross_per_step
+                    };
+                    (h.cross_per_step - upstream).max(0.0)
+                } else {
+                    h.cross_per_step
+                };
                 Ok(HopState {
                     service: *h,
-                    cross: poisson_law(h.cross_per_step)?,
+                    cross: poisson_law(rate)?,
                     cross_backlog: 0.0,
                     backlog: 0.0,
                 })
@@ -119,12 +137,14 @@ impl Tandem {
         Ok(Tandem {
             hops,
             bits: spec.packet_bits,
+            relayed: spec.relayed_cross,
         })
     }
 
     /// Feeds `arrival_bits` into hop 1; returns the tagged bits leaving hop N in this step.
     fn step(&mut self, arrival_bits: f64, r: &mut Rng) -> f64 {
         let mut inflow = arrival_bits;
+        let mut cross_carry = 0.0;
         for h in &mut self.hops {
             let mut cap = 0.0;
             for _ in 0..h.service.fading_draws {
@@ -139,8 +159,12 @@ impl Tandem {
                 }
             }
             // Cross traffic first (the worst case for the tagged flow).
-            let cross_in = poisson_count(&h.cross, r) * self.bits;
+            let mut cross_in = poisson_count(&h.cross, r) * self.bits;
+            if self.relayed {
+                cross_in += cross_carry;
+            }
             let cross_out = (h.cross_backlog + cross_in).min(cap);
+            cross_carry = cross_out;
             h.cross_backlog = h.cross_backlog + cross_in - cross_out;
             let left = cap - cross_out;
             let out = (h.backlog + inflow).min(left);
