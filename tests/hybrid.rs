@@ -156,6 +156,19 @@ fn invalid_and_unstable_hybrids_are_rejected() {
         HybridNetwork::new(&cell, &mm, 0.0, Combine::Split),
         Err(Error::Unstable { .. })
     ));
+    // All on one link: exactly that link's bound.
+    let (cell, mm) = components(10, 4.0);
+    let all_cell = HybridNetwork::new(&cell, &mm, 0.0, Combine::Split).unwrap();
+    let all_mm = HybridNetwork::new(&cell, &mm, 1.0, Combine::Split).unwrap();
+    assert_eq!(
+        all_cell.delay_bound(1e-3).unwrap(),
+        cell.delay_bound(1e-3).unwrap()
+    );
+    assert_eq!(
+        all_mm.delay_bound(1e-3).unwrap(),
+        mm.delay_bound(1e-3).unwrap()
+    );
+    let (cell, mm) = components(10, 40.0);
     // The same traffic mostly on mmWave is fine.
     assert!(HybridNetwork::new(&cell, &mm, 0.9, Combine::Split).is_ok());
 }

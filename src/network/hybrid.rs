@@ -273,6 +273,12 @@ impl DelayModel for SplitNetwork {
     /// delay can exceed the exact inverse by the amount ε changes over 1e-5 of itself.
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
+        // φ = 0 or 1: the one link used, with its own (exact, slotted) inversion.
+        match (&self.cellular, &self.mmwave) {
+            (Some(c), None) => return c.delay_bound(epsilon),
+            (None, Some(m)) => return m.delay_bound(epsilon),
+            _ => {}
+        }
         if let (Some(c), Some(_)) = (&self.cellular, &self.mmwave) {
             let floor_term = self.share * self.mm_floor.1;
             // The cellular closed-form inverse meets its target to about 1e-6 relative; aim
