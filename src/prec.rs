@@ -19,3 +19,7 @@ pub const ROOT_TOL: f64 = 1e-13;
 
 /// Maximum iterations of any bracketing loop (bisection, exponential search, golden section).
 pub const MAX_ITER: usize = 400;
+
+/// Tolerance on a linearised string-stability gain ‖Γ‖∞: a gain of 1 + 1e-9 is numerically 1
+/// (every spacing controller has |Γ(0)| = 1 exactly).
+pub const STRING_GAIN_TOL: f64 = 1e-9;

@@ -7,5 +7,7 @@
 //! inversion, tail integration) live once, in [`kernel`].
 
 pub mod kernel;
+pub mod profile;
 
 pub use kernel::DelayModel;
+pub use profile::Conditions;

@@ -1,0 +1,455 @@
+//! The Intelligent Distance Control (IDC) of the paper's Algorithm 2, with a safety guard that
+//! makes its no-collision claim hold exactly when message delays stay within the bound.
+//!
+//! Each step, for every follower i (leader first, DESIGN §8):
+//!
+//! 1. Perception. The follower knows its own state and its predecessor's latest delivered beacon
+//!    (sent τ seconds ago), dead-reckoned forward: x̂ = x_b + v_b τ + a τ²/2 with a = min(a_b, 0)
+//!    and the speed held at 0 once reached. Decelerations are extrapolated, accelerations are not
+//!    (a vehicle can stop accelerating at any moment). d̂ = x̂ − len_p − x_f is the perceived gap.
+//!    On the first step after a reset the current states count as delivered (the platoon was
+//!    formed with states exchanged).
+//! 2. Delay bound. D = the bound at the violation probability p for the worst of the current
+//!    conditions and the forecast's worst conditions over `horizon_s`.
+//! 3. Safe distance. S = safe_distance(v_f, v̂_p, D + 2·dt, b, b, s0): the reaction time is the
+//!    delay plus one step for the discrete delivery (a message is seen at the first step after
+//!    its delay) and one step because a decision holds for a whole step.
+//! 4. Mapping (paper's eq. distMap). On the gap projected to zero relative speed,
+//!    d_proj = d̂ + Δv·|Δv|/(2A), Δv = v̂_p − v_f, A = A_a if Δv > 0 else −A_d:
+//!    a = A_a if d_proj > k2 S; 0 if k1 S ≤ d_proj ≤ k2 S; A_d if d_proj < k1 S. (The paper maps
+//!    d̂ itself; the three-level law then crosses the band at the relative speed it entered with
+//!    and never settles. `project_relative_speed = false` gives the paper's form.)
+//! 5. Emergency. A follower that has seen an emergency-brake message from its predecessor within
+//!    the last `emergency_hold_s` brakes at `max_brake`, and relays the message to its follower.
+//! 6. Guard. The command is kept only if, after holding it for one step and then braking at
+//!    `max_brake`, the follower stays ≥ `guard_margin_m` behind a predecessor that has braked at
+//!    `max_brake` since its beacon — trusting the bound: braking that started more than D + dt
+//!    ago would already show in a beacon (every beacon's delay ≤ D). Otherwise the next weaker
+//!    of (0, A_d) that passes is used, else `max_brake` with the emergency flag (and a relay).
+//!
+//! The guard makes the no-collision property an induction: if the check holds at one step it
+//! holds at the next (braking at the maximum continues the checked manoeuvre, and newer beacons
+//! only move the predecessor's worst case forward), for any predecessor that brakes at most at
+//! `max_brake`. The induction uses "every beacon delay ≤ D" and nothing else about the network:
+//! with longer delays the dead-reckoned past is wrong and collisions become possible.
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use super::comm::{Beacon, Channel};
+use super::safe_distance::safe_distance_unchecked;
+use super::{
+    ballistic, check_limits, BoundProvider, Conditions, Controller, Decision, StepClock, StepInput,
+};
+use crate::error::{check, Error, Result};
+
+/// Predicted network conditions: IDC asks for the worst over its horizon. The Markov-chain
+/// predictor implements it; [`NoForecast`] is the "no prediction" case.
+pub trait ConditionForecast: Send {
+    /// The worst conditions (for the delay) expected within `horizon_s` seconds, given the
+    /// history of conditions seen so far, oldest first, one entry per step of `dt_s` seconds
+    /// (the last entry is the current step).
+    ///
+    /// # Errors
+    /// Whatever the forecaster cannot handle (e.g. an empty history or values outside its
+    /// trained levels), as [`Error::InvalidParameter`].
+    fn worst(&self, history: &[Conditions], dt_s: f64, horizon_s: f64) -> Result<Conditions>;
+}
+
+/// No prediction: the worst over the horizon is the current conditions.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoForecast;
+
+impl ConditionForecast for NoForecast {
+    fn worst(&self, history: &[Conditions], _dt_s: f64, _horizon_s: f64) -> Result<Conditions> {
+        history
+            .last()
+            .copied()
+            .ok_or_else(|| Error::invalid("history", "empty", "at least the current conditions"))
+    }
+}
+
+/// Steps of condition history IDC keeps for its forecaster.
+pub const HISTORY_STEPS: usize = 4096;
+
+/// Parameters of IDC.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdcParams {
+    /// The road's violation probability p of the delay bound, in (0, 1).
+    pub violation_probability: f64,
+    /// Lower band factor k1 ≥ 1.
+    pub k1: f64,
+    /// Upper band factor k2 > k1 (the paper's f_2).
+    pub k2: f64,
+    /// A_a > 0, m/s²: acceleration when the gap is above the band.
+    pub accel: f64,
+    /// A_d < 0, m/s²: deceleration when the gap is below the band; −A_d ≤ max_brake.
+    pub decel: f64,
+    /// Maximum braking deceleration b of every vehicle (positive), m/s².
+    pub max_brake: f64,
+    /// Speed limit, m/s.
+    pub v_max: f64,
+    /// Prediction horizon T_n, s, ≥ 0.
+    pub horizon_s: f64,
+    /// Standstill margin s0 of the safe distance, m, ≥ 0.
+    pub standstill_m: f64,
+    /// How long a received emergency message keeps the follower braking, s, > 0.
+    pub emergency_hold_s: f64,
+    /// Smallest gap the guard keeps in its worst case, m, ≥ 0.
+    pub guard_margin_m: f64,
+    /// Map the gap projected to zero relative speed (true) or the gap itself (the paper).
+    pub project_relative_speed: bool,
+}
+
+impl Default for IdcParams {
+    /// p = 0.01, k1 = 1, k2 = 1.1, A_a = 1 m/s², A_d = −2 m/s² (comfortable), b = 6 m/s² (dry road
+    /// emergency braking), v_max = 36 m/s, T_n = 2 s, s0 = 2 m, emergency hold 0.5 s, guard margin
+    /// 0.5 m, projection on.
+    fn default() -> Self {
+        IdcParams {
+            violation_probability: 0.01,
+            k1: 1.0,
+            k2: 1.1,
+            accel: 1.0,
+            decel: -2.0,
+            max_brake: 6.0,
+            v_max: 36.0,
+            horizon_s: 2.0,
+            standstill_m: 2.0,
+            emergency_hold_s: 0.5,
+            guard_margin_m: 0.5,
+            project_relative_speed: true,
+        }
+    }
+}
+
+impl IdcParams {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field: p outside (0, 1), k1 < 1, k2 ≤ k1, A_a ≤ 0,
+    /// A_d ≥ 0 or below −max_brake, non-positive max_brake or v_max, negative horizon, margins
+    /// or hold.
+    pub fn validate(&self) -> Result<()> {
+        check::open_probability("violation_probability", self.violation_probability)?;
+        if !(self.k1.is_finite() && self.k1 >= 1.0) {
+            return Err(Error::invalid("k1", self.k1, "a finite number >= 1"));
+        }
+        if !(self.k2.is_finite() && self.k2 > self.k1) {
+            return Err(Error::invalid(
+                "k2",
+                self.k2,
+                format!("a finite number > k1 = {}", self.k1),
+            ));
+        }
+        check_limits(self.accel, self.decel, self.max_brake, self.v_max)?;
+        check::non_negative("horizon_s", self.horizon_s)?;
+        check::non_negative("standstill_m", self.standstill_m)?;
+        check::positive("emergency_hold_s", self.emergency_hold_s)?;
+        check::non_negative("guard_margin_m", self.guard_margin_m)?;
+        Ok(())
+    }
+}
+
+/// The Intelligent Distance Control for a whole platoon (see the module documentation).
+pub struct Idc {
+    params: IdcParams,
+    bound: Arc<dyn BoundProvider>,
+    forecast: Box<dyn ConditionForecast>,
+    history: VecDeque<Conditions>,
+    channel: Channel,
+    clock: StepClock,
+}
+
+impl Idc {
+    /// IDC with validated parameters, a bound provider and a forecaster.
+    ///
+    /// # Errors
+    /// As [`IdcParams::validate`].
+    pub fn new(
+        params: IdcParams,
+        bound: Arc<dyn BoundProvider>,
+        forecast: Box<dyn ConditionForecast>,
+    ) -> Result<Self> {
+        params.validate()?;
+        Ok(Idc {
+            params,
+            bound,
+            forecast,
+            history: VecDeque::with_capacity(HISTORY_STEPS),
+            channel: Channel::new(0),
+            clock: StepClock::default(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &IdcParams {
+        &self.params
+    }
+
+    /// The delay bound D for this step: the worse of the bound at the current conditions and at
+    /// the forecast's worst conditions over the horizon.
+    fn step_delay_bound(&mut self, input: &StepInput<'_>) -> Result<f64> {
+        if self.history.len() == HISTORY_STEPS {
+            self.history.pop_front();
+        }
+        self.history.push_back(input.conditions);
+        let p = self.params.violation_probability;
+        let now = self.bound.delay_bound(&input.conditions, p)?;
+        if self.params.horizon_s == 0.0 {
+            return Ok(now);
+        }
+        let worst = self.forecast.worst(
+            self.history.make_contiguous(),
+            input.dt_s,
+            self.params.horizon_s,
+        )?;
+        if worst == input.conditions {
+            return Ok(now);
+        }
+        Ok(now.max(self.bound.delay_bound(&worst, p)?))
+    }
+}
+
+/// The predecessor as the follower perceives it: (position, speed) dead-reckoned from `b` to
+/// `now`, decelerations extrapolated and accelerations not.
+fn dead_reckon(b: &Beacon, now: f64) -> (f64, f64) {
+    let tau = (now - b.sent_s).max(0.0);
+    ballistic(b.position, b.speed, b.acceleration.min(0.0), tau)
+}
+
+/// The predecessor's worst-case present state if it may have braked at `brake` for the last
+/// `trusted_s` seconds and behaved as dead-reckoned before that.
+fn worst_case_predecessor(b: &Beacon, now: f64, trusted_s: f64, brake: f64) -> (f64, f64) {
+    let tau = (now - b.sent_s).max(0.0);
+    let known = (tau - trusted_s).max(0.0);
+    let (x1, v1) = ballistic(b.position, b.speed, b.acceleration.min(0.0), known);
+    ballistic(x1, v1, -brake, tau - known)
+}
+
+/// The smallest gap over t ≥ 0 between a predecessor braking at `b_p` from (xp, vp) and a
+/// follower that holds acceleration `a` for `hold_s` from (xf, vf) and then brakes at `b_f`;
+/// `len_p` is the predecessor's length. Both trajectories are piecewise quadratic, so the
+/// minimum is at a breakpoint or where the speeds are equal.
+#[allow(clippy::too_many_arguments)]
+pub fn min_gap_braking(
+    (xp, vp): (f64, f64),
+    b_p: f64,
+    len_p: f64,
+    (xf, vf): (f64, f64),
+    a: f64,
+    hold_s: f64,
+    b_f: f64,
+) -> f64 {
+    let (xf1, vf1) = ballistic(xf, vf, a, hold_s);
+    let pred = |t: f64| ballistic(xp, vp, -b_p, t);
+    let foll = |t: f64| {
+        if t <= hold_s {
+            ballistic(xf, vf, a, t)
+        } else {
+            ballistic(xf1, vf1, -b_f, t - hold_s)
+        }
+    };
+    let t_pred_stop = vp / b_p;
+    let t_foll_stop = hold_s + vf1 / b_f;
+    let t_hold_stop = if a < 0.0 {
+        (vf / -a).min(hold_s)
+    } else {
+        hold_s
+    };
+    let mut breaks = [0.0, t_hold_stop, hold_s, t_pred_stop, t_foll_stop];
+    breaks.sort_by(f64::total_cmp);
+    let gap = |t: f64| pred(t).0 - len_p - foll(t).0;
+    let mut min = gap(0.0);
+    for w in breaks.windows(2) {
+        let (t0, t1) = (w[0], w[1]);
+        if t1 <= t0 {
+            continue;
+        }
+        min = min.min(gap(t1));
+        // Accelerations inside the piece, from its midpoint.
+        let tm = 0.5 * (t0 + t1);
+        let ap = if pred(tm).1 > 0.0 { -b_p } else { 0.0 };
+        let af = if tm <= hold_s {
+            if foll(tm).1 > 0.0 || a > 0.0 {
+                a
+            } else {
+                0.0
+            }
+        } else if foll(tm).1 > 0.0 {
+            -b_f
+        } else {
+            0.0
+        };
+        let rel_a = ap - af;
+        if rel_a != 0.0 {
+            let rel_v0 = pred(t0).1 - foll(t0).1;
+            let ts = t0 - rel_v0 / rel_a;
+            if ts > t0 && ts < t1 {
+                min = min.min(gap(ts));
+            }
+        }
+    }
+    // After the last breakpoint both stand still (or the follower falls back): the gap is final.
+    let t_end = breaks[4] + 1.0;
+    min.min(gap(t_end))
+}
+
+impl Controller for Idc {
+    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
+        let first = self.clock.n.is_none();
+        self.clock.check(input)?;
+        let n = input.len();
+        if first {
+            self.channel = Channel::new(n);
+        }
+        let now = input.time_s;
+        let dt = input.dt_s;
+        let p = self.params;
+        for i in 0..n {
+            let beacon = Beacon {
+                sent_s: now,
+                position: input.positions[i],
+                speed: input.speeds[i],
+                acceleration: input.accelerations[i],
+            };
+            // Formation: the first step's states are known to every follower.
+            let delay = if first { 0.0 } else { input.beacon_delay(i) };
+            self.channel.send_beacon(i, beacon, delay);
+            if input.emergency_flag(i) {
+                self.channel
+                    .send_emergency(i, now, input.emergency_delay(i));
+            }
+        }
+        self.channel.deliver(now);
+        let d_bound = self.step_delay_bound(input)?;
+        let reaction = d_bound + 2.0 * dt;
+        let trusted = d_bound + dt;
+        let b = p.max_brake;
+
+        let mut out = Decision::with_leader(input);
+        for i in 1..n {
+            let (x_f, v_f) = (input.positions[i], input.speeds[i]);
+            let len_p = input.lengths[i - 1];
+            let beacon = self
+                .channel
+                .latest_beacon(i)
+                .ok_or_else(|| Error::Numerical {
+                    routine: "Idc::step",
+                    detail: format!("no beacon from vehicle {} was ever delivered", i - 1),
+                })?;
+            let (x_p, v_p) = dead_reckon(&beacon, now);
+            let gap = x_p - len_p - x_f;
+            let s = safe_distance_unchecked(v_f, v_p, reaction, b, b, p.standstill_m);
+            out.gap[i] = gap;
+            out.safe_distance[i] = s;
+            out.delay_bound[i] = d_bound;
+
+            let emergency = self
+                .channel
+                .last_emergency_seen(i)
+                .is_some_and(|t| now - t < p.emergency_hold_s);
+            let mut accel = -b;
+            let mut braking = true;
+            if !emergency {
+                let dv = v_p - v_f;
+                let projected = if p.project_relative_speed {
+                    let a_rel = if dv > 0.0 { p.accel } else { -p.decel };
+                    gap + dv * dv.abs() / (2.0 * a_rel)
+                } else {
+                    gap
+                };
+                let band = if projected > p.k2 * s {
+                    p.accel
+                } else if projected >= p.k1 * s {
+                    0.0
+                } else {
+                    p.decel
+                };
+                let worst_p = worst_case_predecessor(&beacon, now, trusted, b);
+                for cand in [band, 0.0, p.decel] {
+                    if cand > band {
+                        continue;
+                    }
+                    // The acceleration actually applied after the speed clip.
+                    let applied = ((v_f + cand * dt).clamp(0.0, p.v_max) - v_f) / dt;
+                    let min_gap = min_gap_braking(worst_p, b, len_p, (x_f, v_f), applied, dt, b);
+                    if min_gap >= p.guard_margin_m {
+                        accel = cand;
+                        braking = false;
+                        break;
+                    }
+                }
+            }
+            out.command(i, v_f, accel, dt, p.v_max);
+            out.emergency_braking[i] = braking;
+            if braking && !input.emergency_flag(i) {
+                // Relay: the follower of a vehicle braking at its maximum must know at once.
+                let delay = input.emergency_delay(i);
+                self.channel.send_emergency(i, now, delay);
+                if delay == 0.0 {
+                    self.channel.deliver_to(i + 1, now);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    fn reset(&mut self) {
+        self.history.clear();
+        self.channel.reset();
+        self.clock = StepClock::default();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_gap_of_equal_braking_is_the_initial_gap() {
+        // Same speed, same braking, no hold: the gap never changes.
+        let g = min_gap_braking((20.0, 10.0), 6.0, 5.0, (0.0, 10.0), 0.0, 0.0, 6.0);
+        assert!((g - 15.0).abs() < 1e-9);
+        // Holding speed for 0.5 s at 10 m/s loses 5 m.
+        let g = min_gap_braking((20.0, 10.0), 6.0, 5.0, (0.0, 10.0), 0.0, 0.5, 6.0);
+        assert!((g - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn min_gap_finds_the_interior_minimum_of_a_harder_braking_follower() {
+        // Follower brakes harder than the predecessor: the gap closes first, then opens.
+        let (xp, vp, xf, vf) = (10.0, 10.0, 0.0, 14.0);
+        let g = min_gap_braking((xp, vp), 2.0, 0.0, (xf, vf), 0.0, 0.0, 8.0);
+        // Speeds equal at t = 4/6 s; gap = 10 + (10−14) t + (−2+8) t²/2.
+        let t = 4.0 / 6.0;
+        let expected = 10.0 - 4.0 * t + 3.0 * t * t;
+        assert!((g - expected).abs() < 1e-9, "{g} vs {expected}");
+        // The final gap is larger than the interior minimum.
+        let final_gap = (xp + vp * vp / 4.0) - (xf + vf * vf / 16.0);
+        assert!(final_gap > g + 1.0);
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected() {
+        let ok = IdcParams::default();
+        assert!(ok.validate().is_ok());
+        for bad in [
+            IdcParams { k1: 0.9, ..ok },
+            IdcParams { k2: 1.0, ..ok },
+            IdcParams { accel: 0.0, ..ok },
+            IdcParams { decel: 0.0, ..ok },
+            IdcParams { decel: -7.0, ..ok },
+            IdcParams {
+                violation_probability: 1.0,
+                ..ok
+            },
+            IdcParams {
+                violation_probability: 0.0,
+                ..ok
+            },
+        ] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+    }
+}
