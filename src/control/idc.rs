@@ -26,6 +26,8 @@
 //!    `max_brake` since its beacon — trusting the bound: braking that started more than D + dt
 //!    ago would already show in a beacon (every beacon's delay ≤ D). Otherwise the next weaker
 //!    of (0, A_d) that passes is used, else `max_brake` with the emergency flag (and a relay).
+//!    Braking is by commanded speeds, so the last braking step stops at v/dt < b: the check
+//!    subtracts the b·dt²/8 this can add to the stopping distance.
 //!
 //! The guard makes the no-collision property an induction: if the check holds at one step it
 //! holds at the next (braking at the maximum continues the checked manoeuvre, and newer beacons
@@ -326,6 +328,9 @@ impl Controller for Idc {
         let reaction = d_bound + 2.0 * dt;
         let trusted = d_bound + dt;
         let b = p.max_brake;
+        // Braking by commanded speeds, v' = max(0, v − b·dt), stops within a step at v/dt < b:
+        // the follower then runs up to b·dt²/8 further than braking at b would take it.
+        let stop_step_allowance = b * dt * dt / 8.0;
 
         let mut out = Decision::with_leader(input);
         for i in 1..n {
@@ -373,7 +378,8 @@ impl Controller for Idc {
                     }
                     // The acceleration actually applied after the speed clip.
                     let applied = ((v_f + cand * dt).clamp(0.0, p.v_max) - v_f) / dt;
-                    let min_gap = min_gap_braking(worst_p, b, len_p, (x_f, v_f), applied, dt, b);
+                    let min_gap = min_gap_braking(worst_p, b, len_p, (x_f, v_f), applied, dt, b)
+                        - stop_step_allowance;
                     if min_gap >= p.guard_margin_m {
                         accel = cand;
                         braking = false;

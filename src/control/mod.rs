@@ -234,6 +234,7 @@ impl BoundProvider for FixedBound {
 
 /// A bound given as a function of the conditions (e.g. tabulated from a study, or a bound that
 /// jumps when the channel worsens). ε is validated, then ignored by the function.
+#[derive(Clone)]
 pub struct FnBound<F>(pub F);
 
 impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<F> {

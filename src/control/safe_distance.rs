@@ -25,7 +25,7 @@ use crate::error::{check, Result};
 ///
 /// # Examples
 /// ```
-/// use safegap::control::safe_distance;
+/// use _core::control::safe_distance;
 /// // Equal speeds and decelerations: S = D·v + s0.
 /// let s = safe_distance(20.0, 20.0, 0.1, 6.0, 6.0, 2.0).unwrap();
 /// assert!((s - 4.0).abs() < 1e-12);

@@ -1,0 +1,434 @@
+//! Closed-loop tests of the controllers on the point-mass platoon.
+
+use std::sync::Arc;
+
+use _core::control::{
+    safe_distance, Conditions, Controller, FixedBound, FnBound, Idc, IdcParams, NoForecast,
+    PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+};
+use _core::montecarlo::rng;
+use proptest::prelude::*;
+use rand::Rng as _;
+
+const DT: f64 = 0.1;
+const LENGTH: f64 = 4.5;
+
+fn conditions() -> Conditions {
+    Conditions::new(20.0, 10.0, 6).unwrap()
+}
+
+fn idc(params: IdcParams, delay_bound_s: f64) -> Idc {
+    Idc::new(
+        params,
+        Arc::new(FixedBound::new(delay_bound_s).unwrap()),
+        Box::new(NoForecast),
+    )
+    .unwrap()
+}
+
+/// A leader profile: piecewise-constant accelerations (m/s², s).
+type Profile = Vec<(f64, f64)>;
+
+struct Outcome {
+    /// Smallest bumper-to-bumper gap over the run and all followers, m.
+    min_gap: f64,
+    /// Steps in which some follower braked at its maximum.
+    emergency_steps: usize,
+}
+
+/// Runs IDC on a point-mass platoon. The leader follows `profile` (speed clipped to
+/// [0, v_max]) and broadcasts an emergency message whenever it brakes harder than the comfortable
+/// deceleration (if `leader_warns`); every beacon and emergency delay is drawn uniformly from `[lo, hi]` per vehicle
+/// and step.
+fn run_idc(
+    ctrl: &mut Idc,
+    platoon: &mut PointMassPlatoon,
+    profile: &Profile,
+    (lo, hi): (f64, f64),
+    leader_warns: bool,
+    seed: u64,
+) -> Outcome {
+    let p = *ctrl.params();
+    let n = platoon.len();
+    let mut r = rng(seed);
+    let mut min_gap = f64::INFINITY;
+    let mut emergency_steps = 0;
+    for &(accel, duration) in profile {
+        let steps = (duration / DT).round() as usize;
+        for _ in 0..steps {
+            let v0 = platoon.speeds[0];
+            let leader_speed = (v0 + accel * DT).clamp(0.0, p.v_max);
+            let mut emergency = vec![false; n];
+            emergency[0] = leader_warns && (leader_speed - v0) / DT < p.decel;
+            let beacon: Vec<f64> = (0..n).map(|_| r.random_range(lo..=hi)).collect();
+            let urgent: Vec<f64> = (0..n).map(|_| r.random_range(lo..=hi)).collect();
+            let d = platoon
+                .step(
+                    ctrl,
+                    DT,
+                    conditions(),
+                    leader_speed,
+                    &beacon,
+                    &emergency,
+                    &urgent,
+                )
+                .unwrap();
+            if d.emergency_braking.iter().any(|&b| b) {
+                emergency_steps += 1;
+            }
+            for g in platoon.gaps() {
+                min_gap = min_gap.min(g);
+            }
+        }
+    }
+    Outcome {
+        min_gap,
+        emergency_steps,
+    }
+}
+
+fn profile_strategy() -> impl Strategy<Value = Profile> {
+    // Decelerations down to the maximum braking (6 m/s²), accelerations up to 2 m/s².
+    prop::collection::vec((-6.0f64..2.0, 0.5f64..6.0), 2..8)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    /// With every message delay at most the bound D, no follower ever comes closer than the
+    /// guard margin: the guarantee holds for any leader braking at most at max_brake, whether or
+    /// not it warns its follower with emergency messages.
+    #[test]
+    fn idc_never_collides_when_delays_stay_within_the_bound(
+        n in 2usize..7,
+        speed in 0.0f64..30.0,
+        bound_s in 0.0f64..0.6,
+        gap_factors in prop::collection::vec(0.0f64..2.5, 6),
+        profile in profile_strategy(),
+        leader_warns in any::<bool>(),
+        seed in any::<u64>(),
+    ) {
+        let params = IdcParams::default();
+        let s = safe_distance(speed, speed, bound_s + 2.0 * DT, 6.0, 6.0, params.standstill_m)
+            .unwrap();
+        // Any start the guard can hold: at equal speeds, braking at once keeps the gap, so every
+        // gap above the guard margin (plus the last-step allowance b·dt²/8) will do — many start
+        // well inside S, where only the guard, not the band, stands between them and a crash.
+        let floor = params.guard_margin_m + params.max_brake * DT * DT / 8.0 + 1e-6;
+        let gaps: Vec<f64> = gap_factors[..n - 1].iter().map(|k| (k * s).max(floor)).collect();
+        let mut platoon = PointMassPlatoon::new(n, speed, &gaps, LENGTH).unwrap();
+        let mut ctrl = idc(params, bound_s);
+        let out = run_idc(&mut ctrl, &mut platoon, &profile, (0.0, bound_s), leader_warns, seed);
+        prop_assert!(
+            out.min_gap >= params.guard_margin_m - 1e-9,
+            "min gap {} below the guard margin", out.min_gap
+        );
+    }
+
+    /// Whatever the state, IDC, SCDC and VCDC command speeds in [0, v_max].
+    #[test]
+    fn commanded_speeds_stay_within_limits(
+        speeds in prop::collection::vec(0.0f64..40.0, 4),
+        gaps in prop::collection::vec(0.0f64..80.0, 3),
+        accels in prop::collection::vec(-6.0f64..3.0, 4),
+        seed in any::<u64>(),
+    ) {
+        let mut positions = vec![0.0; 4];
+        for i in 1..4 {
+            positions[i] = positions[i - 1] - LENGTH - gaps[i - 1];
+        }
+        let lengths = [LENGTH; 4];
+        let input = StepInput {
+            positions: &positions,
+            speeds: &speeds,
+            accelerations: &accels,
+            lengths: &lengths,
+            time_s: 0.0,
+            dt_s: DT,
+            conditions: conditions(),
+            beacon_delays_s: &[],
+            emergency: &[],
+            emergency_delays_s: &[],
+        };
+        let mut controllers: Vec<Box<dyn Controller>> = vec![
+            Box::new(idc(IdcParams::default(), 0.1)),
+            Box::new(Scdc::new(ScdcParams { seed, ..ScdcParams::default() }).unwrap()),
+            Box::new(Vcdc::new(VcdcParams { seed, ..VcdcParams::default() }).unwrap()),
+        ];
+        for c in &mut controllers {
+            let d = c.step(&input).unwrap();
+            prop_assert_eq!(d.speed[0], speeds[0]);
+            for &v in &d.speed[1..] {
+                prop_assert!((0.0..=36.0).contains(&v), "commanded speed {}", v);
+            }
+        }
+    }
+}
+
+/// With delays far above the bound IDC trusts, a hard brake of the leader causes a collision:
+/// the guarantee is exactly as strong as the bound.
+#[test]
+fn idc_collides_when_delays_exceed_the_bound() {
+    let params = IdcParams::default();
+    let (bound_s, speed) = (0.05, 25.0);
+    let s = safe_distance(speed, speed, bound_s + 2.0 * DT, 6.0, 6.0, 2.0).unwrap();
+    let profile: Profile = vec![(0.0, 3.0), (-6.0, 5.0)];
+
+    // Within the bound: safe.
+    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
+    let out = run_idc(
+        &mut idc(params, bound_s),
+        &mut platoon,
+        &profile,
+        (0.0, bound_s),
+        true,
+        1,
+    );
+    assert!(out.min_gap >= params.guard_margin_m, "{}", out.min_gap);
+    assert!(out.emergency_steps > 0, "the follower must have braked at its maximum");
+
+    // Every message takes 1.5 s, thirty times the bound: the follower learns of the brake late.
+    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
+    let out = run_idc(
+        &mut idc(params, bound_s),
+        &mut platoon,
+        &profile,
+        (1.5, 1.5),
+        true,
+        1,
+    );
+    assert!(
+        out.min_gap < 0.0,
+        "expected a collision, min gap {}",
+        out.min_gap
+    );
+}
+
+/// An emergency message makes the follower brake at its maximum in the first step after the
+/// message's delay, and the follower relays it.
+#[test]
+fn emergency_message_triggers_max_braking_after_its_delay() {
+    let params = IdcParams::default();
+    let speed = 20.0;
+    let s = safe_distance(speed, speed, 0.3 + 2.0 * DT, 6.0, 6.0, 2.0).unwrap();
+    let mut platoon = PointMassPlatoon::new(3, speed, &[1.5 * s, 1.5 * s], LENGTH).unwrap();
+    let mut ctrl = idc(params, 0.3);
+    let none = [false; 3];
+    // Beacons slow (0.3 s), the emergency fast (0.05 s): the follower learns from the message.
+    let beacons = [0.3; 3];
+    let urgent = [0.05; 3];
+    let emergency = [true, false, false];
+    // Step 0: the leader starts braking and sends the message.
+    let d0 = platoon
+        .step(
+            &mut ctrl,
+            DT,
+            conditions(),
+            speed - 0.6,
+            &beacons,
+            &emergency,
+            &urgent,
+        )
+        .unwrap();
+    assert!(!d0.emergency_braking[1]);
+    // Step 1 (t = 0.1 ≥ 0.05): follower 1 brakes at the maximum; its relay reaches follower 2 a
+    // step later.
+    let v1 = platoon.speeds[1];
+    let d1 = platoon
+        .step(
+            &mut ctrl,
+            DT,
+            conditions(),
+            speed - 1.2,
+            &beacons,
+            &emergency,
+            &urgent,
+        )
+        .unwrap();
+    assert!(d1.emergency_braking[1]);
+    assert!((d1.acceleration[1] + params.max_brake).abs() < 1e-9);
+    assert!((d1.speed[1] - (v1 - params.max_brake * DT)).abs() < 1e-9);
+    let d2 = platoon
+        .step(
+            &mut ctrl,
+            DT,
+            conditions(),
+            speed - 1.8,
+            &beacons,
+            &none,
+            &urgent,
+        )
+        .unwrap();
+    assert!(d2.emergency_braking[2]);
+}
+
+/// The mapping bands: below k1·S decelerate at A_d, inside [k1·S, k2·S] hold, above k2·S
+/// accelerate at A_a (equal speeds, so the projected gap is the gap).
+#[test]
+fn mapping_bands() {
+    let params = IdcParams {
+        k1: 1.2,
+        k2: 1.5,
+        ..IdcParams::default()
+    };
+    let (v, bound_s) = (15.0, 0.2);
+    let s = safe_distance(v, v, bound_s + 2.0 * DT, 6.0, 6.0, params.standstill_m).unwrap();
+    for (factor, expected) in [
+        (1.19, params.decel),
+        (1.2, 0.0),
+        (1.35, 0.0),
+        (1.5, 0.0),
+        (1.51, params.accel),
+    ] {
+        let gap = factor * s;
+        let positions = [0.0, -LENGTH - gap];
+        let input = StepInput {
+            positions: &positions,
+            speeds: &[v, v],
+            accelerations: &[0.0, 0.0],
+            lengths: &[LENGTH, LENGTH],
+            time_s: 0.0,
+            dt_s: DT,
+            conditions: conditions(),
+            beacon_delays_s: &[],
+            emergency: &[],
+            emergency_delays_s: &[],
+        };
+        let d = idc(params, bound_s).step(&input).unwrap();
+        assert!((d.safe_distance[1] - s).abs() < 1e-9);
+        assert!((d.gap[1] - gap).abs() < 1e-9);
+        assert!(
+            (d.acceleration[1] - expected).abs() < 1e-9,
+            "gap {factor}·S: acceleration {} expected {expected}",
+            d.acceleration[1]
+        );
+        assert!(d.gap[0].is_nan() && d.safe_distance[0].is_nan() && d.delay_bound[0].is_nan());
+        assert_eq!(d.speed[0], v);
+    }
+}
+
+/// The paper's stability case: 6 vehicles, 10 m gaps at 7.5 m/s; at t = 2 s the channel worsens
+/// and the safe distance rises to 11.5 m. Every gap settles inside its band [k1·S, k2·S].
+#[test]
+fn paper_stability_scenario_settles_inside_the_band() {
+    let v = 7.5;
+    // D + 2·dt such that S = s0 + D_r·v: 10 m before, 11.5 m after.
+    let good = 8.0 / v - 2.0 * DT;
+    let bad = 9.5 / v - 2.0 * DT;
+    let bound = FnBound(move |c: &Conditions| Ok(if c.snr_db >= 15.0 { good } else { bad }));
+    for k2 in [1.05, 1.1, 1.2] {
+        let params = IdcParams {
+            k2,
+            ..IdcParams::default()
+        };
+        let mut ctrl = Idc::new(params, Arc::new(bound.clone()), Box::new(NoForecast)).unwrap();
+        let mut platoon = PointMassPlatoon::new(6, v, &[10.0; 5], LENGTH).unwrap();
+        let steps = (60.0 / DT) as usize;
+        let mut last_outside = 0.0;
+        for k in 0..steps {
+            let t = k as f64 * DT;
+            let c = Conditions::new(if t < 2.0 { 20.0 } else { 10.0 }, 10.0, 6).unwrap();
+            let d = platoon.step(&mut ctrl, DT, c, v, &[], &[], &[]).unwrap();
+            assert!(
+                !d.emergency_braking.iter().any(|&b| b),
+                "no emergency braking at t={t}"
+            );
+            let gaps = platoon.gaps();
+            let inside = (1..6).all(|i| {
+                let s = d.safe_distance[i];
+                gaps[i - 1] >= params.k1 * s && gaps[i - 1] <= params.k2 * s
+            });
+            if !inside {
+                last_outside = t;
+            }
+        }
+        // The required distance is ≈ 11.5 m at the end (speeds back to 7.5 m/s).
+        let final_s = safe_distance(v, v, bad + 2.0 * DT, 6.0, 6.0, 2.0).unwrap();
+        assert!((final_s - 11.5).abs() < 1e-9);
+        assert!(
+            last_outside < 40.0,
+            "k2 = {k2}: a gap was outside its band at t = {last_outside} s"
+        );
+        eprintln!("k2 = {k2}: every gap inside its band from t = {last_outside:.1} s on");
+    }
+}
+
+/// Spacing errors of the true gaps against r + h·v for each follower (deterministic radar).
+fn spacing_error_energy(ctrl: &mut dyn Controller, headway: f64, r: f64) -> Vec<f64> {
+    let (n, v) = (6, 20.0);
+    let gap = r + headway * v;
+    let mut platoon = PointMassPlatoon::new(n, v, &vec![gap; n - 1], LENGTH).unwrap();
+    let mut energy = vec![0.0; n - 1];
+    // Leader: −0.5 m/s² for 4 s, back up at +0.5 m/s² for 4 s, then cruise.
+    let profile = [(0.0, 1.0), (-0.5, 4.0), (0.5, 4.0), (0.0, 40.0)];
+    for (a, dur) in profile {
+        for _ in 0..(dur / DT).round() as usize {
+            let lead = platoon.speeds[0] + a * DT;
+            platoon
+                .step(ctrl, DT, conditions(), lead, &[], &[], &[])
+                .unwrap();
+            let gaps = platoon.gaps();
+            for i in 1..n {
+                let e = gaps[i - 1] - (r + headway * platoon.speeds[i]);
+                energy[i - 1] += e * e * DT;
+            }
+        }
+    }
+    energy
+}
+
+/// The linearised ‖Γ‖∞ ≤ 1 of the chosen gains shows in simulation: the energy of the spacing
+/// error does not grow down the platoon.
+#[test]
+fn scdc_and_vcdc_are_string_stable_in_simulation() {
+    let scdc = ScdcParams {
+        sigma_gap_m: 0.0,
+        sigma_speed_ms: 0.0,
+        ..ScdcParams::default()
+    };
+    let vcdc = VcdcParams {
+        sigma_gap_m: 0.0,
+        sigma_speed_ms: 0.0,
+        ..VcdcParams::default()
+    };
+    let cases: Vec<(&str, Box<dyn Controller>, f64, f64)> = vec![
+        (
+            "SCDC",
+            Box::new(Scdc::new(scdc).unwrap()),
+            scdc.headway_s,
+            scdc.standstill_m,
+        ),
+        (
+            "VCDC",
+            Box::new(Vcdc::new(vcdc).unwrap()),
+            vcdc.headway_s,
+            vcdc.standstill_m,
+        ),
+    ];
+    for (name, mut ctrl, h, r) in cases {
+        let energy = spacing_error_energy(ctrl.as_mut(), h, r);
+        eprintln!("{name}: spacing-error energy per follower {energy:?}");
+        assert!(
+            energy[0] > 1e-3,
+            "{name}: the perturbation must reach the first follower"
+        );
+        for w in energy.windows(2) {
+            assert!(
+                w[1] <= w[0],
+                "{name}: spacing-error energy grows: {energy:?}"
+            );
+        }
+    }
+}
+
+/// A string-unstable choice (Ploeg's gains with a short headway, sensor only) is rejected.
+#[test]
+fn string_unstable_gains_are_rejected() {
+    let bad = ScdcParams {
+        kd: 0.7,
+        headway_s: 0.6,
+        ..ScdcParams::default()
+    };
+    let err = Scdc::new(bad).err().unwrap().to_string();
+    assert!(err.contains("string-stability gain"), "{err}");
+}
