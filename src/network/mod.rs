@@ -8,7 +8,9 @@
 
 pub mod cellular;
 pub mod kernel;
+pub mod mmwave;
 pub mod profile;
 
 pub use kernel::DelayModel;
+pub use mmwave::{MmWaveChain, MmWaveParams};
 pub use profile::Conditions;
