@@ -185,7 +185,10 @@ fn idc_collides_when_delays_exceed_the_bound() {
         1,
     );
     assert!(out.min_gap >= params.guard_margin_m, "{}", out.min_gap);
-    assert!(out.emergency_steps > 0, "the follower must have braked at its maximum");
+    assert!(
+        out.emergency_steps > 0,
+        "the follower must have braked at its maximum"
+    );
 
     // Every message takes 1.5 s, thirty times the bound: the follower learns of the brake late.
     let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();

@@ -278,6 +278,13 @@ impl ExactBound {
     }
 }
 
+impl From<crate::network::NetworkProfile> for ExactBound {
+    /// The exact bound of a network profile.
+    fn from(profile: crate::network::NetworkProfile) -> Self {
+        ExactBound::new(move |c| profile.model(c))
+    }
+}
+
 impl BoundProvider for ExactBound {
     fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
         c.validate()?;

@@ -13,4 +13,4 @@ pub mod profile;
 
 pub use kernel::DelayModel;
 pub use mmwave::{MmWaveChain, MmWaveParams};
-pub use profile::Conditions;
+pub use profile::{Conditions, NetworkProfile};

@@ -1,10 +1,14 @@
 //! Network conditions and network profiles: what changes step after step on the road (SNR, load,
 //! number of vehicles) kept apart from the fixed parameters of a network kind.
 //!
-//! A [`Conditions`] value is what the controller sees each simulation step; a network profile
-//! (added with the models it builds) turns it into an exact [`DelayModel`](super::DelayModel).
+//! A [`Conditions`] value is what the controller sees each simulation step; a [`NetworkProfile`]
+//! holds everything else about a network kind and turns conditions into the exact
+//! [`DelayModel`] for them.
 
-use crate::error::{check, Result};
+use super::cellular::{CellularParams, CellularV2V};
+use super::mmwave::{MmWaveChain, MmWaveParams};
+use super::DelayModel;
+use crate::error::{check, Error, Result};
 
 /// The network conditions of one simulation step.
 ///
@@ -60,9 +64,115 @@ impl Conditions {
     }
 }
 
+/// The fixed parameters of a network kind; the per-step [`Conditions`] fill in the rest.
+///
+/// - `Cellular`: the template's protocol parameters with `n_vehicles` and `arrival_rate` from
+///   the conditions. The contention model has no SNR, so `snr_db` does not enter its bound.
+/// - `MmWave`: the template's radio and chain parameters with `snr_db`, `n_vehicles` and
+///   `arrival_rate` from the conditions. The default template bounds one hop (predecessor to
+///   follower), the link IDC's messages cross.
+///
+/// The hybrid kind is not here yet (its model had not landed when this was written).
+#[derive(Debug, Clone, PartialEq)]
+pub enum NetworkProfile {
+    /// Contention-based cellular V2V (DESIGN §2).
+    Cellular(CellularParams),
+    /// Multi-hop full-duplex mmWave chain (DESIGN §3).
+    MmWave(MmWaveParams),
+}
+
+impl NetworkProfile {
+    /// The default profile of a network kind: `"cellular"` (the paper's table) or `"mmwave"`
+    /// (one hop, the model's documented radio defaults).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for any other name.
+    pub fn from_kind(kind: &str) -> Result<Self> {
+        match kind {
+            "cellular" => Ok(NetworkProfile::Cellular(CellularParams::default())),
+            "mmwave" => {
+                let mut p = MmWaveParams::new(2, 10.0);
+                p.hops = Some(1);
+                Ok(NetworkProfile::MmWave(p))
+            }
+            other => Err(Error::invalid(
+                "network",
+                format!("{other:?}"),
+                "\"cellular\" or \"mmwave\" (\"hybrid\" is not available yet)",
+            )),
+        }
+    }
+
+    /// The kind's name.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            NetworkProfile::Cellular(_) => "cellular",
+            NetworkProfile::MmWave(_) => "mmwave",
+        }
+    }
+
+    /// The exact delay model of this network under conditions `c`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for conditions outside the model's domain (e.g. fewer than
+    /// two vehicles, zero load); the model constructor's errors.
+    pub fn model(&self, c: &Conditions) -> Result<Box<dyn DelayModel>> {
+        c.validate()?;
+        match self {
+            NetworkProfile::Cellular(template) => {
+                let params = CellularParams {
+                    n_vehicles: c.n_vehicles,
+                    arrival_rate: c.arrival_rate,
+                    ..template.clone()
+                };
+                Ok(Box::new(CellularV2V::new(params)?))
+            }
+            NetworkProfile::MmWave(template) => {
+                let params = MmWaveParams {
+                    n_vehicles: c.n_vehicles,
+                    arrival_rate: c.arrival_rate,
+                    snr_db: c.snr_db,
+                    ..template.clone()
+                };
+                Ok(Box::new(MmWaveChain::new(params)?))
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn profiles_build_models_that_follow_the_conditions() {
+        let cell = NetworkProfile::from_kind("cellular").unwrap();
+        let light = cell.model(&Conditions::new(20.0, 5.0, 6).unwrap()).unwrap();
+        let heavy = cell
+            .model(&Conditions::new(20.0, 5.0, 12).unwrap())
+            .unwrap();
+        let (dl, dh) = (
+            light.delay_bound(0.01).unwrap(),
+            heavy.delay_bound(0.01).unwrap(),
+        );
+        assert!(
+            dl > 0.0 && dh > dl,
+            "more vehicles, longer bound: {dl} vs {dh}"
+        );
+        let mm = NetworkProfile::from_kind("mmwave").unwrap();
+        let good = mm.model(&Conditions::new(25.0, 10.0, 6).unwrap()).unwrap();
+        let bad = mm.model(&Conditions::new(5.0, 10.0, 6).unwrap()).unwrap();
+        let (dg, db) = (
+            good.delay_bound(0.01).unwrap(),
+            bad.delay_bound(0.01).unwrap(),
+        );
+        assert!(
+            dg > 0.0 && db >= dg,
+            "lower SNR, longer bound: {dg} vs {db}"
+        );
+        assert!(NetworkProfile::from_kind("hybrid").is_err());
+        assert!(cell.model(&Conditions::new(20.0, 5.0, 1).unwrap()).is_err());
+    }
 
     #[test]
     fn conditions_are_validated_and_worst_is_fieldwise() {

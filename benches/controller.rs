@@ -1,0 +1,87 @@
+//! One controller step for the whole platoon, 6 and 1,000 vehicles (DESIGN §12: ≤ 1 ms for
+//! 1,000 vehicles).
+//!
+//! `cargo bench --bench controller`
+
+use std::hint::black_box;
+use std::sync::Arc;
+
+use _core::control::{
+    Conditions, Controller, ExactBound, FixedBound, Idc, IdcParams, NoForecast, Scdc, ScdcParams,
+    StepInput, Vcdc, VcdcParams,
+};
+use _core::network::NetworkProfile;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+
+const DT: f64 = 0.1;
+
+struct Platoon {
+    positions: Vec<f64>,
+    speeds: Vec<f64>,
+    accelerations: Vec<f64>,
+    lengths: Vec<f64>,
+    delays: Vec<f64>,
+}
+
+fn platoon(n: usize) -> Platoon {
+    // Gaps around the safe distance so every branch of the mapping is taken somewhere.
+    let positions = (0..n)
+        .map(|i| -(i as f64) * (4.5 + 20.0 + (i % 7) as f64))
+        .collect();
+    Platoon {
+        positions,
+        speeds: (0..n).map(|i| 20.0 + (i % 5) as f64 * 0.3).collect(),
+        accelerations: vec![0.0; n],
+        lengths: vec![4.5; n],
+        delays: (0..n).map(|i| (i % 4) as f64 * 0.01).collect(),
+    }
+}
+
+fn bench_step(c: &mut Criterion, name: &str, make: &dyn Fn() -> Box<dyn Controller>) {
+    let mut group = c.benchmark_group("control");
+    for n in [6usize, 1000] {
+        let p = platoon(n);
+        let mut ctrl = make();
+        let mut t = 0.0;
+        group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+            b.iter(|| {
+                t += DT;
+                let input = StepInput {
+                    positions: &p.positions,
+                    speeds: &p.speeds,
+                    accelerations: &p.accelerations,
+                    lengths: &p.lengths,
+                    time_s: t,
+                    dt_s: DT,
+                    conditions: Conditions::new(20.0, 10.0, 6).unwrap(),
+                    beacon_delays_s: &p.delays,
+                    emergency: &[],
+                    emergency_delays_s: &p.delays,
+                };
+                black_box(ctrl.step(black_box(&input)).unwrap())
+            })
+        });
+    }
+    group.finish();
+}
+
+fn control(c: &mut Criterion) {
+    bench_step(c, "idc_fixed_bound", &|| {
+        let bound = Arc::new(FixedBound::new(0.1).unwrap());
+        Box::new(Idc::new(IdcParams::default(), bound, Box::new(NoForecast)).unwrap())
+    });
+    bench_step(c, "idc_exact_cellular_cached", &|| {
+        let profile = NetworkProfile::from_kind("cellular").unwrap();
+        let bound = Arc::new(ExactBound::from(profile));
+        Box::new(Idc::new(IdcParams::default(), bound, Box::new(NoForecast)).unwrap())
+    });
+    bench_step(c, "scdc", &|| {
+        Box::new(Scdc::new(ScdcParams::default()).unwrap())
+    });
+    bench_step(c, "vcdc", &|| {
+        Box::new(Vcdc::new(VcdcParams::default()).unwrap())
+    });
+}
+
+criterion_group!(benches, control);
+criterion_main!(benches);
