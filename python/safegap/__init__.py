@@ -7,14 +7,30 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 from __future__ import annotations
 
 from safegap import _core
+from safegap._core import (
+    Controller,
+    Decision,
+    Idc,
+    PointMassPlatoon,
+    Scdc,
+    Vcdc,
+    safe_distance,
+)
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
 
 __version__: str = _core.__version__
 
 __all__ = [
+    "Controller",
+    "Decision",
+    "Idc",
     "InvalidParameterError",
     "ModelFileError",
+    "PointMassPlatoon",
     "SafegapError",
+    "Scdc",
     "UnstableError",
+    "Vcdc",
     "__version__",
+    "safe_distance",
 ]

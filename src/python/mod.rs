@@ -5,6 +5,7 @@
 
 use pyo3::prelude::*;
 
+mod control;
 mod convert;
 mod errors;
 
@@ -12,5 +13,6 @@ mod errors;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
+    control::register(m)?;
     Ok(())
 }

@@ -1,0 +1,594 @@
+//! Python wrappers of the controllers, the safe distance and the point-mass platoon.
+//! Conversions only: every decision is made in `crate::control`.
+
+use std::sync::{Arc, Mutex};
+
+use numpy::ndarray::{ArrayD, Zip};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1};
+use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::control::{
+    self, BoundProvider, Conditions, ExactBound, FixedBound, Idc, IdcParams, NoForecast, Scdc,
+    ScdcParams, StepInput, Vcdc, VcdcParams,
+};
+use crate::network::NetworkProfile;
+use crate::Error;
+
+/// `safe_distance(v_follower, v_predecessor, delay_s, *, b_follower, b_predecessor,
+/// standstill_m=2.0)`, numpy broadcasting over the first three arguments.
+#[pyfunction]
+#[pyo3(signature = (v_follower, v_predecessor, delay_s, *, b_follower, b_predecessor, standstill_m = 2.0))]
+fn safe_distance<'py>(
+    py: Python<'py>,
+    v_follower: &Bound<'py, PyAny>,
+    v_predecessor: &Bound<'py, PyAny>,
+    delay_s: &Bound<'py, PyAny>,
+    b_follower: f64,
+    b_predecessor: f64,
+    standstill_m: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let np = py.import("numpy")?;
+    let as_f64 = |x: &Bound<'py, PyAny>| np.call_method1("asarray", (x, "float64"));
+    let arrays = np.call_method1(
+        "broadcast_arrays",
+        (
+            as_f64(v_follower)?,
+            as_f64(v_predecessor)?,
+            as_f64(delay_s)?,
+        ),
+    )?;
+    let vf: PyReadonlyArrayDyn<'py, f64> = arrays.get_item(0)?.extract()?;
+    let vp: PyReadonlyArrayDyn<'py, f64> = arrays.get_item(1)?.extract()?;
+    let d: PyReadonlyArrayDyn<'py, f64> = arrays.get_item(2)?.extract()?;
+    let scalar = vf.ndim() == 0;
+    let (vf, vp, d) = (
+        vf.as_array().to_owned(),
+        vp.as_array().to_owned(),
+        d.as_array().to_owned(),
+    );
+    let out =
+        py.detach(|| -> crate::Result<ArrayD<f64>> {
+            let mut first_error = None;
+            let out = Zip::from(&vf).and(&vp).and(&d).map_collect(|&a, &b, &c| {
+                match control::safe_distance(a, b, c, b_follower, b_predecessor, standstill_m) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                        f64::NAN
+                    }
+                }
+            });
+            match first_error {
+                Some(e) => Err(e),
+                None => Ok(out),
+            }
+        })?;
+    if scalar {
+        let value = out.iter().next().copied().unwrap_or(f64::NAN);
+        return Ok(value.into_pyobject(py)?.into_any());
+    }
+    let array: Bound<'py, PyArrayDyn<f64>> = out.into_pyarray(py);
+    Ok(array.into_any())
+}
+
+/// One step's decision; every attribute is a numpy array with one entry per vehicle.
+#[pyclass(module = "safegap._core", name = "Decision", frozen)]
+pub struct PyDecision {
+    inner: control::Decision,
+}
+
+#[pymethods]
+impl PyDecision {
+    #[getter]
+    fn speed<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.speed)
+    }
+    #[getter]
+    fn acceleration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.acceleration)
+    }
+    #[getter]
+    fn gap<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.gap)
+    }
+    #[getter]
+    fn safe_distance<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.safe_distance)
+    }
+    #[getter]
+    fn delay_bound<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.delay_bound)
+    }
+    #[getter]
+    fn emergency_braking<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, &self.inner.emergency_braking)
+    }
+    fn __len__(&self) -> usize {
+        self.inner.speed.len()
+    }
+    fn __repr__(&self) -> String {
+        format!("Decision(n_vehicles={})", self.inner.speed.len())
+    }
+}
+
+/// Owned copies of the per-step arrays, so the step runs without the GIL.
+struct OwnedStep {
+    positions: Vec<f64>,
+    speeds: Vec<f64>,
+    accelerations: Vec<f64>,
+    lengths: Vec<f64>,
+    beacon_delays_s: Vec<f64>,
+    emergency: Vec<bool>,
+    emergency_delays_s: Vec<f64>,
+}
+
+fn to_vec(a: &PyReadonlyArray1<'_, f64>) -> Vec<f64> {
+    a.as_array().iter().copied().collect()
+}
+
+fn opt_vec(a: Option<PyReadonlyArray1<'_, f64>>) -> Vec<f64> {
+    a.map(|a| to_vec(&a)).unwrap_or_default()
+}
+
+fn conditions(snr_db: f64, arrival_rate: f64, n_vehicles: usize) -> crate::Result<Conditions> {
+    Conditions::new(snr_db, arrival_rate, n_vehicles)
+}
+
+/// The base class of every controller: `step` and `reset` live here once.
+#[pyclass(module = "safegap._core", name = "Controller", subclass, frozen)]
+pub struct PyController {
+    inner: Mutex<Box<dyn control::Controller>>,
+}
+
+impl PyController {
+    fn new(inner: Box<dyn control::Controller>) -> Self {
+        PyController {
+            inner: Mutex::new(inner),
+        }
+    }
+
+    fn run(
+        &self,
+        owned: &OwnedStep,
+        time_s: f64,
+        dt_s: f64,
+        c: Conditions,
+    ) -> crate::Result<control::Decision> {
+        let input = StepInput {
+            positions: &owned.positions,
+            speeds: &owned.speeds,
+            accelerations: &owned.accelerations,
+            lengths: &owned.lengths,
+            time_s,
+            dt_s,
+            conditions: c,
+            beacon_delays_s: &owned.beacon_delays_s,
+            emergency: &owned.emergency,
+            emergency_delays_s: &owned.emergency_delays_s,
+        };
+        let mut ctrl = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        ctrl.step(&input)
+    }
+}
+
+#[pymethods]
+impl PyController {
+    #[pyo3(signature = (positions, speeds, accelerations, lengths, *, time_s, dt_s, snr_db,
+        arrival_rate, n_vehicles, beacon_delays_s = None, emergency = None,
+        emergency_delays_s = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        py: Python<'_>,
+        positions: PyReadonlyArray1<'_, f64>,
+        speeds: PyReadonlyArray1<'_, f64>,
+        accelerations: PyReadonlyArray1<'_, f64>,
+        lengths: PyReadonlyArray1<'_, f64>,
+        time_s: f64,
+        dt_s: f64,
+        snr_db: f64,
+        arrival_rate: f64,
+        n_vehicles: usize,
+        beacon_delays_s: Option<PyReadonlyArray1<'_, f64>>,
+        emergency: Option<PyReadonlyArray1<'_, bool>>,
+        emergency_delays_s: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<PyDecision> {
+        let owned = OwnedStep {
+            positions: to_vec(&positions),
+            speeds: to_vec(&speeds),
+            accelerations: to_vec(&accelerations),
+            lengths: to_vec(&lengths),
+            beacon_delays_s: opt_vec(beacon_delays_s),
+            emergency: emergency
+                .map(|a| a.as_array().iter().copied().collect())
+                .unwrap_or_default(),
+            emergency_delays_s: opt_vec(emergency_delays_s),
+        };
+        let c = conditions(snr_db, arrival_rate, n_vehicles)?;
+        let inner = py.detach(|| self.run(&owned, time_s, dt_s, c))?;
+        Ok(PyDecision { inner })
+    }
+
+    fn reset(&self) {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner()).reset();
+    }
+}
+
+/// The network profile from IDC's `network=` argument: a kind name, or `None` for
+/// `"cellular"`. (The Python model classes are not wrapped yet; when they are, their parameters
+/// become the profile's template here.)
+fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfile> {
+    let Some(network) = network else {
+        return Ok(NetworkProfile::from_kind("cellular")?);
+    };
+    match network.extract::<String>() {
+        Ok(kind) => Ok(NetworkProfile::from_kind(&kind)?),
+        Err(_) => Err(Error::invalid(
+            "network",
+            network.repr().map(|r| r.to_string()).unwrap_or_default(),
+            "\"cellular\" or \"mmwave\"",
+        )
+        .into()),
+    }
+}
+
+/// Builds the bound provider IDC uses from the Python `bound=` / `network=` arguments.
+fn bound_provider(
+    bound: &str,
+    network: Option<&Bound<'_, PyAny>>,
+    delay_bound_s: Option<f64>,
+) -> PyResult<Arc<dyn BoundProvider>> {
+    match bound {
+        "surrogate" => Err(Error::invalid(
+            "bound",
+            "\"surrogate\"",
+            "\"exact\" or \"fixed\": the neural surrogate of the delay bound is not available \
+             yet (use bound=\"exact\", the working default for now)",
+        )
+        .into()),
+        "fixed" => {
+            let d = delay_bound_s.ok_or_else(|| {
+                Error::invalid(
+                    "delay_bound_s",
+                    "None",
+                    "a delay in seconds >= 0 with bound=\"fixed\"",
+                )
+            })?;
+            Ok(Arc::new(FixedBound::new(d)?))
+        }
+        "exact" => {
+            let profile = network_profile(network)?;
+            Ok(Arc::new(ExactBound::from(profile)))
+        }
+        other => Err(Error::invalid(
+            "bound",
+            format!("{other:?}"),
+            "\"exact\", \"fixed\" or \"surrogate\"",
+        )
+        .into()),
+    }
+}
+
+/// The Intelligent Distance Control.
+#[pyclass(module = "safegap._core", name = "Idc", extends = PyController, frozen)]
+pub struct PyIdc {
+    params: IdcParams,
+}
+
+#[pymethods]
+impl PyIdc {
+    #[new]
+    #[pyo3(signature = (*, violation_probability = 0.01, k1 = 1.0, k2 = 1.1, accel = 1.0,
+        decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
+        emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = true,
+        bound = "exact", network = None, delay_bound_s = None, predictor = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        violation_probability: f64,
+        k1: f64,
+        k2: f64,
+        accel: f64,
+        decel: f64,
+        max_brake: f64,
+        v_max: f64,
+        horizon_s: f64,
+        standstill_m: f64,
+        emergency_hold_s: f64,
+        guard_margin_m: f64,
+        project_relative_speed: bool,
+        bound: &str,
+        network: Option<&Bound<'_, PyAny>>,
+        delay_bound_s: Option<f64>,
+        predictor: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let params = IdcParams {
+            violation_probability,
+            k1,
+            k2,
+            accel,
+            decel,
+            max_brake,
+            v_max,
+            horizon_s,
+            standstill_m,
+            emergency_hold_s,
+            guard_margin_m,
+            project_relative_speed,
+        };
+        params.validate()?;
+        if predictor.is_some() {
+            return Err(Error::invalid(
+                "predictor",
+                "a predictor",
+                "None: the Markov-chain predictor is not wired into IDC yet",
+            )
+            .into());
+        }
+        let provider = bound_provider(bound, network, delay_bound_s)?;
+        let idc = Idc::new(params, provider, Box::new(NoForecast))?;
+        Ok(PyClassInitializer::from(PyController::new(Box::new(idc)))
+            .add_subclass(PyIdc { params }))
+    }
+
+    #[getter]
+    fn violation_probability(&self) -> f64 {
+        self.params.violation_probability
+    }
+    #[getter]
+    fn k1(&self) -> f64 {
+        self.params.k1
+    }
+    #[getter]
+    fn k2(&self) -> f64 {
+        self.params.k2
+    }
+    #[getter]
+    fn accel(&self) -> f64 {
+        self.params.accel
+    }
+    #[getter]
+    fn decel(&self) -> f64 {
+        self.params.decel
+    }
+    #[getter]
+    fn max_brake(&self) -> f64 {
+        self.params.max_brake
+    }
+    #[getter]
+    fn v_max(&self) -> f64 {
+        self.params.v_max
+    }
+    #[getter]
+    fn horizon_s(&self) -> f64 {
+        self.params.horizon_s
+    }
+}
+
+/// The SCDC reconstruction (sensor only).
+#[pyclass(module = "safegap._core", name = "Scdc", extends = PyController, frozen)]
+pub struct PyScdc {
+    params: ScdcParams,
+}
+
+#[pymethods]
+impl PyScdc {
+    #[new]
+    #[pyo3(signature = (*, headway_s = 1.0, standstill_m = 2.0, kp = 0.2, kd = 1.0,
+        max_spacing_error_m = 5.0, accel = 1.0, max_brake = 6.0, v_max = 36.0, lag_s = 0.2,
+        sigma_gap_m = 0.1, sigma_speed_ms = 0.1, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        headway_s: f64,
+        standstill_m: f64,
+        kp: f64,
+        kd: f64,
+        max_spacing_error_m: f64,
+        accel: f64,
+        max_brake: f64,
+        v_max: f64,
+        lag_s: f64,
+        sigma_gap_m: f64,
+        sigma_speed_ms: f64,
+        seed: u64,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let params = ScdcParams {
+            headway_s,
+            standstill_m,
+            kp,
+            kd,
+            max_spacing_error_m,
+            accel,
+            max_brake,
+            v_max,
+            lag_s,
+            sigma_gap_m,
+            sigma_speed_ms,
+            seed,
+        };
+        let ctrl = Scdc::new(params)?;
+        Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
+            .add_subclass(PyScdc { params }))
+    }
+
+    /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
+    #[getter]
+    fn string_stability_gain(&self) -> f64 {
+        self.params.string_stability_gain()
+    }
+    #[getter]
+    fn headway_s(&self) -> f64 {
+        self.params.headway_s
+    }
+    #[getter]
+    fn v_max(&self) -> f64 {
+        self.params.v_max
+    }
+}
+
+/// The VCDC reconstruction (sensor only, velocity reference saturated to [0, v_max]).
+#[pyclass(module = "safegap._core", name = "Vcdc", extends = PyController, frozen)]
+pub struct PyVcdc {
+    params: VcdcParams,
+}
+
+#[pymethods]
+impl PyVcdc {
+    #[new]
+    #[pyo3(signature = (*, headway_s = 1.0, standstill_m = 2.0, kv = 0.5, tracking_s = 0.5,
+        accel = 1.0, max_brake = 6.0, v_max = 36.0, lag_s = 0.2, sigma_gap_m = 0.1,
+        sigma_speed_ms = 0.1, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        headway_s: f64,
+        standstill_m: f64,
+        kv: f64,
+        tracking_s: f64,
+        accel: f64,
+        max_brake: f64,
+        v_max: f64,
+        lag_s: f64,
+        sigma_gap_m: f64,
+        sigma_speed_ms: f64,
+        seed: u64,
+    ) -> PyResult<PyClassInitializer<Self>> {
+        let params = VcdcParams {
+            headway_s,
+            standstill_m,
+            kv,
+            tracking_s,
+            accel,
+            max_brake,
+            v_max,
+            lag_s,
+            sigma_gap_m,
+            sigma_speed_ms,
+            seed,
+        };
+        let ctrl = Vcdc::new(params)?;
+        Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
+            .add_subclass(PyVcdc { params }))
+    }
+
+    /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
+    #[getter]
+    fn string_stability_gain(&self) -> f64 {
+        self.params.string_stability_gain()
+    }
+    #[getter]
+    fn headway_s(&self) -> f64 {
+        self.params.headway_s
+    }
+    #[getter]
+    fn v_max(&self) -> f64 {
+        self.params.v_max
+    }
+}
+
+/// The ballistic point-mass platoon, for quick studies.
+#[pyclass(module = "safegap._core", name = "PointMassPlatoon")]
+pub struct PyPointMassPlatoon {
+    inner: control::PointMassPlatoon,
+}
+
+#[pymethods]
+impl PyPointMassPlatoon {
+    #[new]
+    #[pyo3(signature = (n_vehicles, speed, gaps, length_m = 4.5))]
+    fn new(
+        n_vehicles: usize,
+        speed: f64,
+        gaps: PyReadonlyArray1<'_, f64>,
+        length_m: f64,
+    ) -> PyResult<Self> {
+        Ok(PyPointMassPlatoon {
+            inner: control::PointMassPlatoon::new(n_vehicles, speed, &to_vec(&gaps), length_m)?,
+        })
+    }
+
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.positions)
+    }
+    #[getter]
+    fn speeds<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.speeds)
+    }
+    #[getter]
+    fn accelerations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.accelerations)
+    }
+    #[getter]
+    fn lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.lengths)
+    }
+    #[getter]
+    fn time_s(&self) -> f64 {
+        self.inner.time_s
+    }
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Bumper-to-bumper gaps of the followers (negative: a collision).
+    fn gaps<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.gaps().into_pyarray(py)
+    }
+
+    /// Moves every vehicle one step at its commanded speed.
+    fn advance(&mut self, speeds: PyReadonlyArray1<'_, f64>, dt_s: f64) -> PyResult<()> {
+        Ok(self.inner.advance(&to_vec(&speeds), dt_s)?)
+    }
+
+    /// One closed-loop step with `controller`; the leader takes `leader_speed`.
+    #[pyo3(signature = (controller, leader_speed, *, dt_s, snr_db, arrival_rate, n_vehicles,
+        beacon_delays_s = None, emergency = None, emergency_delays_s = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        controller: PyRef<'_, PyController>,
+        leader_speed: f64,
+        dt_s: f64,
+        snr_db: f64,
+        arrival_rate: f64,
+        n_vehicles: usize,
+        beacon_delays_s: Option<PyReadonlyArray1<'_, f64>>,
+        emergency: Option<PyReadonlyArray1<'_, bool>>,
+        emergency_delays_s: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<PyDecision> {
+        let c = conditions(snr_db, arrival_rate, n_vehicles)?;
+        let beacons = opt_vec(beacon_delays_s);
+        let flags: Vec<bool> = emergency
+            .map(|a| a.as_array().iter().copied().collect())
+            .unwrap_or_default();
+        let urgent = opt_vec(emergency_delays_s);
+        let ctrl = &*controller;
+        let platoon = &mut self.inner;
+        let inner = py.detach(|| {
+            let mut guard = ctrl.inner.lock().unwrap_or_else(|e| e.into_inner());
+            platoon.step(
+                guard.as_mut(),
+                dt_s,
+                c,
+                leader_speed,
+                &beacons,
+                &flags,
+                &urgent,
+            )
+        })?;
+        Ok(PyDecision { inner })
+    }
+}
+
+/// Adds the control classes and functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(safe_distance, m)?)?;
+    m.add_class::<PyDecision>()?;
+    m.add_class::<PyController>()?;
+    m.add_class::<PyIdc>()?;
+    m.add_class::<PyScdc>()?;
+    m.add_class::<PyVcdc>()?;
+    m.add_class::<PyPointMassPlatoon>()?;
+    Ok(())
+}
