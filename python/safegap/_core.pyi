@@ -116,7 +116,11 @@ class Idc(Controller):
 
 @final
 class Scdc(Controller):
-    """Reconstruction of SCDC (sensor-only consensus on gap and relative speed)."""
+    """SCDC rebuilt from the cited works' descriptions (their equations are not available).
+
+    Sensor only: noisy radar gap and relative speed, PD consensus on the constant-time-headway
+    spacing error through a first-order lag; the gains must be string stable.
+    """
 
     def __new__(
         cls,
@@ -143,7 +147,11 @@ class Scdc(Controller):
 
 @final
 class Vcdc(Controller):
-    """Reconstruction of VCDC (sensor-only, velocity reference saturated to [0, v_max])."""
+    """VCDC rebuilt from the cited work's description (its equations are not available).
+
+    Sensor only: a velocity reference saturated to [0, v_max], tracked with limited acceleration
+    through a first-order lag; the gains must be string stable.
+    """
 
     def __new__(
         cls,

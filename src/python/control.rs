@@ -270,7 +270,12 @@ fn bound_provider(
     }
 }
 
-/// The Intelligent Distance Control.
+/// The Intelligent Distance Control (paper's Algorithm 2) with a delay-trusting safety guard.
+///
+/// `bound="exact"` (the working default for now) uses the exact SNC model of `network`
+/// ("cellular" or "mmwave"); `bound="fixed"` a prescribed `delay_bound_s`; `bound="surrogate"`
+/// raises until the neural surrogate exists. No collision while every message delay stays within
+/// the bound (docs/model.md).
 #[pyclass(module = "safegap._core", name = "Idc", extends = PyController, frozen)]
 pub struct PyIdc {
     params: IdcParams,
@@ -365,7 +370,12 @@ impl PyIdc {
     }
 }
 
-/// The SCDC reconstruction (sensor only).
+/// SCDC, String Constrained Distributed Control — a reconstruction, not the cited controller.
+///
+/// Rebuilt from the descriptions in Zegers et al. (IEEE TCST 26(5), 2018) and the work it
+/// extends, whose equations are not available here (docs/model.md). Sensor only: radar gap and
+/// relative speed with seeded Gaussian noise, PD consensus on the constant-time-headway spacing
+/// error, saturated, through a first-order lag; gains must be string stable.
 #[pyclass(module = "safegap._core", name = "Scdc", extends = PyController, frozen)]
 pub struct PyScdc {
     params: ScdcParams,
@@ -426,7 +436,12 @@ impl PyScdc {
     }
 }
 
-/// The VCDC reconstruction (sensor only, velocity reference saturated to [0, v_max]).
+/// VCDC, Velocity Constrained Distributed Control — a reconstruction, not the cited controller.
+///
+/// Rebuilt from the description in Zegers et al. (IEEE TCST 26(5), 2018), whose equations are
+/// not available here (docs/model.md). Sensor only: a velocity reference from the measured
+/// predecessor speed and spacing error, saturated to [0, v_max], tracked with limited
+/// acceleration through a first-order lag; gains must be string stable.
 #[pyclass(module = "safegap._core", name = "Vcdc", extends = PyController, frozen)]
 pub struct PyVcdc {
     params: VcdcParams,
