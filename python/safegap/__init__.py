@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from safegap import _core
 from safegap._core import (
+    CellularV2V,
     Controller,
     Decision,
+    Hybrid,
     Idc,
+    MmWaveChain,
     PointMassPlatoon,
     Scdc,
     Vcdc,
@@ -21,10 +24,13 @@ from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, 
 __version__: str = _core.__version__
 
 __all__ = [
+    "CellularV2V",
     "Controller",
     "Decision",
+    "Hybrid",
     "Idc",
     "InvalidParameterError",
+    "MmWaveChain",
     "ModelFileError",
     "PointMassPlatoon",
     "SafegapError",

@@ -27,10 +27,7 @@
 use std::sync::OnceLock;
 
 use crate::error::{check, Error, Result};
-use crate::network::kernel::{
-    self, chernoff_violation, gauss_hermite, ln_chain_tail, ln_yang_g, log_sum_exp,
-    minimize_unimodal, stable_theta_limit, theta_interval, ProductSeriesTail,
-};
+use crate::network::kernel::{self, gauss_hermite, log_sum_exp, stable_theta_limit, TandemKernel};
 use crate::network::DelayModel;
 
 /// Number of Gauss–Hermite nodes of the q̂ quadrature.
@@ -274,7 +271,9 @@ pub struct MmWaveChain {
     /// Tagged packets per slot, λ'.
     lambda_slot: f64,
     combination: HopCombination,
-    theta_max: f64,
+    /// Edge of the stable θ interval (1/bit), when every hop is stable.
+    theta_max: Option<f64>,
+    utilisation: f64,
     scale_slots: f64,
 }
 
@@ -345,38 +344,41 @@ impl MmWaveChain {
             let load = lambda_slot * (1 + h.cross_flows) as f64 * p.packet_bits;
             worst_util = worst_util.max(load / cap);
         }
-        if worst_util >= 1.0 {
-            return Err(Error::unstable(
-                worst_util,
-                format!(
-                    "mmWave hop utilisation {worst_util:.4} >= 1 (offered bits per slot at or above the mean capacity)"
-                ),
-            ));
-        }
         let mut chain = MmWaveChain {
             params,
             hops,
             laws,
             lambda_slot,
             combination,
-            theta_max: f64::NAN,
+            theta_max: None,
+            utilisation: worst_util,
             scale_slots: 1.0,
         };
-        let b = chain.params.packet_bits;
-        chain.theta_max = stable_theta_limit(
-            |t| chain.ln_factors(t).iter().all(|&lx| lx < 0.0),
-            1.0 / b,
-            THETA_CAP_BITS / b,
-        )
-        .map_err(|_| {
-            Error::unstable(
-                worst_util,
-                "no Chernoff parameter θ > 0 keeps every hop factor below 1",
+        // An unstable load is accepted here (a hybrid's parallel queue may still carry it); the
+        // bounds and the simulator then return Error::Unstable.
+        if worst_util < 1.0 {
+            let b = chain.params.packet_bits;
+            chain.theta_max = stable_theta_limit(
+                |t| chain.ln_factors(t).iter().all(|&lx| lx < 0.0),
+                1.0 / b,
+                THETA_CAP_BITS / b,
             )
-        })?;
+            .ok();
+        }
         // Characteristic delay: the hop count plus the M/D/1-like queueing of the worst hop.
-        chain.scale_slots = (n_hops as f64 / (1.0 - worst_util)).max(1.0);
+        chain.scale_slots = (n_hops as f64 / (1.0 - worst_util.min(0.999))).max(1.0);
         Ok(chain)
+    }
+
+    /// The same chain with another per-vehicle arrival rate (packets/s), e.g. the share a hybrid
+    /// sends over mmWave.
+    ///
+    /// # Errors
+    /// As [`MmWaveChain::new`].
+    pub fn with_arrival_rate(&self, arrival_rate: f64) -> Result<Self> {
+        let mut p = self.params.clone();
+        p.arrival_rate = arrival_rate;
+        MmWaveChain::new(p)
     }
 
     /// The parameters as given.
@@ -400,19 +402,25 @@ impl MmWaveChain {
     }
 
     /// Upper edge θ_max (1/bit) of the stable interval.
-    pub fn theta_max(&self) -> f64 {
-        self.theta_max
+    ///
+    /// # Errors
+    /// [`Error::Unstable`] when some hop's offered load is at or above its mean capacity.
+    pub fn theta_max(&self) -> Result<f64> {
+        self.theta_max.ok_or_else(|| {
+            Error::unstable(
+                self.utilisation,
+                format!(
+                    "mmWave hop utilisation {:.4} >= 1 (offered bits per slot at or above the \
+                     mean capacity of a hop)",
+                    self.utilisation
+                ),
+            )
+        })
     }
 
     /// The largest hop utilisation (offered bits ÷ mean capacity).
     pub fn utilisation(&self) -> f64 {
-        self.hops
-            .iter()
-            .map(|h| {
-                self.lambda_slot * (1 + h.cross_flows) as f64 * self.params.packet_bits
-                    / self.laws[usize::from(!h.relay)].mean_bits()
-            })
-            .fold(0.0, f64::max)
+        self.utilisation
     }
 
     /// q̂(θ) = E[e^{−θ C}] of a relay hop (θ in 1/bit).
@@ -439,133 +447,48 @@ impl MmWaveChain {
             .collect()
     }
 
-    /// ln K(θ, w) = −θρ(θ) w + ln R(w; x(θ)); +∞ outside the stable region.
-    fn ln_bound(&self, theta: f64, w: u64) -> f64 {
-        let lx = self.ln_factors(theta);
-        if lx.iter().any(|&v| v >= 0.0 || v.is_nan()) {
-            return f64::INFINITY;
-        }
-        let n = self.hops.len() - 1;
-        let worst = lx.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
-        let ln_r = match (self.params.kernel, self.combination) {
-            (ChainKernel::Yang, _) => ln_yang_g(n, w, worst),
-            (ChainKernel::Exact, HopCombination::WorstHop) => ln_chain_tail(n, w, worst),
-            (ChainKernel::Exact, HopCombination::Product) => {
-                let xs: Vec<f64> = lx.iter().map(|v| v.exp()).collect();
-                ProductSeriesTail::ln_tail_at(&xs, w)
-            }
-        };
-        -self.theta_rho(theta) * w as f64 + ln_r
-    }
-
-    /// ε(w) for a delay of `w` whole slots.
-    pub fn violation_probability_slots(&self, w: u64) -> f64 {
-        chernoff_violation(|t| self.ln_bound(t, w), self.theta_max)
-    }
-
-    /// For one θ: the smallest w with K(θ, w) ≤ ε (searching no further than `cap`), and a
-    /// continuous version of it (log-linear interpolation between w−1 and w) that the θ search
-    /// minimises.
-    fn slots_at_theta(&self, theta: f64, ln_eps: f64, cap: u64) -> Option<(u64, f64)> {
-        let lx = self.ln_factors(theta);
-        if lx.iter().any(|&v| v >= 0.0 || v.is_nan()) {
-            return None;
-        }
-        let tr = self.theta_rho(theta);
-        let n = self.hops.len() - 1;
-        let worst = lx.iter().copied().fold(f64::NEG_INFINITY, f64::max).exp();
-        let closed = |w: u64| -> f64 {
-            -tr * w as f64
-                + match self.params.kernel {
-                    ChainKernel::Yang => ln_yang_g(n, w, worst),
-                    ChainKernel::Exact => ln_chain_tail(n, w, worst),
-                }
-        };
-        let interpolate = |w: u64, prev: f64, cur: f64| {
-            let frac = if cur < prev {
-                ((prev - ln_eps) / (prev - cur)).clamp(0.0, 1.0)
-            } else {
-                1.0
-            };
-            (w, (w - 1) as f64 + frac)
-        };
-        match self.combination {
-            HopCombination::Product => {
-                let xs: Vec<f64> = lx.iter().map(|v| v.exp()).collect();
-                let mut scan = ProductSeriesTail::new(&xs);
-                let mut prev = scan.tail().ln();
-                // R(0) ≥ 1 > ε: w = 0 never satisfies the bound.
-                for w in 1..=cap {
-                    scan.advance();
-                    let cur = -tr * w as f64 + scan.tail().ln();
-                    if cur <= ln_eps {
-                        return Some(interpolate(w, prev, cur));
-                    }
-                    prev = cur;
-                }
-                None
-            }
-            HopCombination::WorstHop => {
-                // Exponential search + integer bisection; the closed forms cost O(1) per w.
-                let (mut lo, mut hi) = (0u64, 1u64);
-                while closed(hi) > ln_eps {
-                    lo = hi;
-                    hi = hi.saturating_mul(2);
-                    if lo >= cap {
-                        return None;
-                    }
-                }
-                while hi - lo > 1 {
-                    let mid = lo + (hi - lo) / 2;
-                    if closed(mid) <= ln_eps {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                (hi <= cap).then(|| interpolate(hi, closed(hi - 1), closed(hi)))
-            }
+    /// The tandem kernel of this chain.
+    fn tandem_kernel(&self) -> TandemKernel {
+        match (self.params.kernel, self.combination) {
+            (ChainKernel::Yang, _) => TandemKernel::WorstHopYang,
+            (ChainKernel::Exact, HopCombination::WorstHop) => TandemKernel::WorstHopExact,
+            (ChainKernel::Exact, HopCombination::Product) => TandemKernel::Product,
         }
     }
 
-    /// The delay bound in whole slots at violation probability ε:
+    /// (ln x_k(θ) for every hop, θρ(θ)): the per-θ input of the tandem routines.
+    fn factors(&self, theta: f64) -> (Vec<f64>, f64) {
+        (self.ln_factors(theta), self.theta_rho(theta))
+    }
+
+    /// ε(w) for a delay of `w` whole slots ([`kernel::tandem_violation`]).
     ///
-    /// ```text
-    /// w(ε) = min_θ min{w ∈ ℕ : K(θ, w) ≤ ε}
-    /// ```
-    ///
-    /// by golden-section search over θ (q̂ is computed once per θ, then the kernel is scanned in
-    /// w). Every θ gives a valid bound, so the smallest w seen over all evaluated θ is returned;
-    /// ε(w) ≤ ε holds for it by construction.
+    /// # Errors
+    /// [`Error::Unstable`] as [`MmWaveChain::theta_max`].
+    pub fn violation_probability_slots(&self, w: u64) -> Result<f64> {
+        let theta_max = self.theta_max()?;
+        Ok(kernel::tandem_violation(
+            self.tandem_kernel(),
+            |t| self.factors(t),
+            theta_max,
+            w,
+        ))
+    }
+
+    /// The delay bound in whole slots at violation probability ε
+    /// ([`kernel::tandem_delay_bound_steps`]).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless 0 < ε < 1; [`Error::Numerical`] if no θ reaches ε
-    /// within 10⁸ slots.
+    /// within 10⁸ slots; [`Error::Unstable`] as [`MmWaveChain::theta_max`].
     pub fn delay_bound_slots(&self, epsilon: f64) -> Result<u64> {
         check::open_probability("epsilon", epsilon)?;
-        let ln_eps = epsilon.ln();
-        let best = std::cell::Cell::new(100_000_000u64);
-        let found = std::cell::Cell::new(false);
-        let objective = |t: f64| match self.slots_at_theta(t, ln_eps, best.get()) {
-            Some((w, cont)) => {
-                if w <= best.get() {
-                    best.set(w);
-                    found.set(true);
-                }
-                cont
-            }
-            None => f64::INFINITY,
-        };
-        let (lo, hi) = theta_interval(self.theta_max);
-        // The θ search needs far less precision than ε(w) does: w is an integer.
-        let _ = minimize_unimodal(objective, lo, hi);
-        if !found.get() {
-            return Err(Error::Numerical {
-                routine: "MmWaveChain::delay_bound_slots",
-                detail: format!("no θ reaches ε = {epsilon} within 1e8 slots"),
-            });
-        }
-        Ok(best.get())
+        kernel::tandem_delay_bound_steps(
+            self.tandem_kernel(),
+            |t| self.factors(t),
+            self.theta_max()?,
+            epsilon,
+        )
     }
 }
 
@@ -575,10 +498,7 @@ impl DelayModel for MmWaveChain {
     fn violation_probability(&self, delay_s: f64) -> Result<f64> {
         kernel::check_delay(delay_s)?;
         let w = (delay_s / self.params.slot_s * (1.0 + 1e-9)).floor();
-        if w >= 1e12 {
-            return Ok(0.0f64.max(self.violation_probability_slots(1_000_000_000_000)));
-        }
-        Ok(self.violation_probability_slots(w as u64))
+        self.violation_probability_slots(w.min(1e12) as u64)
     }
 
     fn delay_scale_s(&self) -> f64 {
@@ -670,9 +590,13 @@ mod tests {
                     -t * c * w as f64 - (-e.exp()).ln_1p()
                 }
             };
-            let (_, v) = minimize_unimodal(closed, 1e-9 / b, chain.theta_max() * (1.0 - 1e-9));
+            let (_, v) = kernel::minimize_unimodal(
+                closed,
+                1e-9 / b,
+                chain.theta_max().unwrap() * (1.0 - 1e-9),
+            );
             assert_relative_eq!(
-                chain.violation_probability_slots(w),
+                chain.violation_probability_slots(w).unwrap(),
                 v.exp().min(1.0),
                 max_relative = 1e-6
             );
@@ -687,9 +611,9 @@ mod tests {
             let chain = MmWaveChain::new(p).unwrap();
             for eps in [1e-2, 1e-4, 1e-8] {
                 let w = chain.delay_bound_slots(eps).unwrap();
-                assert!(chain.violation_probability_slots(w) <= eps);
+                assert!(chain.violation_probability_slots(w).unwrap() <= eps);
                 // One slot less violates ε (up to the θ search precision of the inversion).
-                assert!(w == 0 || chain.violation_probability_slots(w - 1) > eps * 0.999);
+                assert!(w == 0 || chain.violation_probability_slots(w - 1).unwrap() > eps * 0.999);
             }
         }
     }
@@ -705,9 +629,9 @@ mod tests {
         let yang = MmWaveChain::new(p).unwrap();
         for w in [5u64, 20, 60] {
             let (e, c, g) = (
-                exact.violation_probability_slots(w),
-                worst.violation_probability_slots(w),
-                yang.violation_probability_slots(w),
+                exact.violation_probability_slots(w).unwrap(),
+                worst.violation_probability_slots(w).unwrap(),
+                yang.violation_probability_slots(w).unwrap(),
             );
             assert!(
                 e <= c * (1.0 + 1e-9) && c <= g * (1.0 + 1e-9),
@@ -739,9 +663,17 @@ mod tests {
         ] {
             assert!(matches!(e, Error::InvalidParameter { .. }), "{e}");
         }
+        let mut heavy = ok.clone();
+        heavy.arrival_rate = 1e7;
+        let heavy = MmWaveChain::new(heavy).unwrap();
+        assert!(heavy.utilisation() > 1.0);
         assert!(matches!(
-            bad(&|p| p.arrival_rate = 1e7),
-            Error::Unstable { .. }
+            heavy.delay_bound(1e-3),
+            Err(Error::Unstable { .. })
+        ));
+        assert!(matches!(
+            heavy.violation_probability(1e-3),
+            Err(Error::Unstable { .. })
         ));
         let chain = MmWaveChain::new(ok).unwrap();
         assert!(chain.violation_probability(-1.0).is_err());
