@@ -246,7 +246,7 @@ class Idc(Controller):
         guard_margin_m: float = 0.5,
         project_relative_speed: bool = True,
         bound: str = "exact",
-        network: str | None = None,
+        network: str | CellularV2V | MmWaveChain | None = None,
         delay_bound_s: float | None = None,
         predictor: object | None = None,
     ) -> Idc: ...

@@ -6,6 +6,7 @@
 //! [`DelayModel`] for them.
 
 use super::cellular::{CellularParams, CellularV2V};
+use super::hybrid::{Combine, HybridNetwork};
 use super::mmwave::{MmWaveChain, MmWaveParams};
 use super::DelayModel;
 use crate::error::{check, Error, Result};
@@ -72,35 +73,55 @@ impl Conditions {
 ///   `arrival_rate` from the conditions. The default template bounds one hop (predecessor to
 ///   follower), the link IDC's messages cross.
 ///
-/// The hybrid kind is not here yet (its model had not landed when this was written).
+/// - `Hybrid`: both templates, filled in as above, combined with the mmWave share φ
+///   (DESIGN §4; default: equal split).
 #[derive(Debug, Clone, PartialEq)]
 pub enum NetworkProfile {
     /// Contention-based cellular V2V (DESIGN §2).
     Cellular(CellularParams),
     /// Multi-hop full-duplex mmWave chain (DESIGN §3).
     MmWave(MmWaveParams),
+    /// Cellular and mmWave together (DESIGN §4).
+    Hybrid {
+        /// The cellular template.
+        cellular: CellularParams,
+        /// The mmWave template.
+        mmwave: MmWaveParams,
+        /// The mmWave share φ ∈ [0, 1] of the traffic (`split`).
+        mmwave_share: f64,
+        /// How the links combine.
+        combine: Combine,
+    },
 }
 
 impl NetworkProfile {
-    /// The default profile of a network kind: `"cellular"` (the paper's table) or `"mmwave"`
-    /// (one hop, the model's documented radio defaults).
+    /// The default profile of a network kind: `"cellular"` (the paper's table), `"mmwave"`
+    /// (one hop, the model's documented radio defaults) or `"hybrid"` (both, equal split).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for any other name.
     pub fn from_kind(kind: &str) -> Result<Self> {
         match kind {
             "cellular" => Ok(NetworkProfile::Cellular(CellularParams::default())),
-            "mmwave" => {
-                let mut p = MmWaveParams::new(2, 10.0);
-                p.hops = Some(1);
-                Ok(NetworkProfile::MmWave(p))
-            }
+            "mmwave" => Ok(NetworkProfile::MmWave(Self::one_hop_mmwave())),
+            "hybrid" => Ok(NetworkProfile::Hybrid {
+                cellular: CellularParams::default(),
+                mmwave: Self::one_hop_mmwave(),
+                mmwave_share: 0.5,
+                combine: Combine::Split,
+            }),
             other => Err(Error::invalid(
                 "network",
                 format!("{other:?}"),
-                "\"cellular\" or \"mmwave\" (\"hybrid\" is not available yet)",
+                "\"cellular\", \"mmwave\" or \"hybrid\"",
             )),
         }
+    }
+
+    fn one_hop_mmwave() -> MmWaveParams {
+        let mut p = MmWaveParams::new(2, 10.0);
+        p.hops = Some(1);
+        p
     }
 
     /// The kind's name.
@@ -108,6 +129,7 @@ impl NetworkProfile {
         match self {
             NetworkProfile::Cellular(_) => "cellular",
             NetworkProfile::MmWave(_) => "mmwave",
+            NetworkProfile::Hybrid { .. } => "hybrid",
         }
     }
 
@@ -118,25 +140,36 @@ impl NetworkProfile {
     /// two vehicles, zero load); the model constructor's errors.
     pub fn model(&self, c: &Conditions) -> Result<Box<dyn DelayModel>> {
         c.validate()?;
-        match self {
-            NetworkProfile::Cellular(template) => {
-                let params = CellularParams {
-                    n_vehicles: c.n_vehicles,
-                    arrival_rate: c.arrival_rate,
-                    ..template.clone()
-                };
-                Ok(Box::new(CellularV2V::new(params)?))
-            }
-            NetworkProfile::MmWave(template) => {
-                let params = MmWaveParams {
-                    n_vehicles: c.n_vehicles,
-                    arrival_rate: c.arrival_rate,
-                    snr_db: c.snr_db,
-                    ..template.clone()
-                };
-                Ok(Box::new(MmWaveChain::new(params)?))
-            }
-        }
+        let cellular = |template: &CellularParams| {
+            CellularV2V::new(CellularParams {
+                n_vehicles: c.n_vehicles,
+                arrival_rate: c.arrival_rate,
+                ..template.clone()
+            })
+        };
+        let mmwave = |template: &MmWaveParams| {
+            MmWaveChain::new(MmWaveParams {
+                n_vehicles: c.n_vehicles,
+                arrival_rate: c.arrival_rate,
+                snr_db: c.snr_db,
+                ..template.clone()
+            })
+        };
+        Ok(match self {
+            NetworkProfile::Cellular(t) => Box::new(cellular(t)?),
+            NetworkProfile::MmWave(t) => Box::new(mmwave(t)?),
+            NetworkProfile::Hybrid {
+                cellular: tc,
+                mmwave: tm,
+                mmwave_share,
+                combine,
+            } => Box::new(HybridNetwork::new(
+                &cellular(tc)?,
+                &mmwave(tm)?,
+                *mmwave_share,
+                *combine,
+            )?),
+        })
     }
 }
 
@@ -170,7 +203,13 @@ mod tests {
             dg > 0.0 && db >= dg,
             "lower SNR, longer bound: {dg} vs {db}"
         );
-        assert!(NetworkProfile::from_kind("hybrid").is_err());
+        let hybrid = NetworkProfile::from_kind("hybrid").unwrap();
+        let c = Conditions::new(20.0, 5.0, 6).unwrap();
+        let dh = hybrid.model(&c).unwrap().delay_bound(0.01).unwrap();
+        // Half the traffic on each link: the split bound lies between the link bounds at the
+        // full load (it is a mixture of lighter-loaded links), so at most the cellular one.
+        assert!(dh > 0.0 && dh <= dl, "hybrid {dh} vs cellular {dl}");
+        assert!(NetworkProfile::from_kind("satellite").is_err());
         assert!(cell.model(&Conditions::new(20.0, 5.0, 1).unwrap()).is_err());
     }
 

@@ -13,6 +13,8 @@ use crate::control::{
     ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use crate::network::NetworkProfile;
+use crate::python::cellular::PyCellularV2V;
+use crate::python::mmwave::PyMmWaveChain;
 use crate::Error;
 
 /// `safe_distance(v_follower, v_predecessor, delay_s, *, b_follower, b_predecessor,
@@ -215,22 +217,29 @@ impl PyController {
     }
 }
 
-/// The network profile from IDC's `network=` argument: a kind name, or `None` for
-/// `"cellular"`. (The Python model classes are not wrapped yet; when they are, their parameters
-/// become the profile's template here.)
+/// The network profile from IDC's `network=` argument: a kind name (`None` = `"cellular"`), or
+/// a `CellularV2V` / `MmWaveChain` object whose parameters become the template (its vehicle
+/// count, load and SNR are replaced by each step's conditions).
 fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfile> {
     let Some(network) = network else {
         return Ok(NetworkProfile::from_kind("cellular")?);
     };
-    match network.extract::<String>() {
-        Ok(kind) => Ok(NetworkProfile::from_kind(&kind)?),
-        Err(_) => Err(Error::invalid(
-            "network",
-            network.repr().map(|r| r.to_string()).unwrap_or_default(),
-            "\"cellular\" or \"mmwave\"",
-        )
-        .into()),
+    if let Ok(kind) = network.extract::<String>() {
+        return Ok(NetworkProfile::from_kind(&kind)?);
     }
+    if let Ok(model) = network.cast::<PyCellularV2V>() {
+        return Ok(NetworkProfile::Cellular(model.get().inner.params().clone()));
+    }
+    if let Ok(model) = network.cast::<PyMmWaveChain>() {
+        return Ok(NetworkProfile::MmWave(model.get().inner.params().clone()));
+    }
+    Err(Error::invalid(
+        "network",
+        network.repr().map(|r| r.to_string()).unwrap_or_default(),
+        "\"cellular\", \"mmwave\", \"hybrid\", a CellularV2V or a MmWaveChain (a Hybrid \
+         object is not accepted yet: use network=\"hybrid\")",
+    )
+    .into())
 }
 
 /// Builds the bound provider IDC uses from the Python `bound=` / `network=` arguments.
