@@ -435,3 +435,57 @@ fn string_unstable_gains_are_rejected() {
     let err = Scdc::new(bad).err().unwrap().to_string();
     assert!(err.contains("string-stability gain"), "{err}");
 }
+
+/// With the Markov predictor wired in, IDC's delay bound is never shorter than without it, and
+/// it is longer ahead of the channel's regular dips (the predictor has learnt them).
+#[test]
+fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
+    use _core::control::PredictorForecast;
+    use _core::predict::{ConditionPredictors, PredictorConfig};
+
+    let small = |low: f64, high: f64| {
+        let mut c = PredictorConfig::new(low, high);
+        c.order = 1;
+        c.levels = 4;
+        c.hidden = vec![8];
+        c.train.epochs = 30;
+        c
+    };
+    // SNR: 40 steps at 22 dB, then 10 steps at 7 dB, repeated; load and vehicle count constant.
+    let snr_at = |k: usize| if k % 50 < 40 { 22.0 } else { 7.0 };
+    let snr: Vec<f64> = (0..1000).map(snr_at).collect();
+    let mut predictors =
+        ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
+    predictors
+        .fit_series(&snr, &vec![10.0; 1000], &vec![6.0; 1000])
+        .unwrap();
+    let forecast = PredictorForecast::new(predictors, 0.05).unwrap();
+    // The bound falls with the SNR: 0.1 s at 22 dB or more, 0.4 s below 15 dB.
+    let bound = Arc::new(FnBound(|c: &Conditions| {
+        Ok(if c.snr_db >= 15.0 { 0.1 } else { 0.4 })
+    }));
+    let params = IdcParams {
+        horizon_s: 1.0,
+        ..IdcParams::default()
+    };
+    let mut with = Idc::new(params, bound.clone(), Box::new(forecast)).unwrap();
+    let mut without = Idc::new(params, bound, Box::new(NoForecast)).unwrap();
+    let (mut a, mut b) = (
+        PointMassPlatoon::new(2, 15.0, &[40.0], LENGTH).unwrap(),
+        PointMassPlatoon::new(2, 15.0, &[40.0], LENGTH).unwrap(),
+    );
+    let mut longer = 0;
+    for k in 0..200 {
+        let c = Conditions::new(snr_at(k), 10.0, 6).unwrap();
+        let dw = a.step(&mut with, DT, c, 15.0, &[], &[], &[]).unwrap();
+        let dn = b.step(&mut without, DT, c, 15.0, &[], &[], &[]).unwrap();
+        assert!(dw.delay_bound[1] >= dn.delay_bound[1], "step {k}");
+        if dw.delay_bound[1] > dn.delay_bound[1] {
+            longer += 1;
+            // Only while the channel is still good, i.e. ahead of a dip.
+            assert!(snr_at(k) > 15.0, "step {k}");
+        }
+    }
+    assert!(longer > 0, "the forecast never anticipated a dip");
+    eprintln!("forecast lengthened the bound in {longer} of 200 steps");
+}

@@ -6,17 +6,20 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 
 from __future__ import annotations
 
-from safegap import _core
+from safegap import _core, traces
 from safegap._core import (
     CellularV2V,
+    ConditionPredictors,
     Controller,
     Decision,
     Hybrid,
     Idc,
+    MarkovPredictor,
     MmWaveChain,
     PointMassPlatoon,
     Scdc,
     Vcdc,
+    model_file_info,
     safe_distance,
 )
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
@@ -25,11 +28,13 @@ __version__: str = _core.__version__
 
 __all__ = [
     "CellularV2V",
+    "ConditionPredictors",
     "Controller",
     "Decision",
     "Hybrid",
     "Idc",
     "InvalidParameterError",
+    "MarkovPredictor",
     "MmWaveChain",
     "ModelFileError",
     "PointMassPlatoon",
@@ -38,5 +43,7 @@ __all__ = [
     "UnstableError",
     "Vcdc",
     "__version__",
+    "model_file_info",
     "safe_distance",
+    "traces",
 ]

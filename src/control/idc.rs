@@ -44,6 +44,7 @@ use super::{
     ballistic, check_limits, BoundProvider, Conditions, Controller, Decision, StepClock, StepInput,
 };
 use crate::error::{check, Error, Result};
+use crate::predict::ConditionPredictors;
 
 /// Predicted network conditions: IDC asks for the worst over its horizon. The Markov-chain
 /// predictor implements it; [`NoForecast`] is the "no prediction" case.
@@ -68,6 +69,59 @@ impl ConditionForecast for NoForecast {
             .last()
             .copied()
             .ok_or_else(|| Error::invalid("history", "empty", "at least the current conditions"))
+    }
+}
+
+/// The Markov-chain predictors (DESIGN §7) as IDC's forecaster: the worst conditions whose
+/// probability of being reached within the horizon exceeds `threshold`, combined field by field
+/// with the current conditions (so a prediction never makes D shorter than the present).
+///
+/// Until the history holds `order` steps the forecast is the current conditions.
+#[derive(Debug, Clone)]
+pub struct PredictorForecast {
+    predictors: ConditionPredictors,
+    threshold: f64,
+}
+
+impl PredictorForecast {
+    /// A forecaster from trained (or empty) predictors and a probability threshold in (0, 1).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless 0 < `threshold` < 1.
+    pub fn new(predictors: ConditionPredictors, threshold: f64) -> Result<Self> {
+        check::open_probability("prediction_threshold", threshold)?;
+        Ok(PredictorForecast {
+            predictors,
+            threshold,
+        })
+    }
+}
+
+impl ConditionForecast for PredictorForecast {
+    fn worst(&self, history: &[Conditions], dt_s: f64, horizon_s: f64) -> Result<Conditions> {
+        let now = NoForecast.worst(history, dt_s, horizon_s)?;
+        let p = &self.predictors;
+        let order = [&p.snr_db, &p.arrival_rate, &p.n_vehicles]
+            .iter()
+            .map(|m| m.config().order)
+            .max()
+            .unwrap_or(1);
+        if history.len() < order {
+            return Ok(now);
+        }
+        let recent = &history[history.len() - order..];
+        let snr: Vec<f64> = recent.iter().map(|c| c.snr_db).collect();
+        let rate: Vec<f64> = recent.iter().map(|c| c.arrival_rate).collect();
+        let n: Vec<f64> = recent.iter().map(|c| c.n_vehicles as f64).collect();
+        let steps = ((horizon_s / dt_s).ceil() as usize).clamp(1, 100_000);
+        let w = p.worst_conditions(&snr, &rate, &n, steps, self.threshold)?;
+        let predicted = Conditions {
+            snr_db: w.snr_db,
+            arrival_rate: w.arrival_rate.max(0.0),
+            // The predictor rounds vehicle counts up already; a count is at least 1.
+            n_vehicles: w.n_vehicles.max(1.0) as usize,
+        };
+        Ok(predicted.worst(&now))
     }
 }
 

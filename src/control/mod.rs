@@ -23,7 +23,7 @@ use crate::error::{check, Error, Result};
 pub use crate::network::Conditions;
 
 pub use comm::Channel;
-pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast};
+pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::safe_distance;
 pub use scdc::{Scdc, ScdcParams};

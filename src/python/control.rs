@@ -9,12 +9,13 @@ use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::control::{
-    self, BoundProvider, Conditions, ExactBound, FixedBound, Idc, IdcParams, NoForecast, Scdc,
-    ScdcParams, StepInput, Vcdc, VcdcParams,
+    self, BoundProvider, ConditionForecast, Conditions, ExactBound, FixedBound, Idc, IdcParams,
+    NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use crate::network::NetworkProfile;
 use crate::python::cellular::PyCellularV2V;
 use crate::python::mmwave::PyMmWaveChain;
+use crate::python::predict::PyConditionPredictors;
 use crate::Error;
 
 /// `safe_distance(v_follower, v_predecessor, delay_s, *, b_follower, b_predecessor,
@@ -296,7 +297,8 @@ impl PyIdc {
     #[pyo3(signature = (*, violation_probability = 0.01, k1 = 1.0, k2 = 1.1, accel = 1.0,
         decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
         emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = true,
-        bound = "exact", network = None, delay_bound_s = None, predictor = None))]
+        bound = "exact", network = None, delay_bound_s = None, predictor = None,
+        prediction_threshold = 0.05))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         violation_probability: f64,
@@ -315,6 +317,7 @@ impl PyIdc {
         network: Option<&Bound<'_, PyAny>>,
         delay_bound_s: Option<f64>,
         predictor: Option<&Bound<'_, PyAny>>,
+        prediction_threshold: f64,
     ) -> PyResult<PyClassInitializer<Self>> {
         let params = IdcParams {
             violation_probability,
@@ -331,16 +334,25 @@ impl PyIdc {
             project_relative_speed,
         };
         params.validate()?;
-        if predictor.is_some() {
-            return Err(Error::invalid(
-                "predictor",
-                "a predictor",
-                "None: the Markov-chain predictor is not wired into IDC yet",
-            )
-            .into());
-        }
+        let forecast: Box<dyn ConditionForecast> = match predictor {
+            None => Box::new(NoForecast),
+            Some(obj) => match obj.cast::<PyConditionPredictors>() {
+                Ok(p) => Box::new(PredictorForecast::new(
+                    p.borrow().inner.clone(),
+                    prediction_threshold,
+                )?),
+                Err(_) => {
+                    return Err(Error::invalid(
+                        "predictor",
+                        obj.repr().map(|r| r.to_string()).unwrap_or_default(),
+                        "None or a ConditionPredictors (a snapshot is taken: train it first)",
+                    )
+                    .into())
+                }
+            },
+        };
         let provider = bound_provider(bound, network, delay_bound_s)?;
-        let idc = Idc::new(params, provider, Box::new(NoForecast))?;
+        let idc = Idc::new(params, provider, forecast)?;
         Ok(PyClassInitializer::from(PyController::new(Box::new(idc)))
             .add_subclass(PyIdc { params }))
     }

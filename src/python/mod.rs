@@ -11,6 +11,9 @@ mod convert;
 mod errors;
 mod hybrid;
 mod mmwave;
+mod nn;
+mod predict;
+mod trace;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
@@ -20,5 +23,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mmwave::register(m)?;
     hybrid::register(m)?;
     control::register(m)?;
+    nn::register(m)?;
+    predict::register(m)?;
+    trace::register(m)?;
     Ok(())
 }
