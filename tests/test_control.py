@@ -93,7 +93,7 @@ def test_surrogate_bound_is_not_available_yet() -> None:
     with pytest.raises(InvalidParameterError, match="delay_bound_s"):
         Idc(bound="fixed")
     with pytest.raises(InvalidParameterError, match="network"):
-        Idc(bound="exact", network="hybrid")
+        Idc(bound="exact", network="satellite")
 
 
 @pytest.mark.parametrize("network", ["cellular", "mmwave"])
@@ -239,3 +239,57 @@ def test_idc_collides_only_when_delays_exceed_the_bound() -> None:
 
     assert run(bound) >= 0.5
     assert run(1.5) < 0.0
+
+
+def test_network_objects_serve_as_profile_templates() -> None:
+    positions, speeds, accelerations, lengths = platoon_state(4, 15.0, 25.0)
+
+    def bound(ctrl: Idc) -> float:
+        d = ctrl.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **CONDITIONS)
+        return float(d.delay_bound[1])
+
+    default = bound(Idc(network="cellular"))
+    # The same protocol as a template: the step's conditions replace n and λ, so the bound is
+    # the default one; a longer success duration lengthens it.
+    same = safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0)
+    slower = safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0, success_slots=15.0)
+    assert bound(Idc(network=same)) == pytest.approx(default, rel=1e-12)
+    assert bound(Idc(network=slower)) > default
+    mm = safegap.MmWaveChain(n_vehicles=2, arrival_rate=1.0, hops=1)
+    assert bound(Idc(network=mm)) > 0.0
+    assert 0.0 < bound(Idc(network="hybrid")) <= default
+    with pytest.raises(InvalidParameterError, match="network"):
+        Idc(network=3.0)  # type: ignore[arg-type]
+
+
+def test_predictor_makes_the_bound_anticipate_learnt_surges() -> None:
+    # The vehicle count surges from 5 to 8 for 10 steps in every 50: the predictor learns it,
+    # and the cellular bound (which grows with n) is lengthened ahead of a surge.
+    k = np.arange(1000)
+    n = np.where(k % 50 < 40, 5.0, 8.0)
+    predictors = safegap.ConditionPredictors(
+        snr_db=(0.0, 30.0),
+        arrival_rate=(0.0, 20.0),
+        n_vehicles=(1.0, 9.0),
+        order=1,
+        levels=4,
+        hidden=[8],
+        epochs=30,
+    )
+    predictors.fit(snr_db=np.full(1000, 20.0), arrival_rate=np.full(1000, 4.0), n_vehicles=n)
+    with_p = Idc(network="cellular", predictor=predictors, horizon_s=1.0)
+    without = Idc(network="cellular", horizon_s=1.0)
+    positions, speeds, accelerations, lengths = platoon_state(3, 15.0, 30.0)
+    cond = {"snr_db": 20.0, "arrival_rate": 4.0, "n_vehicles": 5}
+    dw = with_p.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **cond)
+    dn = without.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **cond)
+    assert dw.delay_bound[1] > dn.delay_bound[1]
+    surge = Idc(network="cellular", horizon_s=1.0)
+    ds = surge.step(
+        positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **{**cond, "n_vehicles": 8}
+    )
+    # The anticipated bound is the bound at the surge (level edges: 8 lies in the top level).
+    assert dn.delay_bound[1] < dw.delay_bound[1]
+    assert dw.delay_bound[1] >= ds.delay_bound[1]
+    with pytest.raises(InvalidParameterError, match="predictor"):
+        Idc(predictor="markov")  # type: ignore[arg-type]
