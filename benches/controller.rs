@@ -38,14 +38,28 @@ fn platoon(n: usize) -> Platoon {
 }
 
 fn bench_step(c: &mut Criterion, name: &str, make: &dyn Fn() -> Box<dyn Controller>) {
+    bench_step_with(c, name, make, &[6, 1000], &|_| {
+        Conditions::new(20.0, 10.0, 6).unwrap()
+    });
+}
+
+fn bench_step_with(
+    c: &mut Criterion,
+    name: &str,
+    make: &dyn Fn() -> Box<dyn Controller>,
+    sizes: &[usize],
+    conditions: &dyn Fn(u64) -> Conditions,
+) {
     let mut group = c.benchmark_group("control");
-    for n in [6usize, 1000] {
+    for &n in sizes {
         let p = platoon(n);
         let mut ctrl = make();
         let mut t = 0.0;
+        let mut k = 0u64;
         group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
             b.iter(|| {
                 t += DT;
+                k += 1;
                 let input = StepInput {
                     positions: &p.positions,
                     speeds: &p.speeds,
@@ -53,7 +67,7 @@ fn bench_step(c: &mut Criterion, name: &str, make: &dyn Fn() -> Box<dyn Controll
                     lengths: &p.lengths,
                     time_s: t,
                     dt_s: DT,
-                    conditions: Conditions::new(20.0, 10.0, 6).unwrap(),
+                    conditions: conditions(k),
                     beacon_delays_s: &p.delays,
                     emergency: &[],
                     emergency_delays_s: &p.delays,
@@ -75,6 +89,28 @@ fn control(c: &mut Criterion) {
         let bound = Arc::new(ExactBound::from(profile));
         Box::new(Idc::new(IdcParams::default(), bound, Box::new(NoForecast)).unwrap())
     });
+    // Every step a condition level the cache has not seen recently (32 levels > 16 entries):
+    // the cost of one exact bound per step.
+    for kind in ["cellular", "mmwave", "hybrid"] {
+        bench_step_with(
+            c,
+            &format!("idc_exact_{kind}_cache_miss"),
+            &|| {
+                let profile = NetworkProfile::from_kind(kind).unwrap();
+                let bound = Arc::new(ExactBound::from(profile));
+                Box::new(Idc::new(IdcParams::default(), bound, Box::new(NoForecast)).unwrap())
+            },
+            &[1000],
+            &|k| {
+                Conditions::new(
+                    20.0 - (k % 32) as f64 * 0.25,
+                    2.0 + (k % 32) as f64 * 0.1,
+                    6,
+                )
+                .unwrap()
+            },
+        );
+    }
     bench_step(c, "scdc", &|| {
         Box::new(Scdc::new(ScdcParams::default()).unwrap())
     });

@@ -93,7 +93,7 @@ fn profile_strategy() -> impl Strategy<Value = Profile> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     /// With every message delay at most the bound D, no follower ever comes closer than the
     /// guard margin: the guarantee holds for any leader braking at most at max_brake, whether or
