@@ -319,9 +319,14 @@ fn paper_stability_scenario_settles_inside_the_band() {
     let good = 8.0 / v - 2.0 * DT;
     let bad = 9.5 / v - 2.0 * DT;
     let bound = FnBound(move |c: &Conditions| Ok(if c.snr_db >= 15.0 { good } else { bad }));
-    for k2 in [1.05, 1.1, 1.2] {
+    // The paper's mapping (default) and the optional projection on zero relative speed.
+    for (k2, project) in [1.05, 1.1, 1.2]
+        .into_iter()
+        .flat_map(|k| [(k, false), (k, true)])
+    {
         let params = IdcParams {
             k2,
+            project_relative_speed: project,
             ..IdcParams::default()
         };
         let mut ctrl = Idc::new(params, Arc::new(bound.clone()), Box::new(NoForecast)).unwrap();
@@ -350,9 +355,11 @@ fn paper_stability_scenario_settles_inside_the_band() {
         assert!((final_s - 11.5).abs() < 1e-9);
         assert!(
             last_outside < 40.0,
-            "k2 = {k2}: a gap was outside its band at t = {last_outside} s"
+            "k2 = {k2}, projection {project}: a gap was outside its band at t = {last_outside} s"
         );
-        eprintln!("k2 = {k2}: every gap inside its band from t = {last_outside:.1} s on");
+        eprintln!(
+            "k2 = {k2}, projection {project}: every gap inside its band from t = {last_outside:.1} s on"
+        );
     }
 }
 

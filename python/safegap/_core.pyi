@@ -251,7 +251,7 @@ class Idc(Controller):
         standstill_m: float = 2.0,
         emergency_hold_s: float = 0.5,
         guard_margin_m: float = 0.5,
-        project_relative_speed: bool = True,
+        project_relative_speed: bool = False,
         bound: str = "exact",
         network: str | CellularV2V | MmWaveChain | None = None,
         delay_bound_s: float | None = None,

@@ -14,11 +14,11 @@
 //! 3. Safe distance. S = safe_distance(v_f, v̂_p, D + 2·dt, b, b, s0): the reaction time is the
 //!    delay plus one step for the discrete delivery (a message is seen at the first step after
 //!    its delay) and one step because a decision holds for a whole step.
-//! 4. Mapping (paper's eq. distMap). On the gap projected to zero relative speed,
-//!    d_proj = d̂ + Δv·|Δv|/(2A), Δv = v̂_p − v_f, A = A_a if Δv > 0 else −A_d:
-//!    a = A_a if d_proj > k2 S; 0 if k1 S ≤ d_proj ≤ k2 S; A_d if d_proj < k1 S. (The paper maps
-//!    d̂ itself; the three-level law then crosses the band at the relative speed it entered with
-//!    and never settles. `project_relative_speed = false` gives the paper's form.)
+//! 4. Mapping (paper's eq. distMap): a = A_a if d̂ > k2 S; 0 if k1 S ≤ d̂ ≤ k2 S; A_d if
+//!    d̂ < k1 S. Optionally (`project_relative_speed`) on the gap projected to zero relative
+//!    speed, d_proj = d̂ + Δv·|Δv|/(2A), Δv = v̂_p − v_f, A = A_a if Δv > 0 else −A_d. Off by
+//!    default: S already contains (v_f² − v_p²)/(2b), which damps the three-level law, and the
+//!    projection measured no better (docs/model.md).
 //! 5. Emergency. A follower that has seen an emergency-brake message from its predecessor within
 //!    the last `emergency_hold_s` brakes at `max_brake`, and relays the message to its follower.
 //! 6. Guard. The command is kept only if, after holding it for one step and then braking at
@@ -153,14 +153,15 @@ pub struct IdcParams {
     pub emergency_hold_s: f64,
     /// Smallest gap the guard keeps in its worst case, m, ≥ 0.
     pub guard_margin_m: f64,
-    /// Map the gap projected to zero relative speed (true) or the gap itself (the paper).
+    /// Map the gap projected to zero relative speed (true) or the gap itself (false, the paper's
+    /// form and the default).
     pub project_relative_speed: bool,
 }
 
 impl Default for IdcParams {
     /// p = 0.01, k1 = 1, k2 = 1.1, A_a = 1 m/s², A_d = −2 m/s² (comfortable), b = 6 m/s² (dry road
     /// emergency braking), v_max = 36 m/s, T_n = 2 s, s0 = 2 m, emergency hold 0.5 s, guard margin
-    /// 0.5 m, projection on.
+    /// 0.5 m, the paper's mapping (no projection).
     fn default() -> Self {
         IdcParams {
             violation_probability: 0.01,
@@ -174,7 +175,7 @@ impl Default for IdcParams {
             standstill_m: 2.0,
             emergency_hold_s: 0.5,
             guard_margin_m: 0.5,
-            project_relative_speed: true,
+            project_relative_speed: false,
         }
     }
 }
@@ -285,8 +286,14 @@ fn worst_case_predecessor(b: &Beacon, now: f64, trusted_s: f64, brake: f64) -> (
 
 /// The smallest gap over t ≥ 0 between a predecessor braking at `b_p` from (xp, vp) and a
 /// follower that holds acceleration `a` for `hold_s` from (xf, vf) and then brakes at `b_f`;
-/// `len_p` is the predecessor's length. Both trajectories are piecewise quadratic, so the
-/// minimum is at a breakpoint or where the speeds are equal.
+/// `len_p` is the predecessor's length.
+///
+/// ```text
+/// g(t) = x_p(t) − len_p − x_f(t),   min over t ∈ {breakpoints} ∪ {t : v_p(t) = v_f(t)}
+/// ```
+///
+/// Both trajectories are piecewise quadratic (speeds held at zero once reached), so the minimum
+/// is at a breakpoint (end of the hold, either stop) or where the speeds are equal.
 #[allow(clippy::too_many_arguments)]
 pub fn min_gap_braking(
     (xp, vp): (f64, f64),

@@ -296,7 +296,7 @@ impl PyIdc {
     #[new]
     #[pyo3(signature = (*, violation_probability = 0.01, k1 = 1.0, k2 = 1.1, accel = 1.0,
         decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
-        emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = true,
+        emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = false,
         bound = "exact", network = None, delay_bound_s = None, predictor = None,
         prediction_threshold = 0.05))]
     #[allow(clippy::too_many_arguments)]
