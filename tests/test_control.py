@@ -257,7 +257,14 @@ def test_network_objects_serve_as_profile_templates() -> None:
     assert bound(Idc(network=slower)) > default
     mm = safegap.MmWaveChain(n_vehicles=2, arrival_rate=1.0, hops=1)
     assert bound(Idc(network=mm)) > 0.0
-    assert 0.0 < bound(Idc(network="hybrid")) <= default
+    hybrid = bound(Idc(network="hybrid"))
+    assert 0.0 < hybrid <= default
+    # A split Hybrid of the default components is the "hybrid" profile.
+    template = safegap.Hybrid(
+        cellular=safegap.CellularV2V(n_vehicles=10, arrival_rate=4.0),
+        mmwave=safegap.MmWaveChain(n_vehicles=2, arrival_rate=4.0, hops=1),
+    )
+    assert bound(Idc(network=template)) == pytest.approx(hybrid, rel=1e-12)
     with pytest.raises(InvalidParameterError, match="network"):
         Idc(network=3.0)  # type: ignore[arg-type]
 

@@ -253,7 +253,7 @@ class Idc(Controller):
         guard_margin_m: float = 0.5,
         project_relative_speed: bool = False,
         bound: str = "exact",
-        network: str | CellularV2V | MmWaveChain | None = None,
+        network: str | CellularV2V | MmWaveChain | Hybrid | None = None,
         delay_bound_s: float | None = None,
         predictor: ConditionPredictors | None = None,
         prediction_threshold: float = 0.05,

@@ -12,8 +12,10 @@ use crate::control::{
     self, BoundProvider, ConditionForecast, Conditions, ExactBound, FixedBound, Idc, IdcParams,
     NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
+use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::NetworkProfile;
 use crate::python::cellular::PyCellularV2V;
+use crate::python::hybrid::PyHybrid;
 use crate::python::mmwave::PyMmWaveChain;
 use crate::python::predict::PyConditionPredictors;
 use crate::Error;
@@ -219,8 +221,8 @@ impl PyController {
 }
 
 /// The network profile from IDC's `network=` argument: a kind name (`None` = `"cellular"`), or
-/// a `CellularV2V` / `MmWaveChain` object whose parameters become the template (its vehicle
-/// count, load and SNR are replaced by each step's conditions).
+/// a `CellularV2V` / `MmWaveChain` / split `Hybrid` object whose parameters become the template
+/// (vehicle count, load and SNR are replaced by each step's conditions).
 fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfile> {
     let Some(network) = network else {
         return Ok(NetworkProfile::from_kind("cellular")?);
@@ -234,11 +236,28 @@ fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfil
     if let Ok(model) = network.cast::<PyMmWaveChain>() {
         return Ok(NetworkProfile::MmWave(model.get().inner.params().clone()));
     }
+    if let Ok(model) = network.cast::<PyHybrid>() {
+        if let HybridNetwork::Split(split) = &model.get().inner {
+            let NetworkProfile::Hybrid {
+                cellular, mmwave, ..
+            } = NetworkProfile::from_kind("hybrid")?
+            else {
+                unreachable!("from_kind(\"hybrid\") is a hybrid profile")
+            };
+            // A component with no traffic (φ = 0 or 1) was not built: its defaults stand in.
+            return Ok(NetworkProfile::Hybrid {
+                cellular: split.cellular().map_or(cellular, |c| c.params().clone()),
+                mmwave: split.mmwave().map_or(mmwave, |m| m.params().clone()),
+                mmwave_share: split.share(),
+                combine: Combine::Split,
+            });
+        }
+    }
     Err(Error::invalid(
         "network",
         network.repr().map(|r| r.to_string()).unwrap_or_default(),
-        "\"cellular\", \"mmwave\", \"hybrid\", a CellularV2V or a MmWaveChain (a Hybrid \
-         object is not accepted yet: use network=\"hybrid\")",
+        "\"cellular\", \"mmwave\", \"hybrid\", a CellularV2V, a MmWaveChain or a split Hybrid \
+         (a parallel Hybrid does not keep its cellular parameters)",
     )
     .into())
 }

@@ -14,7 +14,7 @@ use crate::python::mmwave::PyMmWaveChain;
 /// The hybrid cellular + mmWave network (see the Rust `HybridNetwork`).
 #[pyclass(frozen, name = "Hybrid", module = "safegap._core")]
 pub struct PyHybrid {
-    inner: HybridNetwork,
+    pub(crate) inner: HybridNetwork,
     share: f64,
     combine: Combine,
 }
