@@ -10,10 +10,17 @@ from safegap import _core, traces
 from safegap._core import (
     CellularV2V,
     ConditionPredictors,
+    Controller,
+    Decision,
     Hybrid,
+    Idc,
     MarkovPredictor,
     MmWaveChain,
+    PointMassPlatoon,
+    Scdc,
+    Vcdc,
     model_file_info,
+    safe_distance,
 )
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
 
@@ -21,15 +28,22 @@ __version__: str = _core.__version__
 
 __all__ = [
     "CellularV2V",
-    "Hybrid",
-    "InvalidParameterError",
-    "MmWaveChain",
     "ConditionPredictors",
+    "Controller",
+    "Decision",
+    "Hybrid",
+    "Idc",
+    "InvalidParameterError",
     "MarkovPredictor",
+    "MmWaveChain",
     "ModelFileError",
+    "PointMassPlatoon",
     "SafegapError",
+    "Scdc",
     "UnstableError",
+    "Vcdc",
     "__version__",
     "model_file_info",
+    "safe_distance",
     "traces",
 ]

@@ -10,6 +10,8 @@ pub mod cellular;
 pub mod hybrid;
 pub mod kernel;
 pub mod mmwave;
+pub mod profile;
 
 pub use kernel::DelayModel;
 pub use mmwave::{MmWaveChain, MmWaveParams};
+pub use profile::{Conditions, NetworkProfile};

@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod cellular;
+mod control;
 mod convert;
 mod errors;
 mod hybrid;
@@ -21,6 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     cellular::register(m)?;
     mmwave::register(m)?;
     hybrid::register(m)?;
+    control::register(m)?;
     nn::register(m)?;
     predict::register(m)?;
     trace::register(m)?;

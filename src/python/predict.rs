@@ -322,7 +322,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// arrival rate and vehicle count high are worse): the worst conditions over a horizon.
 #[pyclass(name = "ConditionPredictors", module = "safegap._core")]
 pub struct PyConditionPredictors {
-    inner: ConditionPredictors,
+    pub(crate) inner: ConditionPredictors,
 }
 
 fn range_config(
