@@ -40,6 +40,12 @@ class ConditionSource:
         self.times = times
         self.values = values
 
+    def series(self, times_s: np.ndarray) -> np.ndarray:
+        """The conditions at each of ``times_s``: an array of shape (len, 3) whose columns are
+        snr_db, arrival_rate and n_vehicles."""
+        idx = np.searchsorted(self.times, np.asarray(times_s) + 1e-9, side="right") - 1
+        return self.values[np.maximum(idx, 0)]
+
     def at(self, time_s: float) -> tuple[float, float, int]:
         """The conditions in force at ``time_s``: the last point at or before it."""
         i = int(np.searchsorted(self.times, time_s + 1e-9, side="right")) - 1

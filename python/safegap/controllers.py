@@ -10,7 +10,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from safegap import _core
+from safegap.conditions import ConditionSource
 from safegap.network import network_model
 from safegap.scenario import Scenario, ScenarioError
 
@@ -27,7 +30,7 @@ def make_controller(name: str, scenario: Scenario, *, seed: int = 0) -> Any:
     limits = {"accel": p.max_accel_mps2, "max_brake": p.max_brake_mps2, "v_max": p.v_max_mps}
     try:
         if name in ("idc", "idc-no-prediction"):
-            return _idc(name, scenario, params, limits)
+            return _idc(name, scenario, params, limits, seed)
         if name == "scdc":
             return _core.Scdc(**{**limits, "seed": seed, **params})
         if name == "vcdc":
@@ -39,14 +42,11 @@ def make_controller(name: str, scenario: Scenario, *, seed: int = 0) -> Any:
     raise ScenarioError("(arguments)", "controller", f"{name!r} is not a safegap controller")
 
 
-def _idc(name: str, scenario: Scenario, params: dict[str, Any], limits: dict[str, float]) -> Any:
-    first = scenario.conditions.schedule[0]
-    template = network_model(
-        scenario.network,
-        snr_db=first.snr_db,
-        arrival_rate=first.arrival_rate,
-        n_vehicles=first.n_vehicles,
-    )
+def _idc(
+    name: str, scenario: Scenario, params: dict[str, Any], limits: dict[str, float], seed: int
+) -> Any:
+    snr, lam, n = ConditionSource(scenario, seed=0).at(0.0)
+    template = network_model(scenario.network, snr_db=snr, arrival_rate=lam, n_vehicles=n)
     kwargs: dict[str, Any] = {
         **limits,
         "decel": -scenario.platoon.max_decel_mps2,
@@ -54,6 +54,46 @@ def _idc(name: str, scenario: Scenario, params: dict[str, Any], limits: dict[str
         "network": template,
         **params,
     }
-    if name == "idc-no-prediction":
+    prediction = dict(kwargs.pop("prediction", {}))
+    if name == "idc":
+        kwargs["predictor"] = fit_predictor(scenario, seed=seed, **prediction)
+    else:
         kwargs["predictor"] = None
     return _core.Idc(**kwargs)
+
+
+def fit_predictor(
+    scenario: Scenario,
+    *,
+    seed: int = 0,
+    training_duration_s: float | None = None,
+    order: int = 2,
+    levels: int = 8,
+    zeta: float = -0.5,
+) -> Any:
+    """Markov predictors of the three network conditions, fitted on an earlier drive.
+
+    The training history is the scenario's own condition source sampled at the step length
+    over ``training_duration_s`` (default: the scenario's duration), with another seed than the
+    run's (for a generated source, a different drive on the same road). Each condition is
+    discretised into ``levels`` bins spanning its training range.
+    """
+    dt = scenario.step_length_s
+    duration = training_duration_s or scenario.duration_s
+    source = ConditionSource(scenario, seed=seed + 1_000_003)
+    history = source.series(np.arange(0.0, duration, dt))
+    # Bins span the training range, widened on the benign side only: the worst-case value of a
+    # level is its bin's edge on the severe side, so the severe edge stays at the worst value
+    # actually seen (a widened edge would invent a worse condition, e.g. one vehicle more).
+    ranges = {}
+    for j, (key, low_is_worse) in enumerate(
+        (("snr_db", True), ("arrival_rate", False), ("n_vehicles", False))
+    ):
+        lo, hi = float(history[:, j].min()), float(history[:, j].max())
+        pad = max(0.05 * (hi - lo), 0.05 * max(abs(hi), 1.0))
+        ranges[key] = (lo, hi + pad) if low_is_worse else (max(lo - pad, 0.0), hi)
+    predictors = _core.ConditionPredictors(
+        **ranges, order=order, levels=levels, zeta=zeta, seed=seed
+    )
+    predictors.fit(snr_db=history[:, 0], arrival_rate=history[:, 1], n_vehicles=history[:, 2])
+    return predictors

@@ -94,3 +94,30 @@ def save(fig: Figure, path: Path) -> Path:
     """Writes ``fig`` as PNG to ``path`` and returns the path."""
     fig.savefig(path, dpi=150)
     return path
+
+
+def run_figure(table: pd.DataFrame, title: str) -> Figure:
+    """One run over time: each follower's gap with its safe (or desired) distance, and every
+    vehicle's speed, from a runner's per-step table."""
+    fig = Figure(figsize=(7.2, 6.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_gap, ax_speed = fig.subplots(2, 1, sharex=True)
+    fig.suptitle(title)
+    for index, rows in table.groupby("index"):
+        label = str(rows["vehicle"].iloc[0])
+        t = rows["time_s"].to_numpy()
+        if index > 0:
+            (line,) = ax_gap.plot(t, rows["gap"].to_numpy(), label=label)
+            if rows["safe_distance"].notna().any():
+                ax_gap.plot(
+                    t, rows["safe_distance"].to_numpy(), ls=":", color=line.get_color(), lw=1
+                )
+        ax_speed.plot(t, rows["speed_mps"].to_numpy(), label=label)
+    ax_gap.set_ylabel("gap to predecessor (m)\n(dotted: required distance)")
+    ax_gap.grid(True, alpha=0.3)
+    ax_gap.legend(fontsize="small", ncol=3)
+    ax_speed.set_xlabel("time (s)")
+    ax_speed.set_ylabel("speed (m/s)")
+    ax_speed.grid(True, alpha=0.3)
+    ax_speed.legend(fontsize="small", ncol=3)
+    return fig

@@ -36,6 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("--out", type=Path, default=Path("results/run"), help="output folder")
     p.add_argument("--gui", action="store_true", help="open sumo-gui (needs a display)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--plot", action="store_true", help="also write a PNG of gaps and speeds")
     p.set_defaults(handler=_run)
 
 
@@ -86,6 +87,13 @@ def _run(args: argparse.Namespace) -> int:
         bar.close()
     stem = f"{run.scenario.name}-{args.controller}-seed{args.seed}"
     paths = result.write(args.out, stem)
+    if args.plot:
+        from safegap import plots
+
+        title = f"{run.scenario.name}: {args.controller}, seed {args.seed}"
+        paths["figure"] = plots.save(
+            plots.run_figure(result.table, title), Path(args.out) / f"{stem}.png"
+        )
     s = result.summary
     print(
         json.dumps(

@@ -292,7 +292,7 @@ class PlatoonRun:
 
         brake_events = [e for e in sc.events if e.kind == "urgent_brake"]
         leader_braking: float | None = None
-        emergency_sent = False
+        emergency = False
         prev_speed: np.ndarray | None = None
         try:
             for step in range(total):
@@ -307,15 +307,12 @@ class PlatoonRun:
                 snr, lam, nveh = conditions.at(t)
                 cond_rec[step] = (snr, lam, nveh)
 
-                # The leader's command: its speed profile, or an urgent brake to a stop.
-                for ev in brake_events:
-                    if leader_braking is None and t >= ev.time_s - 1e-9:
-                        leader_braking = ev.decel_mps2
-                        emergency = ev.emergency_message
-                        brake_events.remove(ev)
-                        break
-                else:
-                    emergency = False
+                # The leader's command: its speed profile, or an urgent brake to a stop. While it
+                # brakes it broadcasts an emergency-brake message every step (if the event says so).
+                while brake_events and t >= brake_events[0].time_s - 1e-9:
+                    ev = brake_events.pop(0)
+                    leader_braking = ev.decel_mps2
+                    emergency = ev.emergency_message
                 if leader_braking is not None:
                     leader_cmd = max(0.0, speed[0] - leader_braking * dt)
                 else:
@@ -334,9 +331,7 @@ class PlatoonRun:
 
                 if controller is not None and sampler is not None:
                     flags = np.zeros(n, dtype=bool)
-                    if emergency and not emergency_sent:
-                        flags[0] = True
-                        emergency_sent = True
+                    flags[0] = emergency and leader_braking is not None and speed[0] > 0.0
                     beacon_delays = sampler.draw(n, snr, lam, nveh)
                     decision = controller.step(
                         pos,
@@ -404,8 +399,10 @@ class PlatoonRun:
                 "seed": self.seed,
                 "end_reason": reason,
                 "completed": reason == "completed",
-                "collisions": len(collisions),
-                "collision_events": collisions,
+                # SUMO reports a collision every step the vehicles overlap: count pairs once.
+                "collisions": len({(c["collider"], c["victim"]) for c in collisions}),
+                "collision_steps": len(collisions),
+                "collision_events": collisions[:100],
                 "teleports": teleports,
                 "wall_time_s": time.perf_counter() - wall0,
                 "simulated_s": steps_done * dt,

@@ -1,0 +1,110 @@
+"""The SUMO loop under safegap's own controllers: IDC, IDC without prediction, SCDC, VCDC."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from safegap.sumo import COLUMNS, PlatoonRun
+
+CONTROLLERS = ["idc", "idc-no-prediction", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg"]
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_every_controller_runs_straight(controller: str) -> None:
+    with PlatoonRun("straight", controller=controller, overrides={"duration_s": 20.0}) as run:
+        result = run.run()
+    s = result.summary
+    assert s["completed"], s["end_reason"]
+    assert s["collisions"] == 0
+    assert list(result.table.columns) == list(COLUMNS)
+    assert len(result.table) == 200 * 6
+    assert s["min_gap_m"] > 1.0
+    if controller in ("idc", "idc-no-prediction", "scdc", "vcdc"):
+        followers = result.table[result.table["index"] > 0]
+        assert np.isfinite(followers["safe_distance"]).all()
+        assert np.isfinite(followers["commanded_speed_mps"]).all()
+
+
+@pytest.mark.parametrize("controller", ["idc", "idc-no-prediction"])
+def test_idc_within_its_bound_keeps_every_gap_in_its_band(controller: str) -> None:
+    overrides = {"duration_s": 40.0, "communication.delays": "within_bound"}
+    with PlatoonRun("straight", controller=controller, seed=2, overrides=overrides) as run:
+        result = run.run()
+    s = result.summary
+    assert s["completed"]
+    assert s["collisions"] == 0
+    f = result.table[result.table["index"] > 0]
+    # The paper's case: after the degradation IDC's required distance is about 11.5 m.
+    late = f[f["time_s"] >= 30.0]
+    assert late["safe_distance"].to_numpy() == pytest.approx(11.5, abs=0.1)
+    # The platoon settles, and from then on every gap stays inside [k1 S, k2 S] (0.5 m slack).
+    settle = s["convergence_time_s"]
+    assert np.isfinite(settle)
+    assert settle <= 25.0
+    after = f[f["time_s"] >= settle]
+    assert (after["gap"] >= 1.0 * after["safe_distance"] - 0.5).all()
+    assert (after["gap"] <= 1.1 * after["safe_distance"] + 0.5).all()
+    # Whatever the transient, no follower came closer than the standstill margin.
+    assert f["gap"].min() >= 2.0
+
+
+def test_urgent_brake_cooperative_reaction_beats_the_sensor_chain() -> None:
+    reaction = {}
+    for controller in ("idc", "scdc"):
+        with PlatoonRun("urgent-brake", controller=controller) as run:
+            result = run.run()
+        s = result.summary
+        assert s["completed"]
+        reaction[controller] = s["last_vehicle_reaction_s"]
+        if controller == "idc":
+            assert s["collisions"] == 0
+            # The leader's brake and its emergency message are in the table.
+            leader = result.table[result.table["index"] == 0]
+            assert leader[leader["time_s"] >= 16.0]["acceleration"].min() < -5.0
+            assert result.table["emergency_braking"].any()
+    assert np.isfinite(reaction["idc"])
+    assert np.isfinite(reaction["scdc"])
+    assert reaction["idc"] < reaction["scdc"]
+
+
+def test_safegap_run_writes_table_summary_and_config(tmp_path: Path) -> None:
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "safegap.cli",
+            "run",
+            "straight",
+            "--controller",
+            "idc",
+            "--duration",
+            "5",
+            "--seed",
+            "4",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["end_reason"] == "completed"
+    stem = tmp_path / "straight-idc-seed4"
+    import pandas as pd
+
+    table = pd.read_parquet(f"{stem}.parquet")
+    assert list(table.columns) == list(COLUMNS)
+    summary = json.loads(Path(f"{stem}.summary.json").read_text())
+    assert summary["seed"] == 4
+    config = json.loads(Path(f"{stem}.scenario.json").read_text())
+    assert config["scenario"]["duration_s"] == 5
