@@ -108,3 +108,41 @@ def test_safegap_run_writes_table_summary_and_config(tmp_path: Path) -> None:
     assert summary["seed"] == 4
     config = json.loads(Path(f"{stem}.scenario.json").read_text())
     assert config["scenario"]["duration_s"] == 5
+
+
+def test_generated_and_csv_trace_conditions_drive_the_run(tmp_path: Path) -> None:
+    import shutil
+
+    from safegap import traces
+
+    generator = {
+        "load_rate_pps": [1.8, 3.0],
+        "min_vehicles": 5,
+        "max_vehicles": 7,
+        "vehicle_arrival_per_s": 0.05,
+        "vehicle_departure_per_s": 0.05,
+        "step_s": 1.0,
+    }
+    overrides = {
+        "duration_s": 20.0,
+        "conditions.source": "generator",
+        "conditions.generator": generator,
+    }
+    with PlatoonRun("straight", controller="idc-no-prediction", overrides=overrides) as run:
+        generated = run.run()
+    assert generated.summary["completed"]
+    assert generated.summary["collisions"] == 0
+    cond = generated.table[["time_s", "snr_db", "arrival_rate", "n_vehicles"]]
+    assert cond["arrival_rate"].nunique() > 5  # the load process moves
+    # The same conditions written as a CSV trace and read back give the same run.
+    folder = tmp_path / "sc"
+    shutil.copytree(Path(__file__).resolve().parents[1] / "sumo_scenarios" / "straight", folder)
+    trace = traces.generate(duration_s=20.0, seed=0, **generator)
+    traces.write_trace_csv(trace, folder / "trace.csv")
+    replay = {"duration_s": 20.0, "conditions.source": "trace", "conditions.trace": "trace.csv"}
+    with PlatoonRun(folder, controller="idc-no-prediction", overrides=replay) as run:
+        replayed = run.run()
+    np.testing.assert_allclose(
+        replayed.table["arrival_rate"].to_numpy(), cond["arrival_rate"].to_numpy(), rtol=1e-9
+    )
+    np.testing.assert_allclose(replayed.table["gap"], generated.table["gap"], rtol=1e-9)
