@@ -30,15 +30,10 @@ test: test-rust test-python
 bench:
 	cargo bench
 
-# The main job: the paper's delay figures, and the stability scenario in SUMO under IDC and the
-# baselines, each with its table, summary and figure, under results/.
+# The main job: the paper's evaluation reproduced in SUMO (quick version, < 10 min on 2 cores):
+# delay figures, stability, prediction, distances, urgent brake, capacity, safety, report.md.
 demo: $(STAMP)
-	$(PYTHON) -m safegap.cli figures delay --out results/figures
-	for c in idc idc-no-prediction scdc vcdc sumo-cacc plexe-ploeg; do \
-		$(PYTHON) -m safegap.cli run straight --controller $$c --plot --no-progress --out results/straight || exit 1; \
-	done
-	$(PYTHON) -m safegap.cli run urgent-brake --controller idc --plot --no-progress --out results/urgent-brake
-	$(PYTHON) -m safegap.cli run urgent-brake --controller scdc --plot --no-progress --out results/urgent-brake
+	$(PYTHON) -m safegap.cli reproduce --quick --out results
 
 clean:
 	rm -rf .make target

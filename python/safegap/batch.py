@@ -110,7 +110,9 @@ def open_executor(
         if scheduler is None:
             # One thread per worker process: libsumo allows one simulation per process.
             with (
-                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True) as cluster,
+                LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+                ) as cluster,
                 Client(cluster) as client,
             ):
                 yield client.get_executor()

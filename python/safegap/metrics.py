@@ -49,13 +49,20 @@ def speed_changes(table: pd.DataFrame) -> dict[str, Any]:
 
 
 def convergence_time_s(
-    table: pd.DataFrame, *, band: tuple[float, float] | None = None, tolerance_m: float = 0.5
+    table: pd.DataFrame,
+    *,
+    band: tuple[float, float] | None = None,
+    tolerance_m: float = 0.5,
+    speed_tolerance_mps: float = 0.2,
 ) -> float:
-    """The first time from which every follower's gap stays inside its band until the end.
+    """The first time from which the platoon stays settled until the end: every follower's gap
+    inside its band and its speed within ``speed_tolerance_mps`` of the leader's.
 
     The band of a vehicle at a step is ``[lo·S, hi·S]`` for its safe (or desired) distance S when
     ``band = (lo, hi)`` is given (IDC: ``(k1, k2)``), widened by ``tolerance_m`` on each side;
-    without ``band`` it is ``S ± tolerance_m``. NaN when the platoon never settles.
+    without ``band`` it is ``S ± tolerance_m``. The speed condition keeps a platoon that is still
+    opening its gaps (where S, which depends on the relative speed, is momentarily small) from
+    counting as settled. NaN when the platoon never settles.
     """
     f = _followers(table)
     if f.empty:
@@ -63,7 +70,13 @@ def convergence_time_s(
     s = f["safe_distance"].to_numpy()
     gap = f["gap"].to_numpy()
     lo_k, hi_k = band if band is not None else (1.0, 1.0)
-    inside = (gap >= lo_k * s - tolerance_m) & (gap <= hi_k * s + tolerance_m)
+    leader = table[table["index"] == 0].set_index("time_s")["speed_mps"]
+    lead_speed = leader.reindex(f["time_s"]).to_numpy()
+    inside = (
+        (gap >= lo_k * s - tolerance_m)
+        & (gap <= hi_k * s + tolerance_m)
+        & (np.abs(f["speed_mps"].to_numpy() - lead_speed) <= speed_tolerance_mps)
+    )
     ok = pd.Series(inside, index=f.index).groupby(f["time_s"]).all()
     if ok.empty or not bool(ok.iloc[-1]):
         return math.nan

@@ -1,0 +1,662 @@
+"""The paper's evaluation as batch experiments: plan, run, aggregate, plot and report.
+
+``safegap reproduce`` plans independent SUMO runs (:class:`safegap.batch.RunSpec`), executes them
+through a local process pool or a Dask cluster, aggregates the per-run tables over seeds (mean
+and spread), draws one figure per experiment and writes ``report.md``: each claim of the paper,
+our measured value, and whether it is confirmed. Results land under ``DIR/<experiment>/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from safegap.batch import RunSpec, replicate, run_dir
+
+__all__ = [
+    "EXPERIMENTS",
+    "ReproduceConfig",
+    "aggregate_series",
+    "plan",
+    "reproduce",
+    "speed_changing_vehicles",
+]
+
+EXPERIMENTS = (
+    "delay",
+    "stability",
+    "prediction",
+    "distances",
+    "urgent_brake",
+    "capacity",
+    "safety",
+)
+
+#: A noisy channel after the degradation: the load alternates between two levels every 3 s.
+#: IDC without prediction follows each change; with prediction it keeps the worst level.
+FLUCTUATING = [
+    {"time_s": 0.0, "snr_db": 20.0, "arrival_rate": 1.8, "n_vehicles": 6},
+    *[
+        {
+            "time_s": 5.0 + 3.0 * i,
+            "snr_db": 20.0,
+            "arrival_rate": 3.25 if i % 2 == 0 else 2.9,
+            "n_vehicles": 6,
+        }
+        for i in range(40)
+    ],
+]
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """What ``safegap reproduce`` runs: ``quick`` shortens runs and cuts seeds for a smoke run."""
+
+    out: Path = Path("results")
+    quick: bool = False
+    seeds: int = 5
+    safety_seeds: int = 40
+    duration_s: float = 60.0
+    violation_probabilities: tuple[float, ...] = (0.1, 0.01, 0.001)
+
+    @classmethod
+    def make(cls, out: Path, *, quick: bool, seeds: int | None) -> ReproduceConfig:
+        if quick:
+            return cls(out=out, quick=True, seeds=seeds or 2, safety_seeds=4, duration_s=30.0)
+        return cls(out=out, seeds=seeds or 5, safety_seeds=max(8 * (seeds or 5), 40))
+
+
+def plan(cfg: ReproduceConfig) -> dict[str, list[RunSpec]]:
+    """The runs of every SUMO experiment (``delay`` and ``capacity`` need none of their own:
+    the first is computed from the models, the second from the ``distances`` runs)."""
+    dur = {"duration_s": cfg.duration_s}
+    k2s = (1.1, 1.2, 1.3)
+    stability = replicate(
+        "stability",
+        "straight",
+        [("idc", f"IDC k2={k2}", {**dur, "controllers.idc.k2": k2}) for k2 in k2s]
+        + [("scdc", "SCDC", dur), ("vcdc", "VCDC", dur)],
+        cfg.seeds,
+    )
+    fluct = {**dur, "conditions.schedule": FLUCTUATING}
+    prediction = replicate(
+        "prediction",
+        "straight",
+        [("idc", "IDC with prediction", fluct), ("idc-no-prediction", "IDC without", fluct)],
+        cfg.seeds,
+    )
+    names = {
+        "idc": "IDC",
+        "scdc": "SCDC",
+        "vcdc": "VCDC",
+        "sumo-cacc": "SUMO CACC",
+        "plexe-ploeg": "Plexe PLOEG",
+    }
+    distances = replicate(
+        "distances", "straight", [(c, label, dur) for c, label in names.items()], cfg.seeds
+    )
+    urgent = replicate(
+        "urgent_brake", "urgent-brake", [(c, label, {}) for c, label in names.items()], cfg.seeds
+    )
+    safety = replicate(
+        "safety",
+        "urgent-brake",
+        [
+            (
+                "idc",
+                f"p={p:g}",
+                {
+                    "controllers.idc.violation_probability": p,
+                    "communication.saturated": True,
+                },
+            )
+            for p in cfg.violation_probabilities
+        ],
+        cfg.safety_seeds,
+    )
+    return {
+        "stability": stability,
+        "prediction": prediction,
+        "distances": distances,
+        "urgent_brake": urgent,
+        "safety": safety,
+    }
+
+
+def selected_plan(cfg: ReproduceConfig, experiments: Sequence[str]) -> dict[str, list[RunSpec]]:
+    """The runs the chosen experiments need (``capacity`` reads the ``distances`` runs)."""
+    wanted = set(experiments) | ({"distances"} if "capacity" in experiments else set())
+    return {k: v for k, v in plan(cfg).items() if k in wanted}
+
+
+# -- aggregation (pure functions of tables, tested on synthetic inputs) --------------------------
+
+
+def speed_changing_vehicles(table: pd.DataFrame, slot_s: float = 1.0) -> pd.DataFrame:
+    """Per time slot of ``slot_s`` seconds, how many followers changed speed in it (a vehicle
+    counts once per slot however many of its steps changed speed)."""
+    f = table[table["index"] > 0]
+    slot = np.floor(f["time_s"].to_numpy() / slot_s + 1e-9) * slot_s
+    changed = f.assign(slot_s=slot).groupby(["slot_s", "vehicle"])["speed_change"].any()
+    counts = changed.groupby(level="slot_s").sum().astype(float)
+    return counts.rename("value").reset_index().rename(columns={"slot_s": "time_s"})
+
+
+def follower_mean_gap(table: pd.DataFrame) -> pd.DataFrame:
+    """The mean bumper-to-bumper gap of the followers at every step."""
+    f = table[table["index"] > 0]
+    return f.groupby("time_s")["gap"].mean().rename("value").reset_index()
+
+
+def last_vehicle_speed(table: pd.DataFrame) -> pd.DataFrame:
+    """The speed of the last platoon vehicle at every step."""
+    last = table[table["index"] == table["index"].max()]
+    return last[["time_s", "speed_mps"]].rename(columns={"speed_mps": "value"})
+
+
+def aggregate_series(series: Sequence[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """Mean, standard deviation, minimum and maximum over runs of each label's time series.
+
+    ``series`` holds ``(label, frame)`` pairs, one per run, each frame with columns
+    ``time_s, value``. Returns columns ``label, time_s, mean, std, min, max, runs``.
+    """
+    if not series:
+        return pd.DataFrame(columns=["label", "time_s", "mean", "std", "min", "max", "runs"])
+    frames = [f.assign(label=label) for label, f in series]
+    data = pd.concat(frames, ignore_index=True)
+    g = data.groupby(["label", "time_s"], sort=True)["value"]
+    out = g.agg(["mean", "std", "min", "max", "count"]).reset_index()
+    out["std"] = out["std"].fillna(0.0)
+    return out.rename(columns={"count": "runs"})
+
+
+def _tables(out: Path, specs: Sequence[RunSpec]) -> list[tuple[RunSpec, pd.DataFrame]]:
+    return [
+        (s, pd.read_parquet(run_dir(out, s) / f"{s.run_id}.parquet"))
+        for s in specs
+        if (run_dir(out, s) / f"{s.run_id}.parquet").is_file()
+    ]
+
+
+# -- figures ----------------------------------------------------------------------------------
+
+
+def _series_figure(agg: pd.DataFrame, title: str, ylabel: str, path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for label, rows in agg.groupby("label", sort=False):
+        t = rows["time_s"].to_numpy()
+        (line,) = ax.plot(t, rows["mean"].to_numpy(), label=f"{label} (n={rows['runs'].max()})")
+        ax.fill_between(
+            t, rows["min"].to_numpy(), rows["max"].to_numpy(), color=line.get_color(), alpha=0.2
+        )
+    ax.set_title(title)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", title="mean over seeds; band: min–max")
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def _bar_figure(
+    labels: list[str], values: list[float], errs: list[float], title: str, ylabel: str, path: Path
+) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.bar(labels, values, yerr=errs, capsize=4, color="tab:blue", alpha=0.8)
+    ax.set_title(title)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.tick_params(axis="x", labelrotation=20)
+    fig.savefig(path, dpi=150)
+    return path
+
+
+# -- the experiments ------------------------------------------------------------------------------
+
+
+def _summaries(out: Path, specs: Sequence[RunSpec]) -> pd.DataFrame:
+    rows = []
+    for s in specs:
+        path = run_dir(out, s) / f"{s.run_id}.summary.json"
+        if path.is_file():
+            d = json.loads(path.read_text())
+            rows.append(
+                {
+                    **s.config(),
+                    "completed": d.get("completed"),
+                    "end_reason": d.get("end_reason"),
+                    "collisions": d.get("collisions"),
+                    "convergence_time_s": _num(d.get("convergence_time_s")),
+                    "speed_changes": d.get("speed_changes", {}).get("total"),
+                    "mean_gap_m": _num(d.get("mean_gap_m")),
+                    "settled_mean_gap_m": _num(d.get("settled_mean_gap_m")),
+                    "min_gap_m": _num(d.get("min_gap_m")),
+                    "min_time_to_collision_s": _num(d.get("min_time_to_collision_s")),
+                    "fuel_g": _num(d.get("fuel_g")),
+                    "capacity_veh_per_km_lane": _num(d.get("capacity_veh_per_km_lane")),
+                    "last_vehicle_reaction_s": _num(d.get("last_vehicle_reaction_s")),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _num(v: Any) -> float:
+    if v is None:
+        return math.nan
+    if v == "inf":
+        return math.inf
+    return float(v)
+
+
+def _write_series(
+    out: Path,
+    name: str,
+    specs: Sequence[RunSpec],
+    metric: Callable[[pd.DataFrame], pd.DataFrame],
+    title: str,
+    ylabel: str,
+) -> pd.DataFrame:
+    folder = out / name
+    agg = aggregate_series([(s.label, metric(t)) for s, t in _tables(out, specs)])
+    agg.to_csv(folder / "aggregate.csv", index=False)
+    _series_figure(agg, title, ylabel, folder / f"{name}.png")
+    return agg
+
+
+def _delay_claims(out: Path, quick: bool) -> list[dict[str, Any]]:
+    from safegap import figures
+
+    folder = out / "delay"
+    folder.mkdir(parents=True, exist_ok=True)
+    cfg = figures.DelayFigureConfig.quick() if quick else figures.DelayFigureConfig()
+    figures.delay_figures(folder, cfg)
+    claims = []
+    a = pd.read_csv(folder / "delay_a_cellular.csv")
+    ok = a[(a["samples_beyond"] >= 100) & (a["simulated"] > 0) & (a["bound"] < 1.0)]
+    ratio = float((ok["bound"] / ok["simulated"]).median()) if len(ok) else math.nan
+    claims.append(
+        _claim(
+            "Cellular V2V bound is very tight (Fig. DSRC)",
+            f"median bound ÷ simulated tail where the bound < 1: {ratio:.1f}×",
+            ratio <= 2.0,
+        )
+    )
+    summary = pd.read_csv(folder / "delay_summary.csv")
+    mm = summary[summary["network"] == "mmWave"].sort_values("n_vehicles")
+    factors = []
+    by_n = dict(zip(mm["n_vehicles"], mm["delay_bound_1e-3_s"], strict=True))
+    for n, d in by_n.items():
+        n2 = 2 * n - 1  # doubling the vehicles doubles the hop count n − 1
+        if n2 in by_n and d > 0:
+            factors.append(by_n[n2] / d)
+    text = ", ".join(f"{f:.1f}×" for f in factors) or "no doubling pair"
+    claims.append(
+        _claim(
+            "Twice the vehicles: mmWave delay about 4× (Fig. mmWave)",
+            f"bound at 1e-3 when the hop count doubles: {text}",
+            bool(factors) and all(3.0 <= f <= 5.0 for f in factors),
+        )
+    )
+    d = pd.read_csv(folder / "delay_d_mean.csv")
+    top = d[d["arrival_rate"] == d["arrival_rate"].max()].set_index("network")["mean_bound_s"]
+    hyb = float(top.get("hybrid split", math.nan))
+    best_pure = float(min(top.get("cellular", math.inf), top.get("mmWave", math.inf)))
+    claims.append(
+        _claim(
+            "Hybrid beats both pure networks at high load (Fig. average)",
+            f"mean-delay bound at λ = {d['arrival_rate'].max():g}/s: hybrid {hyb * 1e3:.3g} ms, "
+            f"best pure network {best_pure * 1e3:.3g} ms",
+            hyb < best_pure,
+        )
+    )
+    return claims
+
+
+def _claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
+    return {
+        "claim": claim,
+        "measured": measured,
+        "verdict": "confirmed" if confirmed else "not confirmed",
+    }
+
+
+def reproduce(
+    cfg: ReproduceConfig,
+    *,
+    executor: Any = None,
+    progress: Any = None,
+    experiments: Sequence[str] = EXPERIMENTS,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Runs every experiment, writes results, figures and ``report.md``; returns the claims and
+    the counts of executed and skipped runs."""
+    from safegap.batch import run_batch
+    from safegap.metrics import MANUAL_DRIVING_GAP_M, capacity_veh_per_km
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    specs = selected_plan(cfg, experiments)
+    flat = [s for group in specs.values() for s in group]
+    result = run_batch(flat, out, executor=executor, progress=progress)
+    log(f"runs: {result.executed} executed, {result.skipped} skipped (already written)")
+    for failure in result.failures:
+        log(f"run failed: {failure['run_id']}: {failure['error']}")
+    claims: list[dict[str, Any]] = []
+
+    for name, group in specs.items():
+        folder = out / name
+        folder.mkdir(parents=True, exist_ok=True)
+        _summaries(out, group).to_csv(folder / "summary.csv", index=False)
+
+    if "delay" in experiments:
+        claims += _delay_claims(out, cfg.quick)
+
+    if "stability" in specs:
+        _write_series(
+            out,
+            "stability",
+            specs["stability"],
+            speed_changing_vehicles,
+            "Stability: followers changing speed per 1 s slot (straight, channel degrades at 5 s)",
+            "vehicles changing speed",
+        )
+        s = _summaries(out, specs["stability"])
+        conv = s.groupby("label")["convergence_time_s"].max()
+        idc = conv[[c for c in conv.index if c.startswith("IDC")]]
+        claims.append(
+            _claim(
+                "IDC platoon stable within 20 s (Fig. stability)",
+                "slowest convergence over seeds: "
+                + ", ".join(f"{k} {v:.1f} s" for k, v in idc.items()),
+                bool(len(idc)) and bool((idc <= 20.0).all()),
+            )
+        )
+        order = [idc.get(f"IDC k2={k}", math.nan) for k in (1.1, 1.2, 1.3)]
+        claims.append(
+            _claim(
+                "Lower f2 (k2) settles faster (Fig. stability)",
+                "convergence for k2 = 1.1, 1.2, 1.3: " + ", ".join(f"{v:.1f} s" for v in order),
+                all(a <= b for a, b in itertools.pairwise(order)),
+            )
+        )
+
+    if "prediction" in specs:
+        _write_series(
+            out,
+            "prediction",
+            specs["prediction"],
+            speed_changing_vehicles,
+            "Prediction: followers changing speed per 1 s slot (load fluctuates after 5 s)",
+            "vehicles changing speed",
+        )
+        stable_from = cfg.duration_s / 3
+        counts = {}
+        for spec, table in _tables(out, specs["prediction"]):
+            c = speed_changing_vehicles(table)
+            counts.setdefault(spec.label, []).append(
+                float(c[c["time_s"] >= stable_from]["value"].sum())
+            )
+        w = float(np.mean(counts.get("IDC with prediction", [math.nan])))
+        wo = float(np.mean(counts.get("IDC without", [math.nan])))
+        claims.append(
+            _claim(
+                "Prediction: far fewer speed changes in the stable period (Fig. prediction)",
+                f"vehicle-slots with a speed change after {stable_from:g} s: with {w:.1f}, "
+                f"without {wo:.1f} (mean over seeds)",
+                w < 0.5 * wo,
+            )
+        )
+
+    if "distances" in specs:
+        _write_series(
+            out,
+            "distances",
+            specs["distances"],
+            follower_mean_gap,
+            "Mean inter-vehicle gap over time (straight, k2 = 1.1 for IDC)",
+            "mean gap (m)",
+        )
+        s = _summaries(out, specs["distances"])
+        conv = s.groupby("label")["convergence_time_s"].mean()
+        gap = s.groupby("label")["settled_mean_gap_m"].mean()
+        claims.append(
+            _claim(
+                "IDC converges within about 10 s (Fig. distances)",
+                f"IDC convergence, mean over seeds: {conv.get('IDC', math.nan):.1f} s",
+                conv.get("IDC", math.inf) <= 10.0,
+            )
+        )
+        claims.append(
+            _claim(
+                "IDC keeps the shortest gap of all controllers (Fig. distances)",
+                "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
+                bool(len(gap)) and gap.idxmin() == "IDC",
+            )
+        )
+
+    if "capacity" in experiments and "distances" in specs:
+        s = _summaries(out, specs["distances"])
+        length = 5.0
+        cap = s.groupby("label")["settled_mean_gap_m"].agg(["mean", "std"]).fillna(0.0)
+        labels = [*cap.index, "manual 30 m rule"]
+        caps = [capacity_veh_per_km(g, length) for g in cap["mean"]]
+        errs = [
+            abs(capacity_veh_per_km(g, length) - capacity_veh_per_km(g + sd, length))
+            for g, sd in zip(cap["mean"], cap["std"], strict=True)
+        ]
+        manual = capacity_veh_per_km(MANUAL_DRIVING_GAP_M, length)
+        folder = out / "capacity"
+        folder.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame(
+            {"label": labels, "capacity_veh_per_km_lane": [*caps, manual], "spread": [*errs, 0.0]}
+        ).to_csv(folder / "aggregate.csv", index=False)
+        _bar_figure(
+            labels,
+            [*caps, manual],
+            [*errs, 0.0],
+            "Road capacity at the settled gap (5 m vehicles)",
+            "vehicles per km per lane",
+            folder / "capacity.png",
+        )
+        by = dict(zip(cap.index, caps, strict=True))
+        idc_cap = by.get("IDC", math.nan)
+        claims.append(
+            _claim(
+                "About 3× the road capacity of the 30 m manual-driving rule",
+                f"IDC {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: "
+                f"{idc_cap / manual:.2f}×",
+                idc_cap / manual >= 2.7,
+            )
+        )
+        sensor = max(by.get("SCDC", math.nan), by.get("VCDC", math.nan))
+        claims.append(
+            _claim(
+                "About 10 % more capacity than sensor-only control (SCDC/VCDC)",
+                f"IDC {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
+                f"{(idc_cap / sensor - 1) * 100:+.0f} %",
+                idc_cap >= 1.05 * sensor,
+            )
+        )
+
+    if "urgent_brake" in specs:
+        _write_series(
+            out,
+            "urgent_brake",
+            specs["urgent_brake"],
+            last_vehicle_speed,
+            "Urgent brake: speed of the last vehicle (leader brakes at 6 m/s² at 15 s)",
+            "speed (m/s)",
+        )
+        s = _summaries(out, specs["urgent_brake"])
+        react = s.groupby("label")["last_vehicle_reaction_s"].mean()
+        coop = react.get("IDC", math.nan)
+        sensor = min(react.get("SCDC", math.inf), react.get("VCDC", math.inf))
+        claims.append(
+            _claim(
+                "Cooperative urgent-brake reaction far faster than a sensor chain",
+                f"last vehicle starts braking after: IDC {coop:.2f} s, fastest sensor-only "
+                f"{sensor:.2f} s",
+                coop < sensor,
+            )
+        )
+        claims.append(
+            _claim(
+                "Cooperative reaction within milliseconds",
+                f"IDC last-vehicle reaction {coop * 1e3:.0f} ms (emergency messages are relayed "
+                "vehicle to vehicle, one 0.1 s step per hop)",
+                coop < 0.05,
+            )
+        )
+
+    if "safety" in specs:
+        s = _summaries(out, specs["safety"])
+        s["p"] = s["label"].str.removeprefix("p=").astype(float)
+        s["collided"] = s["collisions"].fillna(0) > 0
+        frac = s.groupby("p")["collided"].agg(["mean", "count"]).reset_index()
+        folder = out / "safety"
+        frac.rename(columns={"mean": "collision_fraction", "count": "runs"}).to_csv(
+            folder / "aggregate.csv", index=False
+        )
+        _safety_figure(frac, folder / "safety.png")
+        ok = bool((frac["mean"] <= frac["p"]).all())
+        claims.append(
+            _claim(
+                "Collision probability of urgent-brake runs ≤ the violation probability p",
+                ", ".join(
+                    f"p={r.p:g}: {r['mean']:.3f} of {int(r['count'])} runs"
+                    for _, r in frac.iterrows()
+                )
+                + " (cellular delays with saturated contenders)",
+                ok,
+            )
+        )
+
+    elapsed = time.perf_counter() - t0
+    _report(out, claims, cfg, result.executed, result.skipped, elapsed)
+    return {
+        "claims": claims,
+        "executed": result.executed,
+        "skipped": result.skipped,
+        "failures": result.failures,
+        "elapsed_s": elapsed,
+    }
+
+
+def _safety_figure(frac: pd.DataFrame, path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    p = frac["p"].to_numpy()
+    ax.plot(p, p, "k--", label="the violation probability p")
+    ax.plot(p, frac["mean"].to_numpy(), "o-", label="fraction of runs with a collision")
+    ax.set_xscale("log")
+    ax.set_title("Safety: urgent-brake runs that collide, IDC at violation probability p")
+    ax.set_xlabel("violation probability p")
+    ax.set_ylabel("fraction of runs")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def _report(
+    out: Path,
+    claims: list[dict[str, Any]],
+    cfg: ReproduceConfig,
+    executed: int,
+    skipped: int,
+    elapsed: float,
+) -> Path:
+    lines = [
+        "# safegap — reproduction of the paper's evaluation",
+        "",
+        f"Configuration: {'quick' if cfg.quick else 'full'}, {cfg.seeds} seeds per configuration "
+        f"({cfg.safety_seeds} for safety), {cfg.duration_s:g} s runs. Runs executed: {executed}, "
+        f"skipped (already written): {skipped}; {elapsed:.0f} s.",
+        "",
+        "| paper's claim | our measurement | verdict |",
+        "| --- | --- | --- |",
+    ]
+    lines += [f"| {c['claim']} | {c['measured']} | {c['verdict']} |" for c in claims]
+    lines += [
+        "",
+        "Figures and tables: `<experiment>/<experiment>.png`, `<experiment>/aggregate.csv` "
+        "(mean and spread over seeds), `<experiment>/summary.csv` (one row per run), "
+        "`<experiment>/runs/` (per-run Parquet and summary JSON); delay figures in `delay/`.",
+        "SCDC and VCDC are reconstructions from the cited works' descriptions (docs/model.md).",
+    ]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+# -- command line -------------------------------------------------------------------------------
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap reproduce``."""
+    p = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper's evaluation: batch SUMO runs, figures and a report",
+        description=(
+            "Run every experiment of the paper's evaluation (delay figures, stability, "
+            "prediction, distances, urgent brake, capacity, safety) as independent SUMO runs, "
+            "aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
+            "with the same arguments it skips the runs already written."
+        ),
+    )
+    p.add_argument("--quick", action="store_true", help="short runs, 2 seeds (< 10 min)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--seeds", type=int, default=None, help="seeds per configuration")
+    p.add_argument("--workers", type=int, default=2, help="parallel runs")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
+    p.add_argument(
+        "--only", nargs="+", choices=EXPERIMENTS, default=None, help="run only these experiments"
+    )
+    p.set_defaults(handler=_reproduce)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from safegap.batch import open_executor
+
+    if args.seeds is not None and args.seeds < 1:
+        raise SystemExit(f"safegap: --seeds = {args.seeds} is invalid: expected an integer >= 1")
+    cfg = ReproduceConfig.make(args.out, quick=args.quick, seeds=args.seeds)
+    experiments = tuple(args.only or EXPERIMENTS)
+    n = sum(len(v) for v in selected_plan(cfg, experiments).values())
+    with (
+        open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex,
+        tqdm(total=n, unit="run", desc="reproduce") as bar,
+    ):
+        res = reproduce(cfg, executor=ex, progress=bar, experiments=experiments, log=tqdm.write)
+    for c in res["claims"]:
+        print(f"[{c['verdict']}] {c['claim']}: {c['measured']}")
+    print(f"report: {Path(args.out) / 'report.md'}")
+    return 0 if not res["failures"] else 1
