@@ -291,30 +291,39 @@ def _delay_claims(out: Path, quick: bool) -> list[dict[str, Any]]:
     cfg = figures.DelayFigureConfig.quick() if quick else figures.DelayFigureConfig()
     figures.delay_figures(folder, cfg)
     claims = []
-    a = pd.read_csv(folder / "delay_a_cellular.csv")
-    ok = a[(a["samples_beyond"] >= 100) & (a["simulated"] > 0) & (a["bound"] < 1.0)]
-    ratio = float((ok["bound"] / ok["simulated"]).median()) if len(ok) else math.nan
+    # Tightness: the bound's ε-quantile over the simulated one, n = 10, λ = 2 /s, ε = 1e-2,
+    # against the simulator as drawn in figure (a) and with the contenders saturated.
+    from safegap import _core
+
+    cell = _core.CellularV2V(n_vehicles=10, arrival_rate=2.0)
+    packets = 20_000 if quick else 200_000
+    bound_q = cell.delay_bound(1e-2)
+    ratios = []
+    for saturated in (False, True):
+        sample = cell.simulate(packets=packets, seed=cfg.seed, saturated=saturated)
+        ratios.append(bound_q / float(np.quantile(sample, 0.99)))
     claims.append(
         _claim(
             "Cellular V2V bound is very tight (Fig. DSRC)",
-            f"median bound ÷ simulated tail where the bound < 1: {ratio:.1f}×",
-            ratio <= 2.0,
+            f"bound ÷ simulated 99 % quantile, n = 10, λ = 2/s: {ratios[0]:.1f}× "
+            f"(figure's simulation), {ratios[1]:.1f}× (contenders saturated)",
+            max(ratios) <= 1.5,
         )
     )
     summary = pd.read_csv(folder / "delay_summary.csv")
-    mm = summary[summary["network"] == "mmWave"].sort_values("n_vehicles")
     factors = []
-    by_n = dict(zip(mm["n_vehicles"], mm["delay_bound_1e-3_s"], strict=True))
-    for n, d in by_n.items():
-        n2 = 2 * n - 1  # doubling the vehicles doubles the hop count n − 1
-        if n2 in by_n and d > 0:
-            factors.append(by_n[n2] / d)
-    text = ", ".join(f"{f:.1f}×" for f in factors) or "no doubling pair"
+    for rate, mm in summary[summary["network"] == "mmWave"].groupby("arrival_rate"):
+        by_n = dict(zip(mm["n_vehicles"], mm["mean_bound_s"], strict=True))
+        for n, m in by_n.items():
+            n2 = 2 * n - 1  # doubling the hop count n − 1 (leader to tail)
+            if n2 in by_n and np.isfinite(by_n[n2]) and m > 0:
+                factors.append((rate, n, n2, by_n[n2] / m))
+    text = "; ".join(f"λ = {r:g}/s, n = {a} → {b}: {f:.2f}×" for r, a, b, f in factors)
     claims.append(
         _claim(
             "Twice the vehicles: mmWave delay about 4× (Fig. mmWave)",
-            f"bound at 1e-3 when the hop count doubles: {text}",
-            bool(factors) and all(3.0 <= f <= 5.0 for f in factors),
+            "mean-delay bound when the hop count doubles: " + (text or "no pair"),
+            bool(factors) and all(3.0 <= f <= 5.0 for *_, f in factors),
         )
     )
     d = pd.read_csv(folder / "delay_d_mean.csv")
