@@ -3,6 +3,8 @@ resolved once into a time series and looked up per step."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from safegap.scenario import Scenario
@@ -39,6 +41,9 @@ class ConditionSource:
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         self.times = times
         self.values = values
+        # at() is called once per SUMO step with times that mostly stay in the same piece: the
+        # last piece found, as (lower edge, upper edge, values), answers those without a search.
+        self._piece: tuple[float, float, tuple[float, float, int]] | None = None
 
     def series(self, times_s: np.ndarray) -> np.ndarray:
         """The conditions at each of ``times_s``: an array of shape (len, 3) whose columns are
@@ -48,6 +53,15 @@ class ConditionSource:
 
     def at(self, time_s: float) -> tuple[float, float, int]:
         """The conditions in force at ``time_s``: the last point at or before it."""
-        i = int(np.searchsorted(self.times, time_s + 1e-9, side="right")) - 1
+        x = time_s + 1e-9
+        piece = self._piece
+        if piece is not None and piece[0] <= x < piece[1]:
+            return piece[2]
+        i = int(np.searchsorted(self.times, x, side="right")) - 1
         snr, lam, n = self.values[max(i, 0)]
-        return float(snr), float(lam), round(n)
+        found = (float(snr), float(lam), round(n))
+        # The piece holds for times[i] <= x < times[i + 1] (x < times[0] when i = -1).
+        lo = float(self.times[i]) if i >= 0 else -math.inf
+        hi = float(self.times[i + 1]) if i + 1 < len(self.times) else math.inf
+        self._piece = (lo, hi, found)
+        return found

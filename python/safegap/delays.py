@@ -36,6 +36,10 @@ class DelaySampler:
         self.seed = seed
         self.epsilon = epsilon
         self._pools: dict[tuple[float, float, int], np.ndarray] = {}
+        # The pool of the last exact (snr_db, arrival_rate, n_vehicles) asked for: draw() is
+        # called twice per SUMO step with conditions that rarely change, and building the
+        # rounded key (string formatting) costs more than the draw itself.
+        self._last: tuple[tuple[float, float, int], np.ndarray] | None = None
 
     def pool(self, snr_db: float, arrival_rate: float, n_vehicles: int) -> np.ndarray:
         """The simulated delays (s) for these conditions (computed once, then cached)."""
@@ -66,5 +70,11 @@ class DelaySampler:
         """``n`` delays (s) for the given conditions."""
         if self.scenario.communication.delays == "none":
             return np.zeros(n)
-        pool = self.pool(snr_db, arrival_rate, n_vehicles)
+        args = (snr_db, arrival_rate, n_vehicles)
+        last = self._last
+        if last is not None and last[0] == args:
+            pool = last[1]
+        else:
+            pool = self.pool(snr_db, arrival_rate, n_vehicles)
+            self._last = (args, pool)
         return pool[self.rng.integers(0, pool.size, size=n)]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import operator
 import os
 import shutil
 import tempfile
@@ -255,6 +256,41 @@ class PlatoonRun:
             if opened_here:
                 self.close()
 
+    def run_bare(self) -> dict[str, Any]:
+        """The baseline of ``safegap bench``: the same session, vehicles and steps, no control.
+
+        The platoon is inserted exactly as in :meth:`run` (same route files, positions, speeds
+        and vTypes) and subscribed to the same variables, but nothing else happens: no speed
+        mode, no ``setSpeed``, no controller, no recording. Each step is one
+        ``simulationStep()`` plus one ``getAllSubscriptionResults()`` (the least a coupled
+        driver must do to see the platoon), so every vehicle, the leader included, drives under
+        its vType's own car-following model (Krauss for the bundled ``platoon`` vType). Returns
+        ``steps``, ``wall_time_s`` (the stepping loop, session start excluded as in
+        :meth:`run`'s ``wall_time_s``) and ``vehicles_at_end`` (how many platoon vehicles were
+        still in the network after the last step).
+        """
+        sc = self.scenario
+        ids = list(sc.platoon.vehicles)
+        total = round(sc.duration_s / sc.step_length_s)
+        opened_here = not self._open
+        self.open()
+        try:
+            wall0 = time.perf_counter()
+            libsumo.simulationStep()  # departures at t = 0, as in run()
+            for v in ids:
+                libsumo.vehicle.subscribe(v, SUBSCRIBED)
+            results: Mapping[str, Any] = {}
+            for _ in range(total):
+                results = libsumo.vehicle.getAllSubscriptionResults()
+                libsumo.simulationStep()
+            wall = time.perf_counter() - wall0
+            present = len(set(ids) & set(libsumo.vehicle.getIDList()))
+        finally:
+            if opened_here:
+                self.close()
+        del results
+        return {"steps": total, "wall_time_s": wall, "vehicles_at_end": present}
+
     def _loop(self, progress: Callable[[int, int], None] | None) -> RunResult:
         sc = self.scenario
         ids = list(sc.platoon.vehicles)
@@ -270,6 +306,8 @@ class PlatoonRun:
         epsilon = float(sc.controller_params("idc").get("violation_probability", 0.01))
         sampler = DelaySampler(sc, rng=rng, seed=self.seed, epsilon=epsilon) if controlled else None
 
+        # Every per-step row is written in place into these (NaN where a value does not exist,
+        # e.g. the leader's gap): no per-step allocation beyond what the controller returns.
         rec = {k: np.full((total, n), np.nan) for k in _ARRAY_COLUMNS}
         rec_emergency = np.zeros((total, n), dtype=bool)
         cond_rec = np.full((total, 3), np.nan)
@@ -281,7 +319,8 @@ class PlatoonRun:
 
         lengths = np.array([libsumo.vehicletype.getLength(vt) for vt in self._vtypes()])
         libsumo.simulationStep()  # departures at t = 0
-        missing = [v for v in ids if v not in set(libsumo.vehicle.getIDList())]
+        present = set(libsumo.vehicle.getIDList())
+        missing = [v for v in ids if v not in present]
         if missing:
             raise ScenarioError(
                 str(sc.folder / "scenario.toml"),
@@ -293,16 +332,24 @@ class PlatoonRun:
         brake_events = [e for e in sc.events if e.kind == "urgent_brake"]
         leader_braking: float | None = None
         emergency = False
-        prev_speed: np.ndarray | None = None
+        # Hoisted out of the loop (the profile of docs/performance.md): the membership test runs
+        # in C (dict keys >= set), the state rows are gathered by C-level map/itemgetter instead
+        # of a per-vehicle list comprehension, and the emergency flags array is reused (the
+        # controller copies its inputs).
+        id_set = frozenset(ids)
+        state_of = operator.itemgetter(*SUBSCRIBED)
+        set_speed = libsumo.vehicle.setSpeed
+        flags = np.zeros(n, dtype=bool)
+        rear_lengths = lengths[:-1]
         try:
             for step in range(total):
                 t = libsumo.simulation.getTime()
                 results = libsumo.vehicle.getAllSubscriptionResults()
-                gone = [v for v in ids if v not in results]
-                if gone:
+                if not results.keys() >= id_set:
+                    gone = [v for v in ids if v not in results]
                     reason = f"vehicle(s) {', '.join(gone)} left the simulation at t = {t:.2f} s"
                     break
-                state = np.array([[results[v][var] for var in SUBSCRIBED] for v in ids])
+                state = np.array(list(map(state_of, map(results.__getitem__, ids))))
                 pos, speed, acc, fuel = state.T
                 snr, lam, nveh = conditions.at(t)
                 cond_rec[step] = (snr, lam, nveh)
@@ -318,19 +365,15 @@ class PlatoonRun:
                 else:
                     leader_cmd = sc.leader.speed_at(t + dt)
 
-                gap = np.full(n, np.nan)
-                gap[1:] = pos[:-1] - lengths[:-1] - pos[1:]
-                closing = np.full(n, np.nan)
-                closing[1:] = speed[1:] - speed[:-1]
+                # Gap and closing speed straight into their rows (index 0 stays NaN).
+                np.subtract(pos[:-1] - rear_lengths, pos[1:], out=rec["gap"][step, 1:])
+                np.subtract(speed[1:], speed[:-1], out=rec["closing_speed_mps"][step, 1:])
                 rec["position_m"][step] = pos
                 rec["speed_mps"][step] = speed
                 rec["acceleration"][step] = acc
-                rec["gap"][step] = gap
-                rec["closing_speed_mps"][step] = closing
                 rec["fuel_mg_per_s"][step] = fuel
 
                 if controller is not None and sampler is not None:
-                    flags = np.zeros(n, dtype=bool)
                     flags[0] = emergency and leader_braking is not None and speed[0] > 0.0
                     beacon_delays = sampler.draw(n, snr, lam, nveh)
                     decision = controller.step(
@@ -352,14 +395,14 @@ class PlatoonRun:
                     rec["delay_bound_s"][step] = decision.delay_bound
                     rec_emergency[step] = decision.emergency_braking
                     cmd[0] = leader_cmd
-                    for i, v in enumerate(ids):
-                        libsumo.vehicle.setSpeed(v, float(cmd[i]))
+                    # libsumo has no batch setter: one call per vehicle, Python floats via tolist.
+                    for v, s in zip(ids, cmd.tolist(), strict=True):
+                        set_speed(v, s)
                 else:
                     cmd = np.full(n, np.nan)
                     cmd[0] = leader_cmd
                     self._drive_peer_leader(ids[0], leader_cmd, leader_braking)
                 rec["commanded_speed_mps"][step] = cmd
-                prev_speed = speed
 
                 libsumo.simulationStep()
                 steps_done = step + 1
@@ -378,7 +421,6 @@ class PlatoonRun:
                     progress(step + 1, total)
         except libsumo.TraCIException as exc:
             reason = f"SUMO raised at t = {libsumo.simulation.getTime():.2f} s: {exc}"
-        del prev_speed
 
         table = self._table(ids, rec, rec_emergency, cond_rec, steps_done, dt)
         band = None
