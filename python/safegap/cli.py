@@ -6,12 +6,13 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from safegap import __version__, bounds, figures, run_cli, traces
+from safegap import __version__, bench, bounds, figures, run_cli, traces
 
 # Each subcommand module exposes `add_parser(subparsers)`, which adds its parser and sets
 # `handler` (a function of the parsed arguments returning the exit code) as a default.
 Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
 COMMANDS: list[Registrar] = [
+    bench.add_parser,
     bounds.add_parser,
     figures.add_parser,
     run_cli.add_parser,

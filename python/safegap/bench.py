@@ -1,0 +1,266 @@
+"""``safegap bench``: the performance figures of DESIGN §12 as ratios measured in one run.
+
+Three parts, each a ratio of two measurements taken by this command on this machine:
+
+(a) the controlled SUMO loop (IDC, :meth:`PlatoonRun.run`) against a bare SUMO run of the same
+    scenario with the same vehicles under SUMO's own car-following (:meth:`PlatoonRun.run_bare`),
+    for the 6-vehicle ``straight`` scenario and a 100-vehicle variant of it;
+(b) the surrogate against the exact bound through the Python API, if ``safegap.Surrogate``
+    exists in this build (otherwise "not available"); the exact per-query times are always
+    measured;
+(c) batch throughput (``batch.open_executor("local")``) with 2 workers against 1 worker on the
+    same set of short runs.
+
+Writes JSON (``--out``) and prints a table. ``--quick`` shortens every part (for tests: the
+structure of the output, not its figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_parser", "batch_scaling", "bound_queries", "run_bench", "sumo_overhead"]
+
+#: Targets of DESIGN §12 used by this command.
+TARGET_SUMO_RATIO = 1.5
+TARGET_SURROGATE_SPEEDUP = 100.0
+TARGET_BATCH_SPEEDUP = 1.7
+
+#: Gap and length of the bundled ``platoon`` vType (straight scenario), for the leader position.
+_VEHICLE_PITCH_M = 5.0 + 10.0
+
+
+def platoon_overrides(n_vehicles: int, duration_s: float) -> dict[str, Any]:
+    """Overrides of the ``straight`` scenario for an ``n_vehicles`` platoon over ``duration_s``.
+
+    The leader starts far enough down the 6 km road for every vehicle to be inserted 10 m
+    behind its predecessor, with 200 m to spare behind the last one.
+    """
+    if n_vehicles < 2:
+        raise ValueError(f"n_vehicles = {n_vehicles} is invalid: expected an integer >= 2")
+    return {
+        "duration_s": float(duration_s),
+        "platoon.vehicles": [f"p{i}" for i in range(n_vehicles)],
+        "platoon.leader_position_m": 200.0 + n_vehicles * _VEHICLE_PITCH_M,
+    }
+
+
+def sumo_overhead(
+    n_vehicles: int, duration_s: float, *, repeats: int = 1, controller: str = "idc"
+) -> dict[str, Any]:
+    """Wall time of the controlled loop over that of the bare loop, same scenario and vehicles.
+
+    Each repeat runs bare then controlled, each in its own libsumo session (start excluded from
+    both times); the ratio is of the fastest repeat of each (the least disturbed by other load).
+    """
+    from safegap.sumo import PlatoonRun
+
+    overrides = platoon_overrides(n_vehicles, duration_s)
+    bare: list[float] = []
+    controlled: list[float] = []
+    steps = 0
+    completed = True
+    bare_present = n_vehicles
+    for _ in range(repeats):
+        with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
+            b = run.run_bare()
+        bare.append(b["wall_time_s"])
+        bare_present = min(bare_present, b["vehicles_at_end"])
+        steps = b["steps"]
+        with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
+            t0 = time.perf_counter()
+            result = run.run()
+            controlled.append(time.perf_counter() - t0)
+        completed = completed and result.summary["completed"]
+    return {
+        "vehicles": n_vehicles,
+        "controller": controller,
+        "steps": steps,
+        "repeats": repeats,
+        "bare_s": min(bare),
+        "controlled_s": min(controlled),
+        "bare_all_s": bare,
+        "controlled_all_s": controlled,
+        "ratio": min(controlled) / min(bare),
+        "target_ratio": TARGET_SUMO_RATIO,
+        "controlled_completed": bool(completed),
+        "bare_vehicles_at_end": bare_present,
+    }
+
+
+def _per_call_s(f: Callable[[], object], min_time_s: float) -> float:
+    """Median seconds per call of ``f`` over 5 rounds of at least ``min_time_s`` / 5 each."""
+    f()  # warm-up (first call may build caches)
+    rounds: list[float] = []
+    for _ in range(5):
+        calls = 0
+        t0 = time.perf_counter()
+        while True:
+            f()
+            calls += 1
+            elapsed = time.perf_counter() - t0
+            if elapsed >= min_time_s / 5:
+                break
+        rounds.append(elapsed / calls)
+    return statistics.median(rounds)
+
+
+def bound_queries(min_time_s: float = 1.0) -> dict[str, Any]:
+    """Per-query time of the exact bounds through the Python API, and the surrogate's if this
+    build has one.
+
+    The models are those of the criterion benches (``benches/bounds.rs``,
+    ``benches/mmwave_hybrid.rs``): cellular n = 10, λ = 4 /s; mmWave n = 10, λ = 20 000 /s;
+    hybrid split of cellular λ = 8 /s and mmWave λ = 8 /s.
+    """
+    import safegap
+
+    cell = safegap.CellularV2V(n_vehicles=10, arrival_rate=4.0)
+    mm = safegap.MmWaveChain(n_vehicles=10, arrival_rate=20_000.0)
+    hyb = safegap.Hybrid(
+        cellular=safegap.CellularV2V(n_vehicles=10, arrival_rate=8.0),
+        mmwave=safegap.MmWaveChain(n_vehicles=10, arrival_rate=8.0),
+    )
+    exact = {
+        "cellular_us": _per_call_s(lambda: cell.delay_bound(1e-3), min_time_s) * 1e6,
+        "mmwave_us": _per_call_s(lambda: mm.delay_bound(1e-3), min_time_s) * 1e6,
+        "hybrid_split_us": _per_call_s(lambda: hyb.delay_bound(1e-3), min_time_s) * 1e6,
+    }
+    surrogate: dict[str, Any]
+    if hasattr(safegap, "Surrogate"):
+        # The surrogate's API did not exist when this command was written: measuring it needs
+        # its query call here. Reported as unmeasured rather than guessed.
+        surrogate = {
+            "status": "available, not measured (bench.bound_queries has no call for its API yet)"
+        }
+    else:
+        surrogate = {"status": "not available"}
+    return {"exact": exact, "surrogate": surrogate, "target_speedup": TARGET_SURROGATE_SPEEDUP}
+
+
+def batch_scaling(runs: int, duration_s: float) -> dict[str, Any]:
+    """Wall time of ``runs`` short IDC runs through ``open_executor("local")`` with 1 and with
+    2 workers (pool start-up included: it is part of a batch's cost); the speed-up is
+    t(1 worker) / t(2 workers)."""
+    from safegap.batch import RunSpec, open_executor, run_batch
+
+    specs = [
+        RunSpec("bench", "straight", "idc", seed, (("duration_s", float(duration_s)),))
+        for seed in range(runs)
+    ]
+    times: dict[int, float] = {}
+    executed: dict[int, int] = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory(prefix="safegap-bench-") as out:
+            t0 = time.perf_counter()
+            with open_executor("local", workers=workers) as pool:
+                result = run_batch(specs, out, executor=pool)
+            times[workers] = time.perf_counter() - t0
+            if result.failures:
+                raise RuntimeError(f"batch runs failed: {result.failures}")
+            executed[workers] = result.executed
+    return {
+        "runs": runs,
+        "duration_s": duration_s,
+        "one_worker_s": times[1],
+        "two_workers_s": times[2],
+        "executed": [executed[1], executed[2]],
+        "speedup": times[1] / times[2],
+        "target_speedup": TARGET_BATCH_SPEEDUP,
+        "cpu_count": os.cpu_count(),
+    }
+
+
+def run_bench(*, quick: bool = False) -> dict[str, Any]:
+    """All three parts; ``quick`` shortens every run (figures then say little)."""
+    if quick:
+        sumo_cases = [(6, 3.0), (100, 1.0)]
+        repeats, query_time, batch_runs, batch_s = 1, 0.05, 2, 1.0
+    else:
+        sumo_cases = [(6, 60.0), (100, 20.0)]
+        repeats, query_time, batch_runs, batch_s = 3, 2.0, 6, 20.0
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {
+        "quick": quick,
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpu_count": os.cpu_count(),
+            "load_average_at_start": load,
+        },
+        "sumo": [sumo_overhead(n, d, repeats=repeats) for n, d in sumo_cases],
+        "bounds": bound_queries(query_time),
+        "batch": batch_scaling(batch_runs, batch_s),
+    }
+
+
+def format_table(report: dict[str, Any]) -> str:
+    """The report as a plain-text table: one line per figure with its target."""
+    rows = [("benchmark", "measured", "target")]
+    for case in report["sumo"]:
+        rows.append(
+            (
+                f"SUMO loop, {case['vehicles']} vehicles, controlled / bare",
+                f"{case['ratio']:.2f}x ({case['controlled_s']:.3f} s / {case['bare_s']:.3f} s)",
+                f"<= {case['target_ratio']}x",
+            )
+        )
+    exact = report["bounds"]["exact"]
+    rows.append(("cellular delay_bound (Python)", f"{exact['cellular_us']:.1f} us", "<= 20 us"))
+    rows.append(("mmWave delay_bound (Python)", f"{exact['mmwave_us']:.1f} us", "<= 200 us"))
+    rows.append(("hybrid delay_bound (Python)", f"{exact['hybrid_split_us']:.1f} us", "<= 200 us"))
+    rows.append(
+        (
+            "surrogate vs exact",
+            report["bounds"]["surrogate"]["status"],
+            f">= {report['bounds']['target_speedup']:.0f}x",
+        )
+    )
+    b = report["batch"]
+    rows.append(
+        (
+            f"batch, {b['runs']} runs, 2 workers / 1 worker",
+            f"{b['speedup']:.2f}x ({b['one_worker_s']:.1f} s / {b['two_workers_s']:.1f} s)",
+            f">= {b['target_speedup']}x",
+        )
+    )
+    widths = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap bench``."""
+    p = subparsers.add_parser(
+        "bench",
+        help="measure the SUMO loop, bound queries and batch scaling as ratios",
+        description=(
+            "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
+            "(6 and 100 vehicles), (b) the surrogate against the exact bound (if available), "
+            "(c) batch throughput with 2 workers against 1. Prints a table and writes JSON."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    p.add_argument("--quick", action="store_true", help="short runs (checks, not figures)")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    report = run_bench(quick=args.quick)
+    print(format_table(report))
+    if args.out is not None:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {out}")
+    return 0
