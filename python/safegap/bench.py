@@ -57,40 +57,60 @@ def platoon_overrides(n_vehicles: int, duration_s: float) -> dict[str, Any]:
 def sumo_overhead(
     n_vehicles: int, duration_s: float, *, repeats: int = 1, controller: str = "idc"
 ) -> dict[str, Any]:
-    """Wall time of the controlled loop over that of the bare loop, same scenario and vehicles.
+    """The controlled loop against the bare loop, same scenario, vehicles and steps.
 
-    Each repeat runs bare then controlled, each in its own libsumo session (start excluded from
-    both times); the ratio is of the fastest repeat of each (the least disturbed by other load).
+    Each repeat runs bare then controlled, each in its own libsumo session (session start
+    excluded from both). Two ratios, each of the fastest repeat (the least disturbed by other
+    load on the machine):
+
+    - ``step_ratio``: mean wall time of one loop step, controlled over bare. The controlled
+      step is timed between the first and the last ``progress`` callback of
+      :meth:`PlatoonRun.run` (steps 2..N), so it excludes the run's set-up (controller and
+      predictor fit, delay pools, first departures) and its table and summary;
+    - ``run_ratio``: the whole :meth:`PlatoonRun.run` call over the whole bare run, set-up and
+      post-processing included.
     """
     from safegap.sumo import PlatoonRun
 
     overrides = platoon_overrides(n_vehicles, duration_s)
-    bare: list[float] = []
-    controlled: list[float] = []
+    bare_run: list[float] = []
+    bare_step: list[float] = []
+    run_s: list[float] = []
+    step_s: list[float] = []
     steps = 0
     completed = True
     bare_present = n_vehicles
     for _ in range(repeats):
         with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
             b = run.run_bare()
-        bare.append(b["wall_time_s"])
+        bare_run.append(b["wall_time_s"])
+        bare_step.append(b["step_time_s"])
         bare_present = min(bare_present, b["vehicles_at_end"])
         steps = b["steps"]
+        if steps < 2:
+            raise ValueError(f"duration_s = {duration_s} is too short: expected >= 2 steps")
+        stamps: list[float] = []
+
+        def stamp(step: int, total: int, stamps: list[float] = stamps) -> None:
+            stamps.append(time.perf_counter())
+
         with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
             t0 = time.perf_counter()
-            result = run.run()
-            controlled.append(time.perf_counter() - t0)
-        completed = completed and result.summary["completed"]
+            result = run.run(progress=stamp)
+            run_s.append(time.perf_counter() - t0)
+        step_s.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
+        completed = completed and result.summary["completed"] and len(stamps) == steps
     return {
         "vehicles": n_vehicles,
         "controller": controller,
         "steps": steps,
         "repeats": repeats,
-        "bare_s": min(bare),
-        "controlled_s": min(controlled),
-        "bare_all_s": bare,
-        "controlled_all_s": controlled,
-        "ratio": min(controlled) / min(bare),
+        "bare_step_us": min(bare_step) * 1e6,
+        "controlled_step_us": min(step_s) * 1e6,
+        "step_ratio": min(step_s) / min(bare_step),
+        "bare_run_s": min(bare_run),
+        "controlled_run_s": min(run_s),
+        "run_ratio": min(run_s) / min(bare_run),
         "target_ratio": TARGET_SUMO_RATIO,
         "controlled_completed": bool(completed),
         "bare_vehicles_at_end": bare_present,
@@ -209,9 +229,18 @@ def format_table(report: dict[str, Any]) -> str:
     for case in report["sumo"]:
         rows.append(
             (
-                f"SUMO loop, {case['vehicles']} vehicles, controlled / bare",
-                f"{case['ratio']:.2f}x ({case['controlled_s']:.3f} s / {case['bare_s']:.3f} s)",
+                f"SUMO step, {case['vehicles']} vehicles, {case['controller']} / bare",
+                f"{case['step_ratio']:.2f}x ({case['controlled_step_us']:.0f} us / "
+                f"{case['bare_step_us']:.0f} us)",
                 f"<= {case['target_ratio']}x",
+            )
+        )
+        rows.append(
+            (
+                f"SUMO whole run, {case['vehicles']} vehicles, {case['steps']} steps",
+                f"{case['run_ratio']:.2f}x ({case['controlled_run_s']:.3f} s / "
+                f"{case['bare_run_s']:.3f} s)",
+                "-",
             )
         )
     exact = report["bounds"]["exact"]

@@ -265,9 +265,10 @@ class PlatoonRun:
         ``simulationStep()`` plus one ``getAllSubscriptionResults()`` (the least a coupled
         driver must do to see the platoon), so every vehicle, the leader included, drives under
         its vType's own car-following model (Krauss for the bundled ``platoon`` vType). Returns
-        ``steps``, ``wall_time_s`` (the stepping loop, session start excluded as in
-        :meth:`run`'s ``wall_time_s``) and ``vehicles_at_end`` (how many platoon vehicles were
-        still in the network after the last step).
+        ``steps``, ``wall_time_s`` (session start excluded, as in :meth:`run`'s
+        ``wall_time_s``), ``step_time_s`` (mean wall time of one step of the loop) and
+        ``vehicles_at_end`` (how many platoon vehicles were still in the network after the last
+        step).
         """
         sc = self.scenario
         ids = list(sc.platoon.vehicles)
@@ -280,16 +281,23 @@ class PlatoonRun:
             for v in ids:
                 libsumo.vehicle.subscribe(v, SUBSCRIBED)
             results: Mapping[str, Any] = {}
+            loop0 = time.perf_counter()
             for _ in range(total):
                 results = libsumo.vehicle.getAllSubscriptionResults()
                 libsumo.simulationStep()
-            wall = time.perf_counter() - wall0
+            end = time.perf_counter()
+            wall = end - wall0
             present = len(set(ids) & set(libsumo.vehicle.getIDList()))
         finally:
             if opened_here:
                 self.close()
         del results
-        return {"steps": total, "wall_time_s": wall, "vehicles_at_end": present}
+        return {
+            "steps": total,
+            "wall_time_s": wall,
+            "step_time_s": (end - loop0) / max(total, 1),
+            "vehicles_at_end": present,
+        }
 
     def _loop(self, progress: Callable[[int, int], None] | None) -> RunResult:
         sc = self.scenario
