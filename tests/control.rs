@@ -496,3 +496,49 @@ fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
     assert!(longer > 0, "the forecast never anticipated a dip");
     eprintln!("forecast lengthened the bound in {longer} of 200 steps");
 }
+
+/// The forecaster keeps its last roll-out while the recent conditions stay the same: on a
+/// history that holds, changes, returns to earlier values and changes horizon, every answer
+/// equals that of a fresh forecaster (which has nothing kept).
+#[test]
+fn predictor_forecast_kept_answer_equals_a_fresh_roll_out() {
+    use _core::control::{ConditionForecast, PredictorForecast};
+    use _core::predict::{ConditionPredictors, PredictorConfig};
+
+    let small = |low: f64, high: f64| {
+        let mut c = PredictorConfig::new(low, high);
+        c.order = 2;
+        c.levels = 4;
+        c.hidden = vec![8];
+        c.train.epochs = 30;
+        c
+    };
+    let snr_at = |k: usize| if k % 50 < 40 { 22.0 } else { 7.0 };
+    let rate_at = |k: usize| if k % 30 < 20 { 4.0 } else { 12.0 };
+    let n_at = |k: usize| if k % 70 < 50 { 6.0 } else { 8.0 };
+    let snr: Vec<f64> = (0..1000).map(snr_at).collect();
+    let rate: Vec<f64> = (0..1000).map(rate_at).collect();
+    let n: Vec<f64> = (0..1000).map(n_at).collect();
+    let mut predictors =
+        ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
+    predictors.fit_series(&snr, &rate, &n).unwrap();
+    let kept = PredictorForecast::new(predictors.clone(), 0.05).unwrap();
+    let mut history = Vec::new();
+    let mut differing = 0;
+    for k in 0..300 {
+        history.push(Conditions::new(snr_at(k), rate_at(k), n_at(k) as usize).unwrap());
+        let horizon = if k % 97 < 60 { 1.0 } else { 2.5 };
+        let fresh = PredictorForecast::new(predictors.clone(), 0.05).unwrap();
+        let a = kept.worst(&history, DT, horizon).unwrap();
+        let b = fresh.worst(&history, DT, horizon).unwrap();
+        assert_eq!(a, b, "step {k}");
+        if b != *history.last().unwrap() {
+            differing += 1;
+        }
+    }
+    // The forecast is not trivially the current conditions (the comparison has content).
+    assert!(
+        differing > 0,
+        "the forecast never differed from the present"
+    );
+}

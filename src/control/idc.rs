@@ -35,6 +35,7 @@
 //! `max_brake`. The induction uses "every beacon delay ≤ D" and nothing else about the network:
 //! with longer delays the dead-reckoned past is wrong and collisions become possible.
 
+use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
@@ -77,10 +78,25 @@ impl ConditionForecast for NoForecast {
 /// with the current conditions (so a prediction never makes D shorter than the present).
 ///
 /// Until the history holds `order` steps the forecast is the current conditions.
+///
+/// The forecast is a pure function of the last `order` conditions and the horizon, and in a
+/// run those stay the same for many steps: the last answer is kept and returned while they do
+/// (the roll-out over a 2 s horizon at 0.1 s steps costs ≈ 150 µs for the three predictors,
+/// the controller step without it ≈ 3 µs; docs/performance.md).
 #[derive(Debug, Clone)]
 pub struct PredictorForecast {
     predictors: ConditionPredictors,
     threshold: f64,
+    last: RefCell<Option<ForecastMemo>>,
+}
+
+/// The inputs and answer of the last forecast roll-out (see [`PredictorForecast`]).
+#[derive(Debug, Clone)]
+struct ForecastMemo {
+    /// The last `order` SNR values, then arrival rates, then vehicle counts.
+    recent: Vec<f64>,
+    steps: usize,
+    answer: Conditions,
 }
 
 impl PredictorForecast {
@@ -93,6 +109,7 @@ impl PredictorForecast {
         Ok(PredictorForecast {
             predictors,
             threshold,
+            last: RefCell::new(None),
         })
     }
 }
@@ -110,17 +127,33 @@ impl ConditionForecast for PredictorForecast {
             return Ok(now);
         }
         let recent = &history[history.len() - order..];
-        let snr: Vec<f64> = recent.iter().map(|c| c.snr_db).collect();
-        let rate: Vec<f64> = recent.iter().map(|c| c.arrival_rate).collect();
-        let n: Vec<f64> = recent.iter().map(|c| c.n_vehicles as f64).collect();
+        let key: Vec<f64> = recent
+            .iter()
+            .map(|c| c.snr_db)
+            .chain(recent.iter().map(|c| c.arrival_rate))
+            .chain(recent.iter().map(|c| c.n_vehicles as f64))
+            .collect();
         let steps = ((horizon_s / dt_s).ceil() as usize).clamp(1, 100_000);
-        let w = p.worst_conditions(&snr, &rate, &n, steps, self.threshold)?;
+        if let Some(m) = self.last.borrow().as_ref() {
+            // Exact equality: the same inputs give the same roll-out (a NaN never matches).
+            if m.steps == steps && m.recent == key {
+                return Ok(m.answer.worst(&now));
+            }
+        }
+        let (snr, rest) = key.split_at(order);
+        let (rate, n) = rest.split_at(order);
+        let w = p.worst_conditions(snr, rate, n, steps, self.threshold)?;
         let predicted = Conditions {
             snr_db: w.snr_db,
             arrival_rate: w.arrival_rate.max(0.0),
             // The predictor rounds vehicle counts up already; a count is at least 1.
             n_vehicles: w.n_vehicles.max(1.0) as usize,
         };
+        *self.last.borrow_mut() = Some(ForecastMemo {
+            recent: key,
+            steps,
+            answer: predicted,
+        });
         Ok(predicted.worst(&now))
     }
 }
