@@ -75,5 +75,32 @@ fn mmwave_simulate(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, mmwave, hybrid, mmwave_simulate);
+fn hybrid_simulate(c: &mut Criterion) {
+    let mut group = c.benchmark_group("hybrid_simulate");
+    group.sample_size(10);
+    let slots = 200_000u64;
+    // Throughput in simulated slots of time (mmWave slots of 0.125 ms for the split, common
+    // steps of the shared queue for the parallel chain), as `montecarlo::hybrid::simulate`
+    // counts them. The split runs both component simulators over that duration.
+    let cell = CellularV2V::new(CellularParams {
+        arrival_rate: 8.0,
+        ..CellularParams::default()
+    })
+    .unwrap();
+    let mm = MmWaveChain::new(MmWaveParams::new(10, 8.0)).unwrap();
+    let split = HybridNetwork::new(&cell, &mm, 0.5, Combine::Split).unwrap();
+    group.throughput(Throughput::Elements(slots));
+    group.bench_function("split_slots", |b| {
+        b.iter(|| montecarlo::hybrid::simulate(&split, black_box(slots), 1).unwrap())
+    });
+    let cell = cell.with_arrival_rate(20_000.0).unwrap();
+    let mm = mm.with_arrival_rate(20_000.0).unwrap();
+    let parallel = HybridNetwork::new(&cell, &mm, 0.5, Combine::Parallel).unwrap();
+    group.bench_function("parallel_steps", |b| {
+        b.iter(|| montecarlo::hybrid::simulate(&parallel, black_box(slots), 1).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, mmwave, hybrid, mmwave_simulate, hybrid_simulate);
 criterion_main!(benches);

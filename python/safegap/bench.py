@@ -167,34 +167,39 @@ def bound_queries(min_time_s: float = 1.0) -> dict[str, Any]:
     return {"exact": exact, "surrogate": surrogate, "target_speedup": TARGET_SURROGATE_SPEEDUP}
 
 
-def batch_scaling(runs: int, duration_s: float) -> dict[str, Any]:
+def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str, Any]:
     """Wall time of ``runs`` short IDC runs through ``open_executor("local")`` with 1 and with
     2 workers (pool start-up included: it is part of a batch's cost); the speed-up is
-    t(1 worker) / t(2 workers)."""
+    t(1 worker) / t(2 workers), each the fastest of ``repeats`` alternating rounds (1, 2, 1,
+    2, ...), so a change of the machine's other load between the two halves weighs less."""
     from safegap.batch import RunSpec, open_executor, run_batch
 
     specs = [
         RunSpec("bench", "straight", "idc", seed, (("duration_s", float(duration_s)),))
         for seed in range(runs)
     ]
-    times: dict[int, float] = {}
+    times: dict[int, list[float]] = {1: [], 2: []}
     executed: dict[int, int] = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory(prefix="safegap-bench-") as out:
-            t0 = time.perf_counter()
-            with open_executor("local", workers=workers) as pool:
-                result = run_batch(specs, out, executor=pool)
-            times[workers] = time.perf_counter() - t0
-            if result.failures:
-                raise RuntimeError(f"batch runs failed: {result.failures}")
-            executed[workers] = result.executed
+    for _ in range(repeats):
+        for workers in (1, 2):
+            with tempfile.TemporaryDirectory(prefix="safegap-bench-") as out:
+                t0 = time.perf_counter()
+                with open_executor("local", workers=workers) as pool:
+                    result = run_batch(specs, out, executor=pool)
+                times[workers].append(time.perf_counter() - t0)
+                if result.failures:
+                    raise RuntimeError(f"batch runs failed: {result.failures}")
+                executed[workers] = result.executed
     return {
         "runs": runs,
         "duration_s": duration_s,
-        "one_worker_s": times[1],
-        "two_workers_s": times[2],
+        "repeats": repeats,
+        "one_worker_s": min(times[1]),
+        "two_workers_s": min(times[2]),
+        "one_worker_all_s": times[1],
+        "two_workers_all_s": times[2],
         "executed": [executed[1], executed[2]],
-        "speedup": times[1] / times[2],
+        "speedup": min(times[1]) / min(times[2]),
         "target_speedup": TARGET_BATCH_SPEEDUP,
         "cpu_count": os.cpu_count(),
     }
@@ -204,10 +209,10 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
     """All three parts; ``quick`` shortens every run (figures then say little)."""
     if quick:
         sumo_cases = [(6, 3.0), (100, 1.0)]
-        repeats, query_time, batch_runs, batch_s = 1, 0.05, 2, 1.0
+        repeats, query_time, batch_runs, batch_s, batch_repeats = 1, 0.05, 2, 1.0, 1
     else:
         sumo_cases = [(6, 60.0), (100, 20.0)]
-        repeats, query_time, batch_runs, batch_s = 3, 2.0, 6, 20.0
+        repeats, query_time, batch_runs, batch_s, batch_repeats = 3, 2.0, 4, 10.0, 2
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
         "quick": quick,
@@ -219,7 +224,7 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
         },
         "sumo": [sumo_overhead(n, d, repeats=repeats) for n, d in sumo_cases],
         "bounds": bound_queries(query_time),
-        "batch": batch_scaling(batch_runs, batch_s),
+        "batch": batch_scaling(batch_runs, batch_s, repeats=batch_repeats),
     }
 
 
