@@ -13,6 +13,7 @@ pub mod network;
 pub mod nn;
 pub mod prec;
 pub mod predict;
+pub mod surrogate;
 pub mod trace;
 
 #[cfg(feature = "python")]

@@ -87,9 +87,9 @@ def test_idc_rejects_invalid_parameters(kwargs: dict[str, float]) -> None:
     assert info.value.parameter == next(iter(kwargs)) or info.value.parameter == "k2"
 
 
-def test_surrogate_bound_is_not_available_yet() -> None:
-    with pytest.raises(InvalidParameterError, match="surrogate"):
-        Idc(bound="surrogate")
+def test_bound_argument_errors() -> None:
+    with pytest.raises(InvalidParameterError, match="bound"):
+        Idc(bound="magic")
     with pytest.raises(InvalidParameterError, match="delay_bound_s"):
         Idc(bound="fixed")
     with pytest.raises(InvalidParameterError, match="network"):
@@ -248,23 +248,23 @@ def test_network_objects_serve_as_profile_templates() -> None:
         d = ctrl.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **CONDITIONS)
         return float(d.delay_bound[1])
 
-    default = bound(Idc(network="cellular"))
+    default = bound(Idc(bound="exact", network="cellular"))
     # The same protocol as a template: the step's conditions replace n and λ, so the bound is
     # the default one; a longer success duration lengthens it.
     same = safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0)
     slower = safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0, success_slots=15.0)
-    assert bound(Idc(network=same)) == pytest.approx(default, rel=1e-12)
-    assert bound(Idc(network=slower)) > default
+    assert bound(Idc(bound="exact", network=same)) == pytest.approx(default, rel=1e-12)
+    assert bound(Idc(bound="exact", network=slower)) > default
     mm = safegap.MmWaveChain(n_vehicles=2, arrival_rate=1.0, hops=1)
-    assert bound(Idc(network=mm)) > 0.0
-    hybrid = bound(Idc(network="hybrid"))
+    assert bound(Idc(bound="exact", network=mm)) > 0.0
+    hybrid = bound(Idc(bound="exact", network="hybrid"))
     assert 0.0 < hybrid <= default
     # A split Hybrid of the default components is the "hybrid" profile.
     template = safegap.Hybrid(
         cellular=safegap.CellularV2V(n_vehicles=10, arrival_rate=4.0),
         mmwave=safegap.MmWaveChain(n_vehicles=2, arrival_rate=4.0, hops=1),
     )
-    assert bound(Idc(network=template)) == pytest.approx(hybrid, rel=1e-12)
+    assert bound(Idc(bound="exact", network=template)) == pytest.approx(hybrid, rel=1e-12)
     with pytest.raises(InvalidParameterError, match="network"):
         Idc(network=3.0)  # type: ignore[arg-type]
 
@@ -284,14 +284,14 @@ def test_predictor_makes_the_bound_anticipate_learnt_surges() -> None:
         epochs=30,
     )
     predictors.fit(snr_db=np.full(1000, 20.0), arrival_rate=np.full(1000, 4.0), n_vehicles=n)
-    with_p = Idc(network="cellular", predictor=predictors, horizon_s=1.0)
-    without = Idc(network="cellular", horizon_s=1.0)
+    with_p = Idc(bound="exact", network="cellular", predictor=predictors, horizon_s=1.0)
+    without = Idc(bound="exact", network="cellular", horizon_s=1.0)
     positions, speeds, accelerations, lengths = platoon_state(3, 15.0, 30.0)
     cond = {"snr_db": 20.0, "arrival_rate": 4.0, "n_vehicles": 5}
     dw = with_p.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **cond)
     dn = without.step(positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **cond)
     assert dw.delay_bound[1] > dn.delay_bound[1]
-    surge = Idc(network="cellular", horizon_s=1.0)
+    surge = Idc(bound="exact", network="cellular", horizon_s=1.0)
     ds = surge.step(
         positions, speeds, accelerations, lengths, time_s=0.0, dt_s=DT, **{**cond, "n_vehicles": 8}
     )

@@ -18,6 +18,7 @@ __all__ = [
     "MmWaveChain",
     "PointMassPlatoon",
     "Scdc",
+    "Surrogate",
     "Vcdc",
     "__version__",
     "safe_distance",
@@ -252,7 +253,7 @@ class Idc(Controller):
         emergency_hold_s: float = 0.5,
         guard_margin_m: float = 0.5,
         project_relative_speed: bool = False,
-        bound: str = "exact",
+        bound: str = "surrogate",
         network: str | CellularV2V | MmWaveChain | Hybrid | None = None,
         delay_bound_s: float | None = None,
         predictor: ConditionPredictors | None = None,
@@ -502,3 +503,73 @@ class ConditionPredictors:
     def worst_conditions_recent(
         self, *, horizon_steps: int, threshold: float = 0.05
     ) -> tuple[float, float, int]: ...
+
+# surrogate.rs
+_Kind = Literal["cellular", "mmwave", "hybrid"]
+
+class _TrainProgress:
+    def start(self, phase: str, total: int) -> None: ...
+    def advance(self, k: int) -> None: ...
+
+@final
+class Surrogate:
+    """The neural surrogate of one network kind's delay bound (conservative; exact fallback or an
+    error outside its domain)."""
+
+    @staticmethod
+    def default(kind: str = "cellular", *, on_out_of_domain: str = "exact") -> Surrogate: ...
+    @staticmethod
+    def load(path: str | PathLike[str], *, on_out_of_domain: str = "exact") -> Surrogate: ...
+    def save(self, path: str | PathLike[str]) -> None: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def calibration_margin(self) -> float: ...
+    @property
+    def on_out_of_domain(self) -> str: ...
+    @property
+    def domain(self) -> dict[str, tuple[float, float]]: ...
+    @property
+    def metrics(self) -> dict[str, float]: ...
+    @property
+    def provenance(self) -> dict[str, Any]: ...
+    def delay_bound(
+        self,
+        *,
+        kind: str,
+        epsilon: float,
+        arrival_rate: float,
+        n_vehicles: int,
+        snr_db: float | None = None,
+        mmwave_share: float | None = None,
+    ) -> float: ...
+    def exact_delay_bound(
+        self,
+        *,
+        kind: str,
+        epsilon: float,
+        arrival_rate: float,
+        n_vehicles: int,
+        snr_db: float | None = None,
+        mmwave_share: float | None = None,
+    ) -> float: ...
+    def delay_bound_batch(
+        self,
+        *,
+        kind: str,
+        epsilon: ArrayLike,
+        arrival_rate: ArrayLike,
+        n_vehicles: ArrayLike,
+        snr_db: ArrayLike | None = None,
+        mmwave_share: ArrayLike | None = None,
+    ) -> NDArray[np.float64]: ...
+
+def train_surrogate(
+    kind: str,
+    out: str | PathLike[str],
+    *,
+    points: int = 20000,
+    seed: int = 0,
+    command: str = "",
+    progress: _TrainProgress | None = None,
+) -> dict[str, float]: ...

@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from safegap import __version__, bounds, figures, run_cli, traces
+from safegap import __version__, bounds, figures, run_cli, surrogate_cli, traces
 
 # Each subcommand module exposes `add_parser(subparsers)`, which adds its parser and sets
 # `handler` (a function of the parsed arguments returning the exit code) as a default.
@@ -15,6 +15,7 @@ COMMANDS: list[Registrar] = [
     bounds.add_parser,
     figures.add_parser,
     run_cli.add_parser,
+    surrogate_cli.add_parser,
     traces.add_parser,
 ]
 

@@ -264,18 +264,27 @@ fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfil
 
 /// Builds the bound provider IDC uses from the Python `bound=` / `network=` arguments.
 fn bound_provider(
+    py: Python<'_>,
     bound: &str,
     network: Option<&Bound<'_, PyAny>>,
     delay_bound_s: Option<f64>,
 ) -> PyResult<Arc<dyn BoundProvider>> {
     match bound {
-        "surrogate" => Err(Error::invalid(
-            "bound",
-            "\"surrogate\"",
-            "\"exact\" or \"fixed\": the neural surrogate of the delay bound is not available \
-             yet (use bound=\"exact\", the working default for now)",
-        )
-        .into()),
+        "surrogate" => {
+            let profile = network_profile(network)?;
+            // The shipped models were trained on the default template of each kind; another
+            // template would get a bound of a different network.
+            let share = crate::surrogate::is_default_profile(&profile).ok_or_else(|| {
+                Error::invalid(
+                    "network",
+                    format!("a non-default {} template", profile.kind()),
+                    "a network kind name (or a default-parameter object) with                      bound=\"surrogate\": the shipped surrogates model the default profiles;                      use bound=\"exact\" for custom parameters",
+                )
+            })?;
+            let path = crate::python::surrogate::default_path(py, profile.kind())?;
+            let s = crate::surrogate::Surrogate::load(&path)?;
+            Ok(Arc::new(crate::surrogate::SurrogateBound::new(s, share)?))
+        }
         "fixed" => {
             let d = delay_bound_s.ok_or_else(|| {
                 Error::invalid(
@@ -301,9 +310,9 @@ fn bound_provider(
 
 /// The Intelligent Distance Control (paper's Algorithm 2) with a delay-trusting safety guard.
 ///
-/// `bound="exact"` (the working default for now) uses the exact SNC model of `network`
-/// ("cellular" or "mmwave"); `bound="fixed"` a prescribed `delay_bound_s`; `bound="surrogate"`
-/// raises until the neural surrogate exists. No collision while every message delay stays within
+/// `bound="surrogate"` (the default) uses the shipped neural surrogate of `network`'s kind
+/// ("cellular", "mmwave" or "hybrid"; exact fallback outside its domain); `bound="exact"` the
+/// exact SNC model of `network`; `bound="fixed"` a prescribed `delay_bound_s`. No collision while every message delay stays within
 /// the bound (docs/model.md).
 #[pyclass(module = "safegap._core", name = "Idc", extends = PyController, frozen)]
 pub struct PyIdc {
@@ -316,10 +325,11 @@ impl PyIdc {
     #[pyo3(signature = (*, violation_probability = 0.01, k1 = 1.0, k2 = 1.1, accel = 1.0,
         decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
         emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = false,
-        bound = "exact", network = None, delay_bound_s = None, predictor = None,
+        bound = "surrogate", network = None, delay_bound_s = None, predictor = None,
         prediction_threshold = 0.05))]
     #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         violation_probability: f64,
         k1: f64,
         k2: f64,
@@ -370,7 +380,7 @@ impl PyIdc {
                 }
             },
         };
-        let provider = bound_provider(bound, network, delay_bound_s)?;
+        let provider = bound_provider(py, bound, network, delay_bound_s)?;
         let idc = Idc::new(params, provider, forecast)?;
         Ok(PyClassInitializer::from(PyController::new(Box::new(idc)))
             .add_subclass(PyIdc { params }))

@@ -13,6 +13,7 @@ mod hybrid;
 mod mmwave;
 mod nn;
 mod predict;
+mod surrogate;
 mod trace;
 
 /// The compiled core of the `safegap` Python package.
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     nn::register(m)?;
     predict::register(m)?;
+    surrogate::register(m)?;
     trace::register(m)?;
     Ok(())
 }

@@ -1,0 +1,158 @@
+//! The shipped surrogates against the exact bounds on fresh random points, save/load, the
+//! out-of-domain policies and the exact fallback for unstable loads.
+
+use std::path::PathBuf;
+
+use _core::control::{BoundProvider, Conditions};
+use _core::surrogate::{exact_delay_bound, OutOfDomain, Query, Surrogate, SurrogateBound, KINDS};
+use _core::Error;
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+fn shipped(kind: &str) -> Surrogate {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("python/safegap/data")
+        .join(format!("surrogate_{kind}.json"));
+    Surrogate::load(&path).unwrap()
+}
+
+/// A uniform point of the surrogate's domain (ε and λ log-uniform), from the test's own seed.
+fn sample(s: &Surrogate, g: &mut Xoshiro256PlusPlus) -> Query {
+    let d = s.domain();
+    let log_u = |g: &mut Xoshiro256PlusPlus, (lo, hi): (f64, f64)| {
+        (lo.ln() + (hi.ln() - lo.ln()) * g.random::<f64>()).exp()
+    };
+    Query {
+        epsilon: log_u(g, d.epsilon),
+        arrival_rate: log_u(g, d.arrival_rate),
+        n_vehicles: g.random_range(d.n_vehicles.0..=d.n_vehicles.1),
+        snr_db: d.snr_db.map(|(lo, hi)| lo + (hi - lo) * g.random::<f64>()),
+        mmwave_share: d
+            .mmwave_share
+            .map(|(lo, hi)| lo + (hi - lo) * g.random::<f64>()),
+    }
+}
+
+#[test]
+fn shipped_surrogates_never_underestimate_on_fresh_points() {
+    // A seed no training run used; 2,000 points per kind.
+    let mut g = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7e57);
+    for kind in KINDS {
+        let s = shipped(kind);
+        let mut ratios = Vec::new();
+        for _ in 0..2000 {
+            let q = sample(&s, &mut g);
+            let exact = exact_delay_bound(kind, &q).unwrap();
+            let sur = s.delay_bound(kind, &q).unwrap();
+            assert!(
+                sur >= exact,
+                "{kind}: surrogate {sur} below exact {exact} at {q:?}"
+            );
+            ratios.push(sur / exact - 1.0);
+        }
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        eprintln!(
+            "{kind}: median overestimate {median:.4}, max {:.4}",
+            ratios[ratios.len() - 1]
+        );
+        // The target for the median overestimate.
+        assert!(median <= 0.05, "{kind}: median overestimate {median}");
+    }
+}
+
+#[test]
+fn save_and_load_give_identical_outputs() {
+    let mut g = Xoshiro256PlusPlus::seed_from_u64(3);
+    let dir = std::env::temp_dir().join(format!("safegap-surrogate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for kind in KINDS {
+        let s = shipped(kind);
+        let path = dir.join(format!("{kind}.json"));
+        s.save(&path).unwrap();
+        let again = Surrogate::load(&path).unwrap();
+        let qs: Vec<Query> = (0..200).map(|_| sample(&s, &mut g)).collect();
+        let a = s.delay_bound_batch(kind, &qs).unwrap();
+        let b = again.delay_bound_batch(kind, &qs).unwrap();
+        assert_eq!(a, b, "{kind}");
+        let single: Vec<f64> = qs.iter().map(|q| s.delay_bound(kind, q).unwrap()).collect();
+        assert_eq!(a, single, "{kind}: batch and single queries agree");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn out_of_domain_falls_back_to_exact_or_raises() {
+    let s = shipped("mmwave");
+    let d = s.domain().clone();
+    let q = Query {
+        epsilon: 1e-3,
+        arrival_rate: d.arrival_rate.1 * 0.5,
+        n_vehicles: 6,
+        snr_db: Some(d.snr_db.unwrap().1 + 5.0),
+        mmwave_share: None,
+    };
+    let fallback = s.delay_bound("mmwave", &q).unwrap();
+    assert_eq!(fallback, exact_delay_bound("mmwave", &q).unwrap());
+    let strict = s.clone().with_out_of_domain(OutOfDomain::Raise);
+    match strict.delay_bound("mmwave", &q) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "snr_db"),
+        other => panic!("expected InvalidParameter(snr_db), got {other:?}"),
+    }
+    // ε outside the domain is named too.
+    let q_eps = Query {
+        epsilon: 0.5,
+        snr_db: Some(10.0),
+        ..q
+    };
+    match strict.delay_bound("mmwave", &q_eps) {
+        Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "epsilon"),
+        other => panic!("expected InvalidParameter(epsilon), got {other:?}"),
+    }
+    // A wrong kind, a missing SNR and an invalid ε are errors under either policy.
+    assert!(s.delay_bound("cellular", &q).is_err());
+    assert!(s
+        .delay_bound("mmwave", &Query { snr_db: None, ..q })
+        .is_err());
+    assert!(s
+        .delay_bound("mmwave", &Query { epsilon: 0.0, ..q })
+        .is_err());
+}
+
+#[test]
+fn unstable_loads_get_no_finite_number() {
+    for kind in KINDS {
+        let s = shipped(kind);
+        let q = Query {
+            epsilon: 1e-3,
+            arrival_rate: s.domain().arrival_rate.1 * 1e4,
+            n_vehicles: 12,
+            snr_db: Some(5.0),
+            mmwave_share: Some(0.0),
+        };
+        match s.delay_bound(kind, &q) {
+            Err(Error::Unstable { .. }) => {}
+            other => panic!("{kind}: expected Unstable, got {other:?}"),
+        }
+        let strict = s.clone().with_out_of_domain(OutOfDomain::Raise);
+        assert!(matches!(
+            strict.delay_bound(kind, &q),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+}
+
+#[test]
+fn surrogate_serves_as_bound_provider() {
+    let s = shipped("cellular");
+    let exact = _core::control::ExactBound::from(
+        _core::network::NetworkProfile::from_kind("cellular").unwrap(),
+    );
+    let p = SurrogateBound::new(s, 0.5).unwrap();
+    let c = Conditions::new(20.0, 2.0, 8).unwrap();
+    let (ds, de) = (
+        p.delay_bound(&c, 0.01).unwrap(),
+        exact.delay_bound(&c, 0.01).unwrap(),
+    );
+    assert!(ds >= de && ds <= de * 1.1, "surrogate {ds} vs exact {de}");
+}
