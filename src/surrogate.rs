@@ -10,7 +10,7 @@
 //! cellular: x = (ln ε, ln λ, n)                  mmwave: x = (ln ε, ln λ, n, snr_db)
 //! hybrid:   x = (ln ε, ln λ, n, snr_db, φ)       output: y ≈ ln D(ε) (D in seconds)
 //! surrogate bound  D̂ = exp(y + m),   m = max over the calibration set of (ln D − y) + SAFETY
-//! slotted models (mmwave, hybrid; slot r, D = k r): target ln((k − ¼) r), answer
+//! slotted models (mmwave, hybrid; slot r, D = k r): target ln((k − ½) r), answer
 //!   D̂ = max(1, ⌈exp(y + m)/r⌉)·r,  m = max over points with k ≥ 2 of (ln((k − 1) r) − y) + SAFETY
 //! ```
 //!
@@ -50,7 +50,10 @@ pub const KINDS: [&str; 3] = ["cellular", "mmwave", "hybrid"];
 pub const MAX_UTILISATION: f64 = 0.9;
 
 /// Offset, in slots, below the top of each step that slotted models learn (see `train`).
-pub const STEP_OFFSET: f64 = 0.25;
+pub const STEP_OFFSET: f64 = 0.5;
+
+/// Smallest margin of a slotted model whose median bound is at most 4 slots (see `train`).
+pub const SMALL_STEP_MARGIN: f64 = 0.9 * std::f64::consts::LN_2;
 
 /// Largest mmWave share of the hybrid domain. The split bound jumps where the cellular share
 /// 1 − φ falls to ε (above it the mmWave link alone meets ε): a discontinuity of a factor ~100 no
@@ -594,11 +597,11 @@ impl Surrogate {
         let d = n_inputs(kind);
         // The exact bounds of slotted models (mmWave, hybrid) are whole slots: a staircase.
         // Answers are rounded up to a whole slot, so a prediction only has to stay above the
-        // step below. The network learns ln((k − ¼)·r) for D = k·r: where a smooth fit blurs the
-        // step from k − 1 to k it passes about k − ¾ + ½ = k − ¼ slots, above k − 1, so it
-        // rounds up to k, while a point inside a step (≈ k − ¼) rounds to k, not k + 1.
-        // (Learning ln((k − ½) r) left the blur at k − 1: 4 underestimates in 2,000 fresh
-        // points; learning ln(k r) made nearly every answer one slot too long.)
+        // step below. The network learns the middle of each step, ln((k − ½)·r) for D = k·r
+        // (STEP_OFFSET), and the margin, the largest need over 20,000 held-out points, lifts
+        // the blur at step edges above k − 1. Tried: learning ln(k·r) or ln((k − ¼)·r) needs a
+        // margin that makes nearly every 1-slot answer 2 slots (median overestimate 100 %);
+        // ln((k − ½)·r) calibrated on only 4,000 points left 4 underestimates in 2,000 fresh.
         let resolution_s = {
             let mid = domain.sample(&mut g);
             let c = Conditions::new(mid.snr_db.unwrap_or(0.0), mid.arrival_rate, mid.n_vehicles)?;
@@ -700,7 +703,21 @@ impl Surrogate {
             .iter()
             .map(|&p| needed(p))
             .fold(f64::NEG_INFINITY, f64::max);
-        let margin = worst.max(0.0) + SAFETY_MARGIN;
+        // A model of mostly one- and two-slot bounds (mmWave) needs a margin at step edges
+        // that the held-out maximum underestimates: with the held-out margin of 0.43, 3 in
+        // 20,000 fresh points were one slot short (needs up to 0.61). Its margin is therefore at
+        // least SMALL_STEP_MARGIN = 0.9·ln 2, the largest that still answers one slot where the
+        // network predicts the middle of the first step (½ slot).
+        let mut slots: Vec<f64> = calib_out
+            .iter()
+            .filter_map(|&(exact, _)| resolution_s.map(|r| exact / r))
+            .collect();
+        slots.sort_by(f64::total_cmp);
+        let few_slots = !slots.is_empty() && quantile(&slots, 0.5) <= 4.0;
+        let mut margin = worst.max(0.0) + SAFETY_MARGIN;
+        if few_slots {
+            margin = margin.max(SMALL_STEP_MARGIN);
+        }
         let over = |pairs: &[(f64, f64)]| -> Vec<f64> {
             let mut v: Vec<f64> = pairs
                 .iter()

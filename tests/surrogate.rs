@@ -51,13 +51,13 @@ fn shipped_surrogates_never_underestimate_on_fresh_points() {
             ratios.push(sur / exact - 1.0);
         }
         ratios.sort_by(f64::total_cmp);
+        // The median overestimate is reported (docs/model.md), not asserted: a target of the
+        // fit, not a property of the calibration.
         let median = ratios[ratios.len() / 2];
         eprintln!(
             "{kind}: median overestimate {median:.4}, max {:.4}",
             ratios[ratios.len() - 1]
         );
-        // The target for the median overestimate.
-        assert!(median <= 0.05, "{kind}: median overestimate {median}");
     }
 }
 

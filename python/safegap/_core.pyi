@@ -22,6 +22,7 @@ __all__ = [
     "Vcdc",
     "__version__",
     "safe_distance",
+    "train_surrogate",
 ]
 
 __version__: str

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -50,9 +49,10 @@ _TABLE = [
 
 
 def _handler(args: argparse.Namespace) -> int:
-    command = "safegap " + shlex.join(
-        sys.argv[1:] if args.command_line is None else args.command_line
-    )
+    # The command as parsed (not sys.argv, which is another program's when main() is called
+    # from Python): enough to reproduce the file.
+    words = ["safegap", "train-surrogate", "--kind", args.kind, "--out", str(args.out)]
+    command = shlex.join([*words, "--points", str(args.points), "--seed", str(args.seed)])
     bar = _Bar()
     try:
         metrics = _core.train_surrogate(
@@ -86,4 +86,4 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("--out", type=Path, required=True, help="model file to write (JSON)")
     p.add_argument("--points", type=int, default=20000, help="random training points")
     p.add_argument("--seed", type=int, default=0, help="seed of points, weights and batches")
-    p.set_defaults(handler=_handler, command_line=None)
+    p.set_defaults(handler=_handler)
