@@ -6,7 +6,16 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from safegap import __version__, bench, bounds, experiments, figures, run_cli, traces
+from safegap import (
+    __version__,
+    bench,
+    bounds,
+    experiments,
+    figures,
+    run_cli,
+    surrogate_cli,
+    traces,
+)
 
 # Each subcommand module exposes `add_parser(subparsers)`, which adds its parser and sets
 # `handler` (a function of the parsed arguments returning the exit code) as a default.
@@ -17,6 +26,7 @@ COMMANDS: list[Registrar] = [
     experiments.add_parser,
     figures.add_parser,
     run_cli.add_parser,
+    surrogate_cli.add_parser,
     traces.add_parser,
 ]
 
