@@ -11,7 +11,7 @@ use crate::network::cellular::{
 };
 use crate::network::DelayModel;
 
-use super::convert::map_scalar_or_array;
+use super::convert::{count, map_scalar_or_array};
 
 /// Random access with exponential back-off: delay bounds (MGF or Hoeffding) and a simulator.
 #[pyclass(name = "CellularV2V", module = "safegap._core", frozen)]
@@ -155,13 +155,11 @@ impl PyCellularV2V {
         seed: &Bound<'py, PyAny>,
         saturated: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let packets = usize::try_from(packets).map_err(|_| {
-            Error::invalid(
-                "packets",
-                packets,
-                format!("an integer in [1, {MAX_PACKETS}]"),
-            )
-        })?;
+        let packets = count(
+            "packets",
+            packets,
+            &format!("an integer in [1, {MAX_PACKETS}]"),
+        )?;
         check::int_in("packets", packets, 1, MAX_PACKETS)?;
         let seed: u64 = seed.extract().map_err(|_| {
             Error::invalid(

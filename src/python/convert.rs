@@ -36,11 +36,15 @@ pub fn f64_vec(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     value.extract::<Vec<f64>>()
 }
 
-/// A non-negative Python integer as `usize`, or [`crate::Error::InvalidParameter`] naming it
-/// (so a negative count gets the same error as any other out-of-range value).
+/// A Python integer argument as a count, or [`crate::Error::InvalidParameter`] naming it with
+/// the `expected` range (so a negative count gets the same error as any other bad value).
+pub fn count(name: &str, value: i64, expected: &str) -> crate::Result<usize> {
+    usize::try_from(value).map_err(|_| crate::Error::invalid(name, value, expected))
+}
+
+/// A non-negative Python integer as `usize` (see [`count`]).
 pub fn to_usize(name: &str, value: i64) -> crate::Result<usize> {
-    usize::try_from(value)
-        .map_err(|_| crate::Error::invalid(name, value, "an integer >= 0 in range"))
+    count(name, value, "an integer >= 0 in range")
 }
 
 /// A JSON value as the equivalent Python object (dict, list, str, float, int, bool, None).

@@ -8,7 +8,7 @@ use crate::montecarlo;
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::DelayModel;
 use crate::python::cellular::PyCellularV2V;
-use crate::python::convert::map_scalar_or_array;
+use crate::python::convert::{count, map_scalar_or_array};
 use crate::python::mmwave::PyMmWaveChain;
 
 /// The hybrid cellular + mmWave network (see the Rust `HybridNetwork`).
@@ -71,8 +71,7 @@ impl PyHybrid {
         slots: i64,
         seed: u64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let slots = u64::try_from(slots)
-            .map_err(|_| Error::invalid("slots", slots, "an integer in [1, 4294967296]"))?;
+        let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
         let sample = py.detach(|| montecarlo::hybrid::simulate(&self.inner, slots, seed))?;
         Ok(sample.into_pyarray(py))
     }

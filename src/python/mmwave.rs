@@ -7,12 +7,7 @@ use crate::error::Error;
 use crate::montecarlo;
 use crate::network::mmwave::{ChainKernel, HopCombination};
 use crate::network::{DelayModel, MmWaveChain, MmWaveParams};
-use crate::python::convert::map_scalar_or_array;
-
-/// A Python integer argument as a count; a negative value is an invalid parameter.
-pub(crate) fn count(name: &str, value: i64, expected: &str) -> Result<usize, Error> {
-    usize::try_from(value).map_err(|_| Error::invalid(name, value, expected))
-}
+use crate::python::convert::{count, map_scalar_or_array};
 
 /// The multi-hop full-duplex mmWave chain bound (see the Rust `MmWaveChain`).
 #[pyclass(frozen, name = "MmWaveChain", module = "safegap._core")]
@@ -117,8 +112,7 @@ impl PyMmWaveChain {
         slots: i64,
         seed: u64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let slots = u64::try_from(slots)
-            .map_err(|_| Error::invalid("slots", slots, "an integer in [1, 4294967296]"))?;
+        let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
         let sample = py.detach(|| montecarlo::mmwave::simulate(&self.inner, slots, seed))?;
         Ok(sample.into_pyarray(py))
     }
