@@ -50,7 +50,7 @@ fn single(c: &mut Criterion) {
                         + (1.0 - t) * (d.arrival_rate.1 - d.arrival_rate.0),
                     n_vehicles: 2 + i % 11,
                     snr_db: Some(30.0 * t),
-                    mmwave_share: Some(1.0 - t),
+                    mmwave_share: Some(0.8 * (1.0 - t)), // the domain is φ ≤ 0.8
                 }
             })
             .collect();

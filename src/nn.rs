@@ -373,6 +373,61 @@ pub struct Workspace {
     activations: Vec<DVector<f64>>,
 }
 
+/// The layers of one forward pass over `acts` (`acts[0]` the normalised input, `acts[l + 1]`
+/// layer l's output): z = W a + b, ReLU on every layer but the last.
+///
+/// Each product is one axpy per input, z += W[:, i]·a_i, over the contiguous columns of the
+/// column-major W. Layers of 8 or 16 outputs use a kernel of that fixed width, whose
+/// accumulators the compiler keeps in registers with the loop unrolled (wider ones would not fit
+/// in the 16 SSE registers); other widths the general loop, which skips zero inputs. Every path adds the same products in the same order (no fused multiply-add), so all give
+/// identical bits.
+fn dense_layers(weights: &[DMatrix<f64>], biases: &[DVector<f64>], acts: &mut [DVector<f64>]) {
+    let last = weights.len() - 1;
+    for l in 0..=last {
+        let (done, rest) = acts.split_at_mut(l + 1);
+        let (w, b) = (weights[l].as_slice(), biases[l].as_slice());
+        let (input, out) = (done[l].as_slice(), rest[0].as_mut_slice());
+        match out.len() {
+            8 => affine_fixed::<8>(w, b, input, out),
+            16 => affine_fixed::<16>(w, b, input, out),
+            _ => affine(w, b, input, out),
+        }
+        if l < last {
+            for o in out.iter_mut() {
+                *o = o.max(0.0);
+            }
+        }
+    }
+}
+
+/// out = b + Σ_i W[:, i]·x_i for a column-major W with `out.len()` rows.
+fn affine(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]) {
+    out.copy_from_slice(b);
+    for (col, &a) in w.chunks_exact(out.len()).zip(x) {
+        // A zero input (common after a ReLU) adds nothing: skipping it halves the work of a
+        // wide layer.
+        if a != 0.0 {
+            for (o, &wi) in out.iter_mut().zip(col) {
+                *o += wi * a;
+            }
+        }
+    }
+}
+
+/// [`affine`] for M rows, with the accumulators in a fixed-size array.
+fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]) {
+    let (Ok(b), Ok(out)) = (<&[f64; M]>::try_from(b), <&mut [f64; M]>::try_from(out)) else {
+        unreachable!("M rows")
+    };
+    let mut acc = *b;
+    for (col, &a) in w.as_chunks::<M>().0.iter().zip(x) {
+        for k in 0..M {
+            acc[k] += col[k] * a;
+        }
+    }
+    *out = acc;
+}
+
 /// A multilayer perceptron: ReLU hidden layers, identity or softmax output, input normalisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
@@ -470,16 +525,7 @@ impl Mlp {
             ws.activations[0][i] = (xi - self.normalisation.mean[i]) / self.normalisation.std[i];
         }
         let last = self.weights.len() - 1;
-        for l in 0..=last {
-            let (done, rest) = ws.activations.split_at_mut(l + 1);
-            let input = &done[l];
-            let out = &mut rest[0];
-            out.copy_from(&self.biases[l]);
-            out.gemv(1.0, &self.weights[l], input, 1.0);
-            if l < last {
-                out.apply(|v| *v = v.max(0.0));
-            }
-        }
+        dense_layers(&self.weights, &self.biases, &mut ws.activations);
         let out = &mut ws.activations[last + 1];
         if self.architecture.output == OutputActivation::Softmax {
             softmax_in_place(out.as_mut_slice());

@@ -10,9 +10,16 @@
 //! cellular: x = (ln ε, ln λ, n)                  mmwave: x = (ln ε, ln λ, n, snr_db)
 //! hybrid:   x = (ln ε, ln λ, n, snr_db, φ)       output: y ≈ ln D(ε) (D in seconds)
 //! surrogate bound  D̂ = exp(y + m),   m = max over the calibration set of (ln D − y) + SAFETY
-//! slotted models (mmwave, hybrid; slot r, D = k r): target ln((k − ½) r), answer
-//!   D̂ = max(1, ⌈exp(y + m)/r⌉)·r,  m = max over points with k ≥ 2 of (ln((k − 1) r) − y) + SAFETY
+//! slotted models (mmwave; slot r, exact bound D = k·r, k whole slots):
+//!   target   y ≈ ln(1 + d*),  d* = (k − 1) + (ln ε(k − 1) − ln ε) / (ln ε(k − 1) − ln ε(k))
+//!   answer   D̂ = max(1, ⌈exp(y + m) − 1⌉)·r
+//!   margin   m = max over the calibration points with k ≥ 2 of (ln k − y) + SAFETY
 //! ```
+//!
+//! d* ∈ (k − 1, k] is where ln ε(d), interpolated linearly between the whole slots k − 1 and k,
+//! crosses ln ε: a continuous function of the inputs whose ceiling is k, so the network fits a
+//! smooth surface instead of the staircase k (jumps of ln 2 at one and two slots), and the answer
+//! is at least k exactly when exp(y + m) − 1 > k − 1, i.e. y + m > ln k.
 //!
 //! Logarithms of ε and λ make the map smooth (the Chernoff bound is affine in ln ε, and λ spans
 //! orders of magnitude for mmWave). The domain is a box; its arrival-rate ceiling is the rate at
@@ -34,7 +41,7 @@ use crate::control::{BoundProvider, Conditions};
 use crate::error::{check, Error, Result};
 use crate::network::cellular::{CellularParams, CellularV2V};
 use crate::network::hybrid::Combine;
-use crate::network::{MmWaveChain, NetworkProfile};
+use crate::network::{DelayModel, MmWaveChain, NetworkProfile};
 use crate::nn::{
     Architecture, InputDomain, Mlp, ModelFile, Normalisation, OutputActivation, Provenance,
     TrainConfig, TrainingSet, Workspace,
@@ -49,11 +56,15 @@ pub const KINDS: [&str; 3] = ["cellular", "mmwave", "hybrid"];
 /// Utilisation of the worst corner of the domain at the arrival-rate ceiling.
 pub const MAX_UTILISATION: f64 = 0.9;
 
-/// Offset, in slots, below the top of each step that slotted models learn (see `train`).
-pub const STEP_OFFSET: f64 = 0.5;
+/// `state.slot_target` of a slotted model file: the network output is ln(1 + d*) with d* the
+/// fractional crossing slot (module docs). Files without it (safegap 0.1.0 learned the middle of
+/// each step instead) are refused.
+pub const SLOT_TARGET: &str = "ln1p_crossing_slots";
 
-/// Smallest margin of a slotted model whose median bound is at most 4 slots (see `train`).
-pub const SMALL_STEP_MARGIN: f64 = 0.9 * std::f64::consts::LN_2;
+/// Relative widening of the training box on each side of its continuous axes (in network units,
+/// i.e. of ln ε, ln λ, SNR, φ; φ stays in [0, 1]; the arrival-rate ceiling only by half of it):
+/// a network fits worst at the edge of its data, and the edge of the query box is then inside.
+pub const TRAIN_PADDING: f64 = 0.02;
 
 /// Largest mmWave share of the hybrid domain. The split bound jumps where the cellular share
 /// 1 − φ falls to ε (above it the mmWave link alone meets ε): a discontinuity of a factor ~100 no
@@ -61,9 +72,11 @@ pub const SMALL_STEP_MARGIN: f64 = 0.9 * std::f64::consts::LN_2;
 /// shares go to the exact model.
 pub const MAX_MMWAVE_SHARE: f64 = 0.8;
 
-/// Added to the largest calibration residual (log units, i.e. +2 % on the bound): a held-out set
-/// bounds the residual only on its own points; this covers fresh points slightly beyond its max.
-pub const SAFETY_MARGIN: f64 = 0.02;
+/// Added to the largest calibration need (log units, +0.5 % on the bound). With N exchangeable
+/// held-out points a fresh point's need exceeds their maximum with probability ≤ 1/(N + 1)
+/// (split-conformal argument; 1e-5 for the default N = 100,000); this also covers fresh points
+/// just beyond that maximum.
+pub const SAFETY_MARGIN: f64 = 0.005;
 
 /// Smallest calibration (held-out) set, as the issue requires.
 pub const MIN_CALIBRATION_POINTS: usize = 2000;
@@ -156,15 +169,146 @@ impl Query {
         }
         Ok(())
     }
+}
 
-    /// The network input vector of a kind (see the module docs); `out` has ≥ 5 entries.
-    fn features_into(&self, kind: &str, out: &mut [f64; 5]) -> usize {
-        out[0] = self.epsilon.ln();
-        out[1] = self.arrival_rate.ln();
-        out[2] = self.n_vehicles as f64;
-        out[3] = self.snr_db.unwrap_or(0.0);
-        out[4] = share_of(self);
-        n_inputs(kind)
+/// Names of the natural network inputs of a kind (module docs).
+fn input_names(kind: &str) -> &'static [&'static str] {
+    &[
+        "ln_epsilon",
+        "ln_arrival_rate",
+        "n_vehicles",
+        "snr_db",
+        "mmwave_share",
+    ][..n_inputs(kind)]
+}
+
+/// Name of the derived load input of the cellular link (see [`Features`]).
+const LOAD_INPUT: &str = "cellular_load";
+
+/// Most network inputs of any kind (5 natural + the load).
+const MAX_INPUTS: usize = 6;
+
+/// How a query becomes the network's input vector: the kind's natural inputs (module docs) and,
+/// for the kinds with a cellular link (cellular, hybrid), its load
+///
+/// ```text
+/// ℓ = −ln(1 − λ_c / λ_sat(n)),   λ_c = λ (cellular) or (1 − φ)·λ (hybrid),
+/// ```
+///
+/// λ_sat(n) the arrival rate at which n vehicles saturate the cellular link (utilisation 1). The
+/// bound grows like 1/(1 − ρ) towards saturation, steepest at the box's corner of most vehicles
+/// and highest rate, where a network of the natural inputs fitted worst; ℓ carries that growth.
+#[derive(Debug, Clone, PartialEq)]
+struct Features {
+    kind: &'static str,
+    /// (n_min, λ_sat(n) for n = n_min, n_min + 1, …), when the load is an input.
+    saturation: Option<(usize, Vec<f64>)>,
+}
+
+impl Features {
+    /// The features of a kind over a domain: the load input for cellular and hybrid.
+    ///
+    /// # Errors
+    /// Those of the cellular model.
+    fn for_domain(kind: &'static str, domain: &Domain) -> Result<Self> {
+        let saturation = if kind == "mmwave" {
+            None
+        } else {
+            let (lo, hi) = domain.n_vehicles;
+            let rates = (lo..=hi)
+                .map(|n| rate_at_utilisation("cellular", n, 0.0, 1.0))
+                .collect::<Result<Vec<_>>>()?;
+            Some((lo, rates))
+        };
+        Ok(Features { kind, saturation })
+    }
+
+    /// Number of network inputs.
+    fn len(&self) -> usize {
+        n_inputs(self.kind) + usize::from(self.saturation.is_some())
+    }
+
+    /// The input vector of a query, in `out`; returns its length.
+    fn compute(&self, q: &Query, out: &mut [f64; MAX_INPUTS]) -> usize {
+        out[0] = q.epsilon.ln();
+        out[1] = q.arrival_rate.ln();
+        out[2] = q.n_vehicles as f64;
+        out[3] = q.snr_db.unwrap_or(0.0);
+        out[4] = share_of(q);
+        let k = n_inputs(self.kind);
+        if let Some((n_min, rates)) = &self.saturation {
+            let cellular_rate = if self.kind == "hybrid" {
+                (1.0 - share_of(q)) * q.arrival_rate
+            } else {
+                q.arrival_rate
+            };
+            let sat = rates
+                .get(q.n_vehicles.saturating_sub(*n_min))
+                .copied()
+                .unwrap_or(f64::INFINITY);
+            out[k] = -(-(cellular_rate / sat).min(1.0 - 1e-9)).ln_1p();
+            return k + 1;
+        }
+        k
+    }
+
+    /// The state entry of the saturation table (`null` without one).
+    fn to_state(&self) -> serde_json::Value {
+        match &self.saturation {
+            Some((n_min, rates)) => serde_json::json!({ "n_min": n_min, "rates": rates }),
+            None => serde_json::Value::Null,
+        }
+    }
+
+    /// The features of a file: with the load when its inputs end with it (then the state's
+    /// table must be valid).
+    fn from_file(
+        kind: &'static str,
+        names: &[&str],
+        state: &serde_json::Value,
+        path: &str,
+    ) -> Result<Self> {
+        let base = input_names(kind);
+        let with_load = names.len() == base.len() + 1 && names.last() == Some(&LOAD_INPUT);
+        if names[..names.len().min(base.len())] != *base
+            || !(names.len() == base.len() || with_load)
+        {
+            let mut expected = base.to_vec();
+            expected.push(LOAD_INPUT);
+            return Err(Error::model_file(
+                path,
+                format!(
+                    "a {kind} surrogate has inputs {base:?} or {expected:?}, the file {names:?}"
+                ),
+            ));
+        }
+        if !with_load {
+            return Ok(Features {
+                kind,
+                saturation: None,
+            });
+        }
+        let table = state.get("cellular_saturation_rate");
+        let n_min = table.and_then(|t| t.get("n_min")).and_then(|v| v.as_u64());
+        let rates: Option<Vec<f64>> = table
+            .and_then(|t| t.get("rates"))
+            .and_then(|v| v.as_array())
+            .and_then(|a| a.iter().map(|x| x.as_f64()).collect());
+        match (n_min, rates) {
+            (Some(n_min), Some(rates))
+                if !rates.is_empty() && rates.iter().all(|r| r.is_finite() && *r > 0.0) =>
+            {
+                Ok(Features {
+                    kind,
+                    saturation: Some((n_min as usize, rates)),
+                })
+            }
+            _ => Err(Error::model_file(
+                path,
+                "state.cellular_saturation_rate is not {\"n_min\": integer, \"rates\": \
+                 [positive numbers]} (the load input needs it)",
+            )),
+        }
     }
 }
 
@@ -177,12 +321,35 @@ impl Query {
 /// # Errors
 /// [`Error::InvalidParameter`] for an invalid query; [`Error::Unstable`] without a finite bound.
 pub fn exact_delay_bound(kind: &str, q: &Query) -> Result<f64> {
+    exact_model(kind, q)?.delay_bound(q.epsilon)
+}
+
+/// The exact delay model of a kind's default profile under a query's conditions.
+fn exact_model(kind: &str, q: &Query) -> Result<Box<dyn DelayModel>> {
     let kind = check_kind(kind)?;
     q.validate(kind)?;
     let c = Conditions::new(q.snr_db.unwrap_or(0.0), q.arrival_rate, q.n_vehicles)?;
-    profile(kind, Some(share_of(q)))?
-        .model(&c)?
-        .delay_bound(q.epsilon)
+    profile(kind, Some(share_of(q)))?.model(&c)
+}
+
+/// The fractional crossing slot d* ∈ (k − 1, k] of a slotted bound D = k·r at ε (module docs):
+///
+/// ```text
+/// d* = (k − 1) + (ln ε(k − 1) − ln ε) / (ln ε(k − 1) − ln ε(k))     (k ≥ 1; d* = 0 for k = 0)
+/// ```
+///
+/// # Errors
+/// Those of the model's violation probability.
+fn crossing_slots(model: &dyn DelayModel, epsilon: f64, bound_s: f64, slot_s: f64) -> Result<f64> {
+    let k = (bound_s / slot_s).round();
+    if k < 1.0 {
+        return Ok(0.0);
+    }
+    let above = model.violation_probability((k - 1.0) * slot_s)?.ln(); // > ln ε
+    let below = model.violation_probability(k * slot_s)?.ln(); // ≤ ln ε
+    let t = (above - epsilon.ln()) / (above - below);
+    // ε(k) = 0 gives t = 0 (d* = k − 1, the limit); a flat step (0/0) the top of the step.
+    Ok(k - 1.0 + if t.is_nan() { 1.0 } else { t.clamp(0.0, 1.0) })
 }
 
 /// Utilisation of the worst corner (n, λ, snr) of a kind: the larger of the links' utilisations
@@ -215,6 +382,28 @@ fn worst_utilisation(kind: &str, rate: f64, n: usize, snr_db: f64) -> Result<f64
     })
 }
 
+/// The largest arrival rate (relative precision 1e-6) at which the worst utilisation of a kind
+/// (n vehicles, SNR) stays below `target`: geometric bisection on [1e-3, 1e7] /s, utilisation
+/// growing with the rate.
+///
+/// # Errors
+/// Those of the models.
+fn rate_at_utilisation(kind: &str, n: usize, snr_db: f64, target: f64) -> Result<f64> {
+    let (mut lo, mut hi) = (1e-3_f64, 1e7_f64);
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if worst_utilisation(kind, mid, n, snr_db)? < target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi / lo < 1.0 + 1e-6 {
+            break;
+        }
+    }
+    Ok(lo)
+}
+
 impl Domain {
     /// The default domain of a kind: ε ∈ [1e-5, 0.1], n ∈ [2, 12], SNR ∈ [0, 30] dB, φ ∈ [0, 0.8],
     /// λ ∈ [λ_max/100, λ_max] with λ_max the rate at which the worst corner reaches
@@ -226,19 +415,7 @@ impl Domain {
         let kind = check_kind(kind)?;
         let (n_lo, n_hi) = (2, 12);
         let snr_lo = 0.0;
-        let (mut lo, mut hi) = (1e-3_f64, 1e7_f64);
-        for _ in 0..200 {
-            let mid = (lo * hi).sqrt();
-            if worst_utilisation(kind, mid, n_hi, snr_lo)? < MAX_UTILISATION {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi / lo < 1.0 + 1e-6 {
-                break;
-            }
-        }
-        let rate_max = lo;
+        let rate_max = rate_at_utilisation(kind, n_hi, snr_lo, MAX_UTILISATION)?;
         Ok(Domain {
             kind: kind.to_string(),
             epsilon: (1e-5, 0.1),
@@ -262,8 +439,9 @@ impl Domain {
             && self.mmwave_share.is_none_or(|r| within(share_of(q), r))
     }
 
-    /// The box in network-input units, as stored in the file.
-    fn to_file(&self) -> Vec<InputDomain> {
+    /// The box in network-input units, as stored in the file, with the range `load` of the
+    /// derived load input when the features have it.
+    fn to_file(&self, load: Option<(f64, f64)>) -> Vec<InputDomain> {
         let d = |name: &str, (min, max): (f64, f64)| InputDomain {
             name: name.to_string(),
             min,
@@ -286,38 +464,49 @@ impl Domain {
         if let Some(r) = self.mmwave_share {
             v.push(d("mmwave_share", r));
         }
+        if let Some(r) = load {
+            v.push(d(LOAD_INPUT, r));
+        }
         v
     }
 
-    /// The box from a file's domain (network units).
-    fn from_file(kind: &str, d: &[InputDomain], path: &str) -> Result<Self> {
-        let names: Vec<&str> = d.iter().map(|x| x.name.as_str()).collect();
-        let expected: &[&str] = match kind {
-            "cellular" => &["ln_epsilon", "ln_arrival_rate", "n_vehicles"],
-            "mmwave" => &["ln_epsilon", "ln_arrival_rate", "n_vehicles", "snr_db"],
-            _ => &[
-                "ln_epsilon",
-                "ln_arrival_rate",
-                "n_vehicles",
-                "snr_db",
-                "mmwave_share",
-            ],
-        };
-        if names != expected {
-            return Err(Error::model_file(
-                path,
-                format!("a {kind} surrogate has inputs {expected:?}, the file {names:?}"),
-            ));
-        }
+    /// The box from a file's domain (network units; the inputs are checked by
+    /// [`Features::from_file`]).
+    fn from_file(kind: &str, d: &[InputDomain]) -> Self {
         let n = (d[2].min.ceil().max(2.0) as usize, d[2].max.floor() as usize);
-        Ok(Domain {
+        let natural = |name: &str| d.iter().find(|x| x.name == name).map(|x| (x.min, x.max));
+        Domain {
             kind: kind.to_string(),
             epsilon: (d[0].min.exp(), d[0].max.exp().min(1.0 - 1e-12)),
             arrival_rate: (d[1].min.exp(), d[1].max.exp()),
             n_vehicles: n,
-            snr_db: d.get(3).map(|x| (x.min, x.max)),
-            mmwave_share: d.get(4).map(|x| (x.min, x.max)),
-        })
+            snr_db: natural("snr_db"),
+            mmwave_share: natural("mmwave_share"),
+        }
+    }
+
+    /// The box widened by `frac` of each continuous axis's width (network units) on both sides,
+    /// the arrival-rate ceiling by `frac / 2`, φ kept in [0, 1]: the training box.
+    fn padded(&self, frac: f64) -> Domain {
+        let log_pad = |(lo, hi): (f64, f64), up: f64| {
+            let w = hi.ln() - lo.ln();
+            ((lo.ln() - frac * w).exp(), (hi.ln() + up * w).exp())
+        };
+        let lin_pad = |(lo, hi): (f64, f64)| (lo - frac * (hi - lo), hi + frac * (hi - lo));
+        Domain {
+            kind: self.kind.clone(),
+            epsilon: {
+                let (lo, hi) = log_pad(self.epsilon, frac);
+                (lo, hi.min(0.5))
+            },
+            arrival_rate: log_pad(self.arrival_rate, frac / 2.0),
+            n_vehicles: self.n_vehicles,
+            snr_db: self.snr_db.map(lin_pad),
+            mmwave_share: self.mmwave_share.map(|r| {
+                let (lo, hi) = lin_pad(r);
+                (lo.max(0.0), hi.min(1.0))
+            }),
+        }
     }
 
     /// A uniform random point of the box (ε and λ log-uniform).
@@ -393,6 +582,9 @@ pub struct Dataset {
     pub queries: Vec<Query>,
     /// ln of the exact bound, or `None` when the point is unstable.
     pub ln_bound: Vec<Option<f64>>,
+    /// A slotted model's fractional crossing slot d* (module docs); `None` for a continuous
+    /// model or an unstable point.
+    pub crossing_slots: Vec<Option<f64>>,
 }
 
 impl Dataset {
@@ -402,8 +594,8 @@ impl Dataset {
     }
 }
 
-/// Labels `queries` with the exact bound of `kind`, in parallel (rayon); `progress(k)` is called
-/// after each block of points with the number done in it.
+/// Labels `queries` with the exact bound of `kind` (and, for a slotted model, the crossing slot
+/// d*), in parallel (rayon); `progress(k)` is called after each block with the number done in it.
 ///
 /// # Errors
 /// Any error of the exact model other than [`Error::Unstable`] (which becomes a `None` label).
@@ -412,25 +604,37 @@ pub fn label(
     queries: Vec<Query>,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Dataset> {
-    let ln_bound = queries
+    let one = |q: &Query| -> Result<(Option<f64>, Option<f64>)> {
+        let bound = exact_model(kind, q).and_then(|m| {
+            let d = m.delay_bound(q.epsilon)?;
+            let crossing = match m.resolution_s() {
+                Some(r) => Some(crossing_slots(&*m, q.epsilon, d, r)?),
+                None => None,
+            };
+            Ok((d, crossing))
+        });
+        match bound {
+            Ok((d, crossing)) => Ok((Some(d.ln()), crossing)),
+            Err(Error::Unstable { .. }) => Ok((None, None)),
+            Err(e) => Err(e),
+        }
+    };
+    let (ln_bound, crossing_slots) = queries
         .par_chunks(64)
         .map(|chunk| {
-            let r = chunk
-                .iter()
-                .map(|q| match exact_delay_bound(kind, q) {
-                    Ok(d) => Ok(Some(d.ln())),
-                    Err(Error::Unstable { .. }) => Ok(None),
-                    Err(e) => Err(e),
-                })
-                .collect::<Result<Vec<_>>>();
+            let r = chunk.iter().map(one).collect::<Result<Vec<_>>>();
             progress(chunk.len());
             r
         })
         .collect::<Result<Vec<_>>>()?
         .into_iter()
         .flatten()
-        .collect();
-    Ok(Dataset { queries, ln_bound })
+        .unzip();
+    Ok(Dataset {
+        queries,
+        ln_bound,
+        crossing_slots,
+    })
 }
 
 /// What to do with a query outside the domain.
@@ -484,12 +688,25 @@ pub struct TrainSettings {
 }
 
 impl TrainSettings {
-    /// Defaults for `points` random points and a seed: 32-32 hidden units, 4 stages.
+    /// The shipped settings of a kind: [`TrainSettings::new`] with 16-16 hidden units for
+    /// cellular (its exact bound takes ≈ 10 µs, so the surrogate must answer in ≈ 0.1 µs to be
+    /// 100× faster; with the load input 16-16 fits to a median overestimate of ≈ 1.5 %) and
+    /// 32-32 for mmwave and hybrid.
+    pub fn for_kind(kind: &str, points: usize, seed: u64) -> Self {
+        let mut s = Self::new(points, seed);
+        if kind == "cellular" {
+            s.hidden = vec![16, 16];
+        }
+        s
+    }
+
+    /// Defaults for `points` random points and a seed: 32-32 hidden units, 4 stages, 100,000
+    /// calibration points.
     pub fn new(points: usize, seed: u64) -> Self {
         TrainSettings {
             points,
             grid_per_axis: 6,
-            calibration_points: 20_000,
+            calibration_points: 100_000,
             test_points: 2000,
             hidden: vec![32, 32],
             epochs_per_stage: 120,
@@ -522,6 +739,7 @@ impl Progress for Silent {
 pub struct Surrogate {
     kind: &'static str,
     mlp: Mlp,
+    features: Features,
     margin: f64,
     domain: Domain,
     /// Smallest arrival rate at which the data had an unstable point; queries at or above it go
@@ -533,12 +751,12 @@ pub struct Surrogate {
     file: ModelFile,
 }
 
-/// The surrogate's answer from the network output y: exp(y + m), rounded up to a whole slot
-/// (at least one) for a slotted model.
+/// The surrogate's answer from the network output y (module docs): exp(y + m), or for a slotted
+/// model max(1, ⌈exp(y + m) − 1⌉) whole slots.
 fn finish(y: f64, margin: f64, resolution_s: Option<f64>) -> f64 {
     let d = (y + margin).exp();
     match resolution_s {
-        Some(r) => (d / r).ceil().max(1.0) * r,
+        Some(r) => (d - 1.0).ceil().max(1.0) * r,
         None => d,
     }
 }
@@ -558,6 +776,7 @@ impl Surrogate {
     /// ```text
     /// training set  = grid(grid_per_axis) ∪ `points` random points (stable ones only)
     /// margin m      = max_{calibration} (ln D − y) + SAFETY_MARGIN  (slotted: see module docs)
+    /// training box  = the domain padded by TRAIN_PADDING; calibration and test: the domain
     /// overestimate  = D̂/D − 1 on the calibration and on a fresh test set
     /// ```
     ///
@@ -579,8 +798,9 @@ impl Surrogate {
         check::at_least("epochs_per_stage", settings.epochs_per_stage, 1)?;
         let domain = Domain::default_for(kind)?;
         let mut g = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
-        let mut train_q = domain.grid(settings.grid_per_axis);
-        train_q.extend((0..settings.points).map(|_| domain.sample(&mut g)));
+        let train_box = domain.padded(TRAIN_PADDING);
+        let mut train_q = train_box.grid(settings.grid_per_axis);
+        train_q.extend((0..settings.points).map(|_| train_box.sample(&mut g)));
         let calib_q: Vec<Query> = (0..settings.calibration_points)
             .map(|_| domain.sample(&mut g))
             .collect();
@@ -594,34 +814,30 @@ impl Surrogate {
         let calib = label(kind, calib_q, &adv)?;
         let test = label(kind, test_q, &adv)?;
 
-        let d = n_inputs(kind);
-        // The exact bounds of slotted models (mmWave, hybrid) are whole slots: a staircase.
-        // Answers are rounded up to a whole slot, so a prediction only has to stay above the
-        // step below. The network learns the middle of each step, ln((k − ½)·r) for D = k·r
-        // (STEP_OFFSET), and the margin, the largest need over 20,000 held-out points, lifts
-        // the blur at step edges above k − 1. Tried: learning ln(k·r) or ln((k − ¼)·r) needs a
-        // margin that makes nearly every 1-slot answer 2 slots (median overestimate 100 %);
-        // ln((k − ½)·r) calibrated on only 4,000 points left 4 underestimates in 2,000 fresh.
+        let features = Features::for_domain(kind, &domain)?;
+        let d = features.len();
+        // The exact bounds of slotted models (mmWave) are whole slots: a staircase in every
+        // input. The network learns the continuous crossing slot, ln(1 + d*), instead (module
+        // docs). Tried before (safegap 0.1.0): learning the middle of each step, ln((k − ½)·r),
+        // needed a margin ≥ 0.9·ln 2 and still left 1 underestimate in 3,000 fresh points.
         let resolution_s = {
             let mid = domain.sample(&mut g);
-            let c = Conditions::new(mid.snr_db.unwrap_or(0.0), mid.arrival_rate, mid.n_vehicles)?;
-            profile(kind, Some(share_of(&mid)))?
-                .model(&c)?
-                .resolution_s()
+            exact_model(kind, &mid)?.resolution_s()
         };
-        let target = |ln_d: f64| match resolution_s {
-            Some(r) => (ln_d.exp() - STEP_OFFSET * r)
-                .max((1.0 - STEP_OFFSET) * r)
-                .ln(),
-            None => ln_d,
-        };
+        // The regression target of a labelled point.
+        let target = |ln_d: f64, crossing: Option<f64>| crossing.map_or(ln_d, f64::ln_1p);
         let (mut xs, mut ys) = (Vec::new(), Vec::new());
-        let mut buf = [0.0; 5];
-        for (q, l) in train.queries.iter().zip(&train.ln_bound) {
+        let mut buf = [0.0; MAX_INPUTS];
+        for ((q, l), c) in train
+            .queries
+            .iter()
+            .zip(&train.ln_bound)
+            .zip(&train.crossing_slots)
+        {
             if let Some(l) = l {
-                q.features_into(kind, &mut buf);
+                features.compute(q, &mut buf);
                 xs.extend_from_slice(&buf[..d]);
-                ys.push(target(*l));
+                ys.push(target(*l, *c));
             }
         }
         if ys.is_empty() {
@@ -665,21 +881,27 @@ impl Surrogate {
         }
         metrics.insert("train_loss_final".into(), mlp.loss(&set)?);
 
-        // (exact bound, network output) of every stable point of a set.
-        let outputs = |data: &Dataset, mlp: &Mlp| -> Result<Vec<(f64, f64)>> {
+        // (exact bound, regression target, network output) of every stable point of a set.
+        let outputs = |data: &Dataset, mlp: &Mlp| -> Result<Vec<(f64, f64, f64)>> {
             let mut ws = mlp.workspace();
-            let mut buf = [0.0; 5];
+            let mut buf = [0.0; MAX_INPUTS];
             let mut out = Vec::new();
-            for (q, l) in data.queries.iter().zip(&data.ln_bound) {
+            for ((q, l), c) in data
+                .queries
+                .iter()
+                .zip(&data.ln_bound)
+                .zip(&data.crossing_slots)
+            {
                 if let Some(l) = l {
-                    q.features_into(kind, &mut buf);
+                    features.compute(q, &mut buf);
                     // Slotted bounds are k·r exactly: snap exp(ln D) back to the grid so that
                     // round-off is not counted as an over- or underestimate.
                     let exact = match resolution_s {
                         Some(r) => (l.exp() / r).round() * r,
                         None => l.exp(),
                     };
-                    out.push((exact, mlp.forward_into(&buf[..d], &mut ws)?[0]));
+                    let y = mlp.forward_into(&buf[..d], &mut ws)?[0];
+                    out.push((exact, target(*l, *c), y));
                 }
             }
             Ok(out)
@@ -692,36 +914,23 @@ impl Surrogate {
                 format!("at least {MIN_CALIBRATION_POINTS} stable calibration points"),
             ));
         }
-        // The margin each point needs: ln D − y (continuous), or enough to pass the step below,
-        // ln((k − 1)·r) − y, for a bound of k ≥ 2 slots (one slot is the smallest answer).
-        let needed = |(exact, y): (f64, f64)| match resolution_s {
-            Some(r) if exact > r * (1.0 + 1e-9) => (exact - r).ln() - y,
+        // The margin each point needs: ln D − y (continuous), or for a slotted bound of k ≥ 2
+        // slots ln k − y, so that exp(y + m) − 1 > k − 1 rounds up to k (one slot is the
+        // smallest answer, so k ≤ 1 needs nothing).
+        let needed = |&(exact, _, y): &(f64, f64, f64)| match resolution_s {
+            Some(r) if exact > r * (1.0 + 1e-9) => (exact / r).round().ln() - y,
             Some(_) => f64::NEG_INFINITY,
             None => exact.ln() - y,
         };
         let worst = calib_out
             .iter()
-            .map(|&p| needed(p))
+            .map(needed)
             .fold(f64::NEG_INFINITY, f64::max);
-        // A model of mostly one- and two-slot bounds (mmWave) needs a margin at step edges
-        // that the held-out maximum underestimates: with the held-out margin of 0.43, 3 in
-        // 20,000 fresh points were one slot short (needs up to 0.61). Its margin is therefore at
-        // least SMALL_STEP_MARGIN = 0.9·ln 2, the largest that still answers one slot where the
-        // network predicts the middle of the first step (½ slot).
-        let mut slots: Vec<f64> = calib_out
-            .iter()
-            .filter_map(|&(exact, _)| resolution_s.map(|r| exact / r))
-            .collect();
-        slots.sort_by(f64::total_cmp);
-        let few_slots = !slots.is_empty() && quantile(&slots, 0.5) <= 4.0;
-        let mut margin = worst.max(0.0) + SAFETY_MARGIN;
-        if few_slots {
-            margin = margin.max(SMALL_STEP_MARGIN);
-        }
-        let over = |pairs: &[(f64, f64)]| -> Vec<f64> {
-            let mut v: Vec<f64> = pairs
+        let margin = worst.max(0.0) + SAFETY_MARGIN;
+        let over = |points: &[(f64, f64, f64)]| -> Vec<f64> {
+            let mut v: Vec<f64> = points
                 .iter()
-                .map(|&(exact, y)| finish(y, margin, resolution_s) / exact - 1.0)
+                .map(|&(exact, _, y)| finish(y, margin, resolution_s) / exact - 1.0)
                 .collect();
             v.sort_by(f64::total_cmp);
             v
@@ -729,17 +938,15 @@ impl Surrogate {
         let oc = over(&calib_out);
         let test_out = outputs(&test, &mlp)?;
         let ot = over(&test_out);
-        let rms = |p: &[(f64, f64)]| {
-            (p.iter()
-                .map(|&(e, y)| (target(e.ln()) - y).powi(2))
-                .sum::<f64>()
-                / p.len().max(1) as f64)
-                .sqrt()
+        let rms = |p: &[(f64, f64, f64)]| {
+            (p.iter().map(|&(_, t, y)| (t - y).powi(2)).sum::<f64>() / p.len().max(1) as f64).sqrt()
         };
+        // Only points of the query box count: the padded training box reaches past it (e.g. SNR
+        // below the box's floor), where instability says nothing about the box.
         let unstable_from_rate = [&train, &calib, &test]
             .iter()
             .flat_map(|ds| ds.queries.iter().zip(&ds.ln_bound))
-            .filter(|(_, l)| l.is_none())
+            .filter(|(q, l)| l.is_none() && domain.contains(q))
             .map(|(q, _)| q.arrival_rate)
             .reduce(f64::min);
         for (name, v) in [
@@ -755,6 +962,10 @@ impl Surrogate {
             ("overestimate_p99_calibration", quantile(&oc, 0.99)),
             ("overestimate_max_calibration", quantile(&oc, 1.0)),
             ("overestimate_median_test", quantile(&ot, 0.5)),
+            (
+                "overestimate_mean_test",
+                ot.iter().sum::<f64>() / ot.len().max(1) as f64,
+            ),
             ("overestimate_p99_test", quantile(&ot, 0.99)),
             (
                 "underestimates_test",
@@ -767,6 +978,20 @@ impl Surrogate {
         let state = serde_json::json!({
             "unstable_from_rate": unstable_from_rate,
             "resolution_s": resolution_s,
+            "slot_target": resolution_s.map(|_| SLOT_TARGET),
+            "cellular_saturation_rate": features.to_state(),
+        });
+        // The load input's range over the calibration points (informational: the box is the
+        // natural inputs').
+        let load_range = features.saturation.as_ref().map(|_| {
+            let mut buf = [0.0; MAX_INPUTS];
+            calib
+                .queries
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                    features.compute(q, &mut buf);
+                    (lo.min(buf[d - 1]), hi.max(buf[d - 1]))
+                })
         });
         let profile_json = serde_json::json!({
             "network": kind,
@@ -775,7 +1000,7 @@ impl Surrogate {
         let file = ModelFile::new(
             FILE_KIND,
             &mlp,
-            domain.to_file(),
+            domain.to_file(load_range),
             margin,
             profile_json,
             metrics.clone(),
@@ -817,7 +1042,9 @@ impl Surrogate {
                 "a surrogate has one identity output",
             ));
         }
-        let domain = Domain::from_file(kind, &file.domain, path)?;
+        let names: Vec<&str> = file.domain.iter().map(|x| x.name.as_str()).collect();
+        let features = Features::from_file(kind, &names, &file.state, path)?;
+        let domain = Domain::from_file(kind, &file.domain);
         let unstable_from_rate = match file.state.get("unstable_from_rate") {
             None | Some(serde_json::Value::Null) => None,
             Some(v) => Some(v.as_f64().filter(|r| r.is_finite()).ok_or_else(|| {
@@ -837,9 +1064,21 @@ impl Surrogate {
                     })?,
             ),
         };
+        if resolution_s.is_some()
+            && file.state.get("slot_target").and_then(|v| v.as_str()) != Some(SLOT_TARGET)
+        {
+            return Err(Error::model_file(
+                path,
+                format!(
+                    "state.slot_target is not {SLOT_TARGET:?}: a slotted surrogate from an older \
+                     safegap (another output); retrain it with `safegap train-surrogate`"
+                ),
+            ));
+        }
         Ok(Surrogate {
             kind,
             mlp: file.network(),
+            features,
             margin: file.calibration_margin,
             domain,
             unstable_from_rate,
@@ -932,8 +1171,8 @@ impl Surrogate {
         if self.unstable_from_rate.is_some_and(|r| q.arrival_rate >= r) {
             return exact_delay_bound(self.kind, q);
         }
-        let mut x = [0.0; 5];
-        let d = q.features_into(self.kind, &mut x);
+        let mut x = [0.0; MAX_INPUTS];
+        let d = self.features.compute(q, &mut x);
         let y = self.mlp.forward_into(&x[..d], ws)?[0];
         Ok(finish(y, self.margin, self.resolution_s))
     }
@@ -1111,6 +1350,101 @@ mod tests {
             let u = worst_utilisation(kind, d.arrival_rate.1, d.n_vehicles.1, 0.0).unwrap();
             assert!(u <= MAX_UTILISATION + 1e-6 && u > 0.85, "{kind}: {u}");
         }
+    }
+
+    fn mmwave_query(epsilon: f64) -> Query {
+        Query {
+            epsilon,
+            arrival_rate: 20_000.0,
+            n_vehicles: 9,
+            snr_db: Some(8.0),
+            mmwave_share: None,
+        }
+    }
+
+    #[test]
+    fn crossing_slot_lies_in_the_step_of_the_bound_and_falls_with_epsilon() {
+        let mut last = f64::INFINITY;
+        let mut slots_seen = Vec::new();
+        for i in 0..60 {
+            let eps = 10f64.powf(-5.0 + 4.0 * f64::from(i) / 59.0);
+            let q = mmwave_query(eps);
+            let m = exact_model("mmwave", &q).unwrap();
+            let r = m.resolution_s().unwrap();
+            let d = m.delay_bound(eps).unwrap();
+            let k = (d / r).round();
+            let c = crossing_slots(&*m, eps, d, r).unwrap();
+            assert!(
+                c > k - 1.0 && c <= k,
+                "ε {eps}: d* {c} outside ({}, {k}]",
+                k - 1.0
+            );
+            assert_eq!(c.ceil(), k);
+            assert!(c <= last + 1e-12, "d* rises with ε at {eps}: {c} > {last}");
+            last = c;
+            slots_seen.push(k);
+        }
+        slots_seen.dedup();
+        assert!(
+            slots_seen.len() >= 2,
+            "the sweep crosses a step: {slots_seen:?}"
+        );
+    }
+
+    #[test]
+    fn slotted_answer_reaches_the_step_exactly_when_y_plus_m_exceeds_ln_k() {
+        let r = 0.125e-3;
+        for k in 1..40u32 {
+            let k = f64::from(k);
+            for dy in [-1e-3, -1e-9, 1e-9, 1e-3, 0.3] {
+                let d = finish(k.ln() + dy, 0.0, Some(r)) / r;
+                let rounded = d.round();
+                assert!((d - rounded).abs() < 1e-9, "whole slots: {d}");
+                if dy > 0.0 {
+                    assert!(rounded >= k, "k {k}, dy {dy}: {rounded} slots");
+                } else if k > 1.0 {
+                    assert!(rounded <= k - 1.0, "k {k}, dy {dy}: {rounded} slots");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn load_input_grows_with_the_cellular_rate_and_is_finite_in_the_box() {
+        for kind in ["cellular", "hybrid"] {
+            let d = Domain::default_for(kind).unwrap();
+            let f = Features::for_domain(check_kind(kind).unwrap(), &d).unwrap();
+            let (n_min, rates) = f.saturation.clone().unwrap();
+            assert_eq!(n_min, 2);
+            assert!(rates.windows(2).all(|w| w[1] < w[0]), "{kind}: {rates:?}");
+            // The box's ceiling is 0.9 utilisation at n = 12: below saturation.
+            assert!(d.arrival_rate.1 < rates[rates.len() - 1]);
+            let mut buf = [0.0; MAX_INPUTS];
+            let mut prev = f64::NEG_INFINITY;
+            for i in 0..20 {
+                let t = f64::from(i) / 19.0;
+                let q = Query {
+                    epsilon: 1e-3,
+                    arrival_rate: d.arrival_rate.0 + t * (d.arrival_rate.1 - d.arrival_rate.0),
+                    n_vehicles: 12,
+                    snr_db: Some(10.0),
+                    mmwave_share: Some(0.0),
+                };
+                let len = f.compute(&q, &mut buf);
+                assert_eq!(len, n_inputs(kind) + 1);
+                let load = buf[len - 1];
+                assert!(
+                    load.is_finite() && load > prev,
+                    "{kind}: {load} after {prev}"
+                );
+                prev = load;
+            }
+        }
+        let d = Domain::default_for("mmwave").unwrap();
+        assert!(Features::for_domain("mmwave", &d)
+            .unwrap()
+            .saturation
+            .is_none());
     }
 
     #[test]

@@ -156,3 +156,63 @@ fn surrogate_serves_as_bound_provider() {
     );
     assert!(ds >= de && ds <= de * 1.1, "surrogate {ds} vs exact {de}");
 }
+
+#[test]
+fn model_files_with_a_bad_slot_target_or_load_table_are_refused() {
+    use _core::nn::ModelFile;
+    let path = |kind: &str| {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("python/safegap/data")
+            .join(format!("surrogate_{kind}.json"))
+    };
+    let edited = |kind: &str, edit: &dyn Fn(&mut serde_json::Value)| {
+        let text = std::fs::read_to_string(path(kind)).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        edit(&mut v);
+        let file = ModelFile::from_json(&v.to_string(), "edited.json").unwrap();
+        Surrogate::from_model_file(file, "edited.json")
+    };
+    // A slotted model of the older output (no slot_target) would be read with the wrong rule.
+    match edited("mmwave", &|v| {
+        v["state"].as_object_mut().unwrap().remove("slot_target");
+    }) {
+        Err(Error::ModelFile { reason, .. }) => assert!(reason.contains("slot_target"), "{reason}"),
+        other => panic!("expected ModelFile, got {other:?}"),
+    }
+    // The load input needs its saturation table.
+    for kind in ["cellular", "hybrid"] {
+        match edited(kind, &|v| {
+            v["state"]["cellular_saturation_rate"]["rates"] = serde_json::json!([-1.0]);
+        }) {
+            Err(Error::ModelFile { reason, .. }) => {
+                assert!(reason.contains("cellular_saturation_rate"), "{reason}")
+            }
+            other => panic!("{kind}: expected ModelFile, got {other:?}"),
+        }
+    }
+    // Inputs that are not the kind's are named.
+    match edited("cellular", &|v| {
+        v["domain"][1]["name"] = serde_json::json!("snr_db");
+    }) {
+        Err(Error::ModelFile { reason, .. }) => assert!(reason.contains("inputs"), "{reason}"),
+        other => panic!("expected ModelFile, got {other:?}"),
+    }
+}
+
+#[test]
+fn mmwave_step_edge_found_by_an_earlier_probe_is_covered() {
+    // safegap 0.1.0 answered 1 slot here where the exact bound is 2 (a numpy probe, seed 1).
+    let s = shipped("mmwave");
+    let q = Query {
+        epsilon: 1.2e-5,
+        arrival_rate: 23_152.0,
+        n_vehicles: 9,
+        snr_db: Some(21.7),
+        mmwave_share: None,
+    };
+    let exact = exact_delay_bound("mmwave", &q).unwrap();
+    assert!(
+        s.delay_bound("mmwave", &q).unwrap() >= exact,
+        "exact {exact}"
+    );
+}

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from safegap import Surrogate
 from safegap.sumo import COLUMNS, PlatoonRun
 
 CONTROLLERS = ["idc", "idc-no-prediction", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg"]
@@ -40,9 +41,19 @@ def test_idc_within_its_bound_keeps_every_gap_in_its_band(controller: str) -> No
     assert s["completed"]
     assert s["collisions"] == 0
     f = result.table[result.table["index"] > 0]
-    # The paper's case: after the degradation IDC's required distance is about 11.5 m.
+    # The paper's case: after the degradation IDC's required distance is about 11.5 m. IDC's
+    # default bound is the shipped surrogate, conservative by its calibration margin: S is
+    # (D̂ + 2 dt)·v + s0 with D̂ the surrogate's bound at the late conditions, never below the
+    # exact bound's 11.5 m.
     late = f[f["time_s"] >= 30.0]
-    assert late["safe_distance"].to_numpy() == pytest.approx(11.5, abs=0.1)
+    query = {"kind": "cellular", "epsilon": 0.01, "arrival_rate": 3.25, "n_vehicles": 6}
+    surrogate = Surrogate.default("cellular")
+    d_hat, d_exact = surrogate.delay_bound(**query), surrogate.exact_delay_bound(**query)
+    assert d_exact < d_hat <= d_exact * 1.03
+    v = late["speed_mps"].to_numpy()
+    assert late["safe_distance"].to_numpy() == pytest.approx((d_hat + 0.2) * v + 2.0, abs=0.05)
+    assert (late["safe_distance"] >= (d_exact + 0.2) * v + 2.0 - 0.05).all()
+    assert late["safe_distance"].to_numpy() == pytest.approx(11.5, abs=0.25)
     # The platoon settles, and from then on every gap stays inside [k1 S, k2 S] (0.5 m slack).
     settle = s["convergence_time_s"]
     assert np.isfinite(settle)
@@ -146,3 +157,30 @@ def test_generated_and_csv_trace_conditions_drive_the_run(tmp_path: Path) -> Non
         replayed.table["arrival_rate"].to_numpy(), cond["arrival_rate"].to_numpy(), rtol=1e-9
     )
     np.testing.assert_allclose(replayed.table["gap"], generated.table["gap"], rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "bound"),
+    [({}, "surrogate"), ({"network.params.slot_s": 2e-3}, "exact")],
+)
+def test_scenario_idc_uses_the_surrogate_unless_the_network_is_custom(
+    overrides: dict[str, float], bound: str
+) -> None:
+    from safegap.controllers import make_controller
+    from safegap.network import network_model
+    from safegap.scenario import load_scenario
+
+    sc = load_scenario("straight", overrides=overrides)
+    ctrl = make_controller("idc-no-prediction", sc)
+    n, length = 6, 4.5
+    state = (-np.arange(n) * 12.0, np.full(n, 7.5), np.zeros(n), np.full(n, length))
+    cond = {"snr_db": 20.0, "arrival_rate": 3.25, "n_vehicles": n}
+    got = ctrl.step(*state, time_s=0.0, dt_s=0.1, **cond).delay_bound[1:]
+    model = network_model(sc.network, snr_db=20.0, arrival_rate=3.25, n_vehicles=n)
+    exact = model.delay_bound(0.01)
+    if bound == "exact":
+        assert got == pytest.approx(exact, rel=1e-12)
+    else:
+        query = {"kind": "cellular", "epsilon": 0.01, "arrival_rate": 3.25, "n_vehicles": n}
+        assert got == pytest.approx(Surrogate.default("cellular").delay_bound(**query))
+        assert (got > exact).all()

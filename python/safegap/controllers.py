@@ -4,6 +4,10 @@
 Markov-chain parameter predictor; ``scdc`` and ``vcdc`` the sensor-only baselines. Each is built
 with the platoon's physical limits and the scenario's ``[controllers.<name>]`` table, whose keys
 are the controller's keyword arguments (``[controllers.idc]`` serves both IDC variants).
+
+IDC's delay bound is ``bound = "surrogate"`` (the shipped neural surrogate of the network's
+kind) unless the scenario sets ``bound``; a network with non-default parameters, which the
+shipped surrogates do not model, gets ``bound = "exact"``.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import numpy as np
 
 from safegap import _core
 from safegap.conditions import ConditionSource
+from safegap.errors import InvalidParameterError
 from safegap.network import network_model
 from safegap.scenario import Scenario, ScenarioError
 
@@ -50,7 +55,6 @@ def _idc(
     kwargs: dict[str, Any] = {
         **limits,
         "decel": -scenario.platoon.max_decel_mps2,
-        "bound": "exact",
         "network": template,
         **params,
     }
@@ -59,7 +63,17 @@ def _idc(
         kwargs["predictor"] = fit_predictor(scenario, seed=seed, **prediction)
     else:
         kwargs["predictor"] = None
-    return _core.Idc(**kwargs)
+    if "bound" in kwargs:
+        return _core.Idc(**kwargs)
+    # The default bound is the shipped surrogate (exact fallback outside its domain); it models
+    # only the default network template of each kind, so a scenario with other network
+    # parameters gets the exact bound of its own template.
+    try:
+        return _core.Idc(bound="surrogate", **kwargs)
+    except InvalidParameterError as exc:
+        if exc.parameter != "network":
+            raise
+        return _core.Idc(bound="exact", **kwargs)
 
 
 def fit_predictor(

@@ -43,6 +43,7 @@ _TABLE = [
     ("99th pct overestimate, calibration", "overestimate_p99_calibration", "{:.2%}"),
     ("fresh test points", "points_test", "{:.0f}"),
     ("median overestimate, test", "overestimate_median_test", "{:.2%}"),
+    ("mean overestimate, test", "overestimate_mean_test", "{:.2%}"),
     ("99th pct overestimate, test", "overestimate_p99_test", "{:.2%}"),
     ("underestimates, test", "underestimates_test", "{:.0f}"),
 ]

@@ -274,7 +274,7 @@ fn train_surrogate<'py>(
     command: &str,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let settings = TrainSettings::new(to_usize("points", points)?, seed);
+    let settings = TrainSettings::for_kind(kind, to_usize("points", points)?, seed);
     let progress = PyProgress(progress);
     let metrics = py.detach(|| -> crate::Result<_> {
         let (s, m) = Surrogate::train(kind, &settings, command, &progress)?;
