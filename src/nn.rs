@@ -377,7 +377,7 @@ pub struct Workspace {
 /// layer l's output): z = W a + b, ReLU on every layer but the last.
 ///
 /// Each product is one axpy per input, z += W[:, i]·a_i, over the contiguous columns of the
-/// column-major W. Layers of 8 or 16 outputs use a kernel of that fixed width, whose
+/// column-major W. Layers of 1, 8, 12 or 16 outputs use a kernel of that fixed width, whose
 /// accumulators the compiler keeps in registers with the loop unrolled (wider ones would not fit
 /// in the 16 SSE registers); other widths the general loop, which skips zero inputs. Every path adds the same products in the same order (no fused multiply-add), so all give
 /// identical bits.
@@ -387,14 +387,19 @@ fn dense_layers(weights: &[DMatrix<f64>], biases: &[DVector<f64>], acts: &mut [D
         let (done, rest) = acts.split_at_mut(l + 1);
         let (w, b) = (weights[l].as_slice(), biases[l].as_slice());
         let (input, out) = (done[l].as_slice(), rest[0].as_mut_slice());
+        let relu = l < last;
         match out.len() {
-            8 => affine_fixed::<8>(w, b, input, out),
-            16 => affine_fixed::<16>(w, b, input, out),
-            _ => affine(w, b, input, out),
-        }
-        if l < last {
-            for o in out.iter_mut() {
-                *o = o.max(0.0);
+            1 => affine_fixed::<1>(w, b, input, out, relu),
+            8 => affine_fixed::<8>(w, b, input, out, relu),
+            12 => affine_fixed::<12>(w, b, input, out, relu),
+            16 => affine_fixed::<16>(w, b, input, out, relu),
+            _ => {
+                affine(w, b, input, out);
+                if relu {
+                    for o in out.iter_mut() {
+                        *o = o.max(0.0);
+                    }
+                }
             }
         }
     }
@@ -414,8 +419,9 @@ fn affine(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]) {
     }
 }
 
-/// [`affine`] for M rows, with the accumulators in a fixed-size array.
-fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]) {
+/// [`affine`] for M rows, with the accumulators in a fixed-size array, followed by the ReLU when
+/// `relu` (applied before the store: reading back the just-stored row stalls on store forwarding).
+fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64], relu: bool) {
     let (Ok(b), Ok(out)) = (<&[f64; M]>::try_from(b), <&mut [f64; M]>::try_from(out)) else {
         unreachable!("M rows")
     };
@@ -423,6 +429,11 @@ fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]
     for (col, &a) in w.as_chunks::<M>().0.iter().zip(x) {
         for k in 0..M {
             acc[k] += col[k] * a;
+        }
+    }
+    if relu {
+        for v in &mut acc {
+            *v = v.max(0.0);
         }
     }
     *out = acc;

@@ -688,14 +688,14 @@ pub struct TrainSettings {
 }
 
 impl TrainSettings {
-    /// The shipped settings of a kind: [`TrainSettings::new`] with 16-16 hidden units for
-    /// cellular (its exact bound takes ≈ 10 µs, so the surrogate must answer in ≈ 0.1 µs to be
-    /// 100× faster; with the load input 16-16 fits to a median overestimate of ≈ 1.5 %) and
-    /// 32-32 for mmwave and hybrid.
+    /// The shipped settings of a kind: [`TrainSettings::new`] with 12-12 hidden units for
+    /// cellular (its exact bound takes ≈ 11 µs, so the surrogate must answer in ≈ 0.1 µs to be
+    /// 100× faster; with the load input 12-12 fits to a median overestimate of ≈ 1.8 %, 16-16
+    /// to 1.5 % at ≈ 1.5× the cost) and 32-32 for mmwave and hybrid.
     pub fn for_kind(kind: &str, points: usize, seed: u64) -> Self {
         let mut s = Self::new(points, seed);
         if kind == "cellular" {
-            s.hidden = vec![16, 16];
+            s.hidden = vec![12, 12];
         }
         s
     }
