@@ -15,9 +15,10 @@ pub mod idc;
 pub mod pointmass;
 pub mod safe_distance;
 pub mod scdc;
+pub mod session;
 pub mod vcdc;
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use crate::error::{check, Error, Result};
 pub use crate::network::Conditions;
@@ -27,6 +28,10 @@ pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::safe_distance;
 pub use scdc::{Scdc, ScdcParams};
+pub use session::{
+    BrakeEvent, ConditionSeries, DelayPools, PlatoonSession, PlatoonState, Record, SessionSetup,
+    SpeedProfile,
+};
 pub use vcdc::{Vcdc, VcdcParams};
 
 /// Everything a controller receives in one simulation step. Every slice has one entry per
@@ -192,6 +197,28 @@ pub trait Controller: Send {
 
     /// Forgets all state (messages in flight, histories, filters, noise generator position).
     fn reset(&mut self);
+}
+
+impl<C: Controller + ?Sized> Controller for Box<C> {
+    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
+        (**self).step(input)
+    }
+
+    fn reset(&mut self) {
+        (**self).reset();
+    }
+}
+
+/// A controller shared by several owners (the Python object and a [`PlatoonSession`] that
+/// drives it): each call locks it; a poisoned lock is taken over, as the binding does.
+impl<C: Controller + ?Sized> Controller for Arc<Mutex<C>> {
+    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
+        self.lock().unwrap_or_else(|e| e.into_inner()).step(input)
+    }
+
+    fn reset(&mut self) {
+        self.lock().unwrap_or_else(|e| e.into_inner()).reset();
+    }
 }
 
 /// Where IDC gets the delay bound D at a violation probability for given conditions. The exact

@@ -1,0 +1,1065 @@
+//! The per-step work of one controlled platoon run, without the simulator.
+//!
+//! A [`PlatoonSession`] owns everything a coupled simulation does each step besides moving the
+//! vehicles: the network conditions in force, the message delays drawn for them, the leader's
+//! command (its speed profile, or an urgent brake), the controller call for the followers and
+//! the per-step record. The caller (the SUMO runner) reads the platoon's states, hands them to
+//! [`PlatoonSession::step`] and applies the speeds it returns; that is all it does per step.
+//!
+//! The leader's command at simulation time t, with step length dt:
+//!
+//! ```text
+//! before the first urgent brake:  v_cmd = profile(t + dt)          (piecewise linear)
+//! from a brake event at t_b ≤ t:  v_cmd = max(0, v_0 − b·dt)      (b: the event's deceleration)
+//! ```
+//!
+//! and, while it brakes and still moves (v_0 > 0), the leader broadcasts an emergency-brake
+//! message every step if the event says so. An event counts from t ≥ t_b − 10⁻⁹ s (simulation
+//! times are sums of steps and carry rounding).
+//!
+//! Message delays: every step each vehicle's beacon and its emergency message get one delay
+//! each, drawn uniformly from the pool of simulated delays of the condition piece in force
+//! (beacons of vehicles 0..n first, then the emergency messages), by the session's own seeded
+//! generator. Without pools every delay is zero (instant delivery).
+
+use rand::Rng as _;
+
+use super::{Conditions, Controller, StepInput};
+use crate::error::{check, Error, Result};
+use crate::montecarlo::{rng, Rng};
+
+/// Tolerance of the time comparisons of the session (event times, condition pieces), s:
+/// simulation times are sums of steps and carry rounding of that order.
+pub const TIME_TOLERANCE_S: f64 = 1e-9;
+
+/// A speed profile: piecewise linear through `(time_s, speed_mps)` points, held constant
+/// before the first and after the last point.
+///
+/// ```text
+/// v(t) = v_0                                              t ≤ t_0
+///      = v_{j−1} + (v_j − v_{j−1})·(t − t_{j−1})/(t_j − t_{j−1})   t_{j−1} < t ≤ t_j
+///      = v_last                                           t > t_last
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedProfile {
+    points: Vec<(f64, f64)>,
+}
+
+impl SpeedProfile {
+    /// A profile through `points`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`leader_profile`) for no point, a non-finite time or
+    /// speed, a negative speed, or times that are not strictly increasing.
+    pub fn new(points: Vec<(f64, f64)>) -> Result<Self> {
+        check::at_least("leader_profile (number of points)", points.len(), 1)?;
+        for (i, &(t, v)) in points.iter().enumerate() {
+            check::finite("leader_profile time_s", t)?;
+            check::non_negative("leader_profile speed_mps", v)?;
+            if i > 0 && t <= points[i - 1].0 {
+                return Err(Error::invalid(
+                    "leader_profile time_s",
+                    t,
+                    format!(
+                        "a time > {}, the previous point's (strictly increasing)",
+                        points[i - 1].0
+                    ),
+                ));
+            }
+        }
+        Ok(SpeedProfile { points })
+    }
+
+    /// A constant speed.
+    ///
+    /// # Errors
+    /// As [`SpeedProfile::new`].
+    pub fn constant(speed_mps: f64) -> Result<Self> {
+        SpeedProfile::new(vec![(0.0, speed_mps)])
+    }
+
+    /// The profile's speed at `time_s`, m/s.
+    pub fn speed_at(&self, time_s: f64) -> f64 {
+        let pts = &self.points;
+        // The first point at or after time_s closes the segment time_s lies in.
+        let j = pts.partition_point(|&(t, _)| t < time_s);
+        if j == 0 {
+            return pts[0].1;
+        }
+        let Some(&(t1, v1)) = pts.get(j) else {
+            return pts[pts.len() - 1].1;
+        };
+        let (t0, v0) = pts[j - 1];
+        v0 + (v1 - v0) * (time_s - t0) / (t1 - t0)
+    }
+}
+
+/// An urgent brake of the leader: from `time_s` on it brakes at `decel_mps2` to a stop and, if
+/// `emergency_message`, broadcasts an emergency-brake message while it brakes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrakeEvent {
+    /// When the brake starts, s (finite).
+    pub time_s: f64,
+    /// The deceleration, m/s², > 0.
+    pub decel_mps2: f64,
+    /// Whether the leader broadcasts an emergency-brake message while it brakes.
+    pub emergency_message: bool,
+}
+
+impl BrakeEvent {
+    /// Checks the fields.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-finite `time_s` or a `decel_mps2` that is not a
+    /// finite number > 0.
+    pub fn validate(&self) -> Result<()> {
+        check::finite("brake_events time_s", self.time_s)?;
+        check::positive("brake_events decel_mps2", self.decel_mps2)?;
+        Ok(())
+    }
+}
+
+/// Network conditions over a run: piecewise constant, piece k in force from `times[k]` until
+/// the next piece (the first piece also before its time).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConditionSeries {
+    times: Vec<f64>,
+    conditions: Vec<Conditions>,
+}
+
+impl ConditionSeries {
+    /// The series with piece k = (`times[k]`, `conditions[k]`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for no piece, lengths that differ (`condition_times`), a
+    /// non-finite or decreasing time, or invalid conditions.
+    pub fn new(times: Vec<f64>, conditions: Vec<Conditions>) -> Result<Self> {
+        check::at_least("condition_times (number of pieces)", times.len(), 1)?;
+        if conditions.len() != times.len() {
+            return Err(Error::invalid(
+                "conditions",
+                format!("{} pieces", conditions.len()),
+                format!("{} pieces, one per entry of condition_times", times.len()),
+            ));
+        }
+        for (k, &t) in times.iter().enumerate() {
+            check::finite("condition_times", t)?;
+            if k > 0 && t < times[k - 1] {
+                return Err(Error::invalid(
+                    "condition_times",
+                    t,
+                    format!(
+                        "a time >= {}, the previous piece's (non-decreasing)",
+                        times[k - 1]
+                    ),
+                ));
+            }
+        }
+        for c in &conditions {
+            c.validate()?;
+        }
+        Ok(ConditionSeries { times, conditions })
+    }
+
+    /// Conditions that never change.
+    ///
+    /// # Errors
+    /// As [`ConditionSeries::new`].
+    pub fn constant(conditions: Conditions) -> Result<Self> {
+        ConditionSeries::new(vec![0.0], vec![conditions])
+    }
+
+    /// Number of pieces.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Never true (a series has at least one piece).
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// The piece in force at `time_s`: the last whose time is ≤ `time_s` + 10⁻⁹ s, or the first
+    /// when none is.
+    pub fn piece_at(&self, time_s: f64) -> usize {
+        let x = time_s + TIME_TOLERANCE_S;
+        self.times.partition_point(|&t| t <= x).saturating_sub(1)
+    }
+
+    /// The conditions of piece `k` (panics for `k` ≥ [`len`](ConditionSeries::len)).
+    pub fn conditions(&self, k: usize) -> Conditions {
+        self.conditions[k]
+    }
+}
+
+/// Pools of simulated message delays, one per distinct network condition, and the seeded
+/// generator that draws from them.
+#[derive(Debug, Clone)]
+pub struct DelayPools {
+    pools: Vec<Vec<f64>>,
+    piece_pool: Vec<Option<usize>>,
+    rng: Rng,
+}
+
+impl DelayPools {
+    /// `pools[p]` holds the delays (s) of one condition; `piece_pool[k]` names the pool of the
+    /// series' piece k (`None`: a piece no step of the run falls in). Draws use a generator
+    /// seeded with `seed`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an empty pool, a delay that is not a finite number ≥ 0
+    /// (`delay_pools`), or a pool index out of range (`piece_pools`).
+    pub fn new(pools: Vec<Vec<f64>>, piece_pool: Vec<Option<usize>>, seed: u64) -> Result<Self> {
+        for pool in &pools {
+            check::at_least("delay_pools (delays per pool)", pool.len(), 1)?;
+            for &d in pool {
+                check::non_negative("delay_pools", d)?;
+            }
+        }
+        for p in piece_pool.iter().flatten() {
+            if *p >= pools.len() {
+                return Err(Error::invalid(
+                    "piece_pools",
+                    p,
+                    format!("a pool index in [0, {}) or None", pools.len()),
+                ));
+            }
+        }
+        Ok(DelayPools {
+            pools,
+            piece_pool,
+            rng: rng(seed),
+        })
+    }
+
+    /// Fills `out` with delays drawn uniformly (with replacement) from the pool of `piece`.
+    fn draw(&mut self, piece: usize, time_s: f64, out: &mut [f64]) -> Result<()> {
+        let Some(Some(p)) = self.piece_pool.get(piece).copied() else {
+            return Err(Error::invalid(
+                "time_s",
+                time_s,
+                format!("a time in a condition piece with a delay pool (piece {piece} has none)"),
+            ));
+        };
+        let pool = &self.pools[p];
+        for d in out {
+            *d = pool[self.rng.random_range(0..pool.len())];
+        }
+        Ok(())
+    }
+}
+
+/// What a session is built from.
+pub struct SessionSetup {
+    /// Vehicle lengths, m, leader first (one per platoon vehicle, each > 0).
+    pub lengths: Vec<f64>,
+    /// Step length, s, > 0.
+    pub dt_s: f64,
+    /// Steps to reserve room in the record for (it grows beyond if needed).
+    pub capacity_steps: usize,
+    /// The leader's speed profile.
+    pub leader_profile: SpeedProfile,
+    /// Urgent brakes of the leader (taken in time order).
+    pub brake_events: Vec<BrakeEvent>,
+    /// The network conditions over the run.
+    pub conditions: ConditionSeries,
+    /// The delay pools of the conditions; `None`: every message is delivered at once.
+    pub delays: Option<DelayPools>,
+    /// The followers' controller; `None`: the followers drive themselves (SUMO's own models)
+    /// and only the leader is commanded.
+    pub controller: Option<Box<dyn Controller>>,
+}
+
+/// The platoon's states as read from the simulator in one step, leader first.
+#[derive(Debug, Clone, Copy)]
+pub struct PlatoonState<'a> {
+    /// Front-bumper positions along the route, m.
+    pub positions: &'a [f64],
+    /// Speeds, m/s.
+    pub speeds: &'a [f64],
+    /// Accelerations, m/s².
+    pub accelerations: &'a [f64],
+    /// Fuel consumption, mg/s.
+    pub fuel_mg_per_s: &'a [f64],
+}
+
+/// The per-step record of a run: one row per step, one column per vehicle (leader first), all
+/// stored row-major (entry `step · vehicles + i`); the conditions once per step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record {
+    /// Number of platoon vehicles (columns).
+    pub vehicles: usize,
+    /// Number of steps recorded (rows).
+    pub steps: usize,
+    /// Front-bumper positions, m.
+    pub position_m: Vec<f64>,
+    /// Speeds, m/s.
+    pub speed_mps: Vec<f64>,
+    /// Accelerations, m/s².
+    pub acceleration: Vec<f64>,
+    /// Fuel consumption, mg/s.
+    pub fuel_mg_per_s: Vec<f64>,
+    /// Bumper-to-bumper gap to the predecessor, `x[i−1] − len[i−1] − x[i]`, m (NaN: leader).
+    pub gap: Vec<f64>,
+    /// `v[i] − v[i−1]`, m/s, > 0 when closing in (NaN: leader).
+    pub closing_speed_mps: Vec<f64>,
+    /// The controller's safe distance or desired spacing, m (NaN: leader, or no controller).
+    pub safe_distance: Vec<f64>,
+    /// The delay IDC used in its safe distance, s (NaN where none).
+    pub delay_bound_s: Vec<f64>,
+    /// The commanded speed, m/s (NaN for a vehicle the session does not command).
+    pub commanded_speed_mps: Vec<f64>,
+    /// Whether the controller braked the vehicle at its maximum for an emergency.
+    pub emergency_braking: Vec<bool>,
+    /// Mean SNR in force, dB (one per step).
+    pub snr_db: Vec<f64>,
+    /// Packets/s per vehicle in force (one per step).
+    pub arrival_rate: Vec<f64>,
+    /// Vehicles sharing the channel in force (one per step).
+    pub n_vehicles: Vec<usize>,
+}
+
+impl Record {
+    fn with_capacity(vehicles: usize, steps: usize) -> Record {
+        let cells = vehicles.saturating_mul(steps);
+        let column = || Vec::with_capacity(cells);
+        Record {
+            vehicles,
+            steps: 0,
+            position_m: column(),
+            speed_mps: column(),
+            acceleration: column(),
+            fuel_mg_per_s: column(),
+            gap: column(),
+            closing_speed_mps: column(),
+            safe_distance: column(),
+            delay_bound_s: column(),
+            commanded_speed_mps: column(),
+            emergency_braking: Vec::with_capacity(cells),
+            snr_db: Vec::with_capacity(steps),
+            arrival_rate: Vec::with_capacity(steps),
+            n_vehicles: Vec::with_capacity(steps),
+        }
+    }
+}
+
+/// One controlled run's per-step work: conditions, delays, the leader's command, the controller
+/// call and the record (module docs).
+pub struct PlatoonSession {
+    lengths: Vec<f64>,
+    dt_s: f64,
+    profile: SpeedProfile,
+    brakes: Vec<BrakeEvent>,
+    next_brake: usize,
+    braking: Option<f64>,
+    emergency_message: bool,
+    conditions: ConditionSeries,
+    delays: Option<DelayPools>,
+    controller: Option<Box<dyn Controller>>,
+    record: Record,
+    beacon_delays: Vec<f64>,
+    emergency_delays: Vec<f64>,
+    emergency: Vec<bool>,
+    commands: Vec<f64>,
+}
+
+impl PlatoonSession {
+    /// A session for the platoon of `setup.lengths`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for no vehicle or a length that is not a finite number > 0
+    /// (`lengths`), a step that is not a finite number > 0 (`dt_s`), an invalid brake event, or
+    /// delay pools that do not name one entry per condition piece (`piece_pools`).
+    ///
+    /// # Examples
+    /// ```
+    /// use _core::control::{
+    ///     ConditionSeries, Conditions, PlatoonSession, PlatoonState, SessionSetup, SpeedProfile,
+    /// };
+    ///
+    /// let mut session = PlatoonSession::new(SessionSetup {
+    ///     lengths: vec![5.0, 5.0],
+    ///     dt_s: 0.1,
+    ///     capacity_steps: 10,
+    ///     leader_profile: SpeedProfile::new(vec![(0.0, 7.5), (10.0, 10.0)])?,
+    ///     brake_events: vec![],
+    ///     conditions: ConditionSeries::constant(Conditions::new(20.0, 2.0, 6)?)?,
+    ///     delays: None,
+    ///     controller: None,
+    /// })?;
+    /// let state = PlatoonState {
+    ///     positions: &[100.0, 85.0],
+    ///     speeds: &[7.5, 7.5],
+    ///     accelerations: &[0.0, 0.0],
+    ///     fuel_mg_per_s: &[1.0, 1.0],
+    /// };
+    /// // Without a controller only the leader is commanded: its profile one step ahead.
+    /// let speeds = session.step(4.9, &state)?;
+    /// assert_eq!(speeds, &[7.5 + 2.5 * 5.0 / 10.0]);
+    /// assert_eq!(session.record().gap[1], 10.0);
+    /// # Ok::<(), _core::Error>(())
+    /// ```
+    pub fn new(setup: SessionSetup) -> Result<Self> {
+        let n = check::at_least("lengths (number of vehicles)", setup.lengths.len(), 1)?;
+        for &l in &setup.lengths {
+            check::positive("lengths", l)?;
+        }
+        check::positive("dt_s", setup.dt_s)?;
+        for ev in &setup.brake_events {
+            ev.validate()?;
+        }
+        let mut brakes = setup.brake_events;
+        brakes.sort_by(|a, b| a.time_s.total_cmp(&b.time_s));
+        if let Some(delays) = &setup.delays {
+            if delays.piece_pool.len() != setup.conditions.len() {
+                return Err(Error::invalid(
+                    "piece_pools",
+                    format!("{} entries", delays.piece_pool.len()),
+                    format!(
+                        "{} entries, one per condition piece",
+                        setup.conditions.len()
+                    ),
+                ));
+            }
+        }
+        let draws = if setup.delays.is_some() { n } else { 0 };
+        Ok(PlatoonSession {
+            record: Record::with_capacity(n, setup.capacity_steps),
+            lengths: setup.lengths,
+            dt_s: setup.dt_s,
+            profile: setup.leader_profile,
+            brakes,
+            next_brake: 0,
+            braking: None,
+            emergency_message: false,
+            conditions: setup.conditions,
+            delays: setup.delays,
+            controller: setup.controller,
+            beacon_delays: vec![0.0; draws],
+            emergency_delays: vec![0.0; draws],
+            emergency: vec![false; n],
+            commands: Vec::with_capacity(n),
+        })
+    }
+
+    /// Number of platoon vehicles.
+    pub fn vehicles(&self) -> usize {
+        self.lengths.len()
+    }
+
+    /// Whether a controller commands the followers.
+    pub fn has_controller(&self) -> bool {
+        self.controller.is_some()
+    }
+
+    /// The leader's deceleration while an urgent brake is in force, m/s² (> 0), else `None`.
+    pub fn leader_braking(&self) -> Option<f64> {
+        self.braking
+    }
+
+    /// One step at simulation time `time_s` with the platoon's `state`: records the step and
+    /// returns the speeds to command, leader first — every vehicle with a controller, the leader
+    /// alone without.
+    ///
+    /// The followers' speeds are the controller's decision; the leader's is its own rule
+    /// (module docs). Nothing is recorded when an error is returned.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a state slice whose length is not the number of vehicles
+    /// (naming it), a non-finite `time_s`, a time in a condition piece without a delay pool, or
+    /// the controller's errors (an invalid state value, time going backwards, …).
+    pub fn step(&mut self, time_s: f64, state: &PlatoonState<'_>) -> Result<&[f64]> {
+        let n = self.lengths.len();
+        for (name, len) in [
+            ("positions", state.positions.len()),
+            ("speeds", state.speeds.len()),
+            ("accelerations", state.accelerations.len()),
+            ("fuel_mg_per_s", state.fuel_mg_per_s.len()),
+        ] {
+            if len != n {
+                return Err(Error::invalid(
+                    name,
+                    format!("an array of length {len}"),
+                    format!("an array of length {n} (one entry per platoon vehicle)"),
+                ));
+            }
+        }
+        check::finite("time_s", time_s)?;
+        check::non_negative("speeds", state.speeds[0])?;
+        let piece = self.conditions.piece_at(time_s);
+        let conditions = self.conditions.conditions(piece);
+
+        while let Some(ev) = self.brakes.get(self.next_brake) {
+            if time_s < ev.time_s - TIME_TOLERANCE_S {
+                break;
+            }
+            self.braking = Some(ev.decel_mps2);
+            self.emergency_message = ev.emergency_message;
+            self.next_brake += 1;
+        }
+        let v0 = state.speeds[0];
+        let leader_command = match self.braking {
+            Some(b) => {
+                let v = v0 - b * self.dt_s;
+                if v > 0.0 {
+                    v
+                } else {
+                    0.0
+                }
+            }
+            None => self.profile.speed_at(time_s + self.dt_s),
+        };
+
+        self.commands.clear();
+        let decision = match self.controller.as_mut() {
+            Some(controller) => {
+                self.emergency[0] = self.emergency_message && self.braking.is_some() && v0 > 0.0;
+                if let Some(delays) = self.delays.as_mut() {
+                    delays.draw(piece, time_s, &mut self.beacon_delays)?;
+                    delays.draw(piece, time_s, &mut self.emergency_delays)?;
+                }
+                let input = StepInput {
+                    positions: state.positions,
+                    speeds: state.speeds,
+                    accelerations: state.accelerations,
+                    lengths: &self.lengths,
+                    time_s,
+                    dt_s: self.dt_s,
+                    conditions,
+                    beacon_delays_s: &self.beacon_delays,
+                    emergency: &self.emergency,
+                    emergency_delays_s: &self.emergency_delays,
+                };
+                let decision = controller.step(&input)?;
+                let lengths = [
+                    decision.speed.len(),
+                    decision.safe_distance.len(),
+                    decision.delay_bound.len(),
+                    decision.emergency_braking.len(),
+                ];
+                if lengths.iter().any(|&l| l != n) {
+                    return Err(Error::Numerical {
+                        routine: "PlatoonSession::step",
+                        detail: format!(
+                            "the controller's decision has entries {lengths:?} for {n} vehicles"
+                        ),
+                    });
+                }
+                self.commands.extend_from_slice(&decision.speed);
+                self.commands[0] = leader_command;
+                Some(decision)
+            }
+            None => {
+                self.commands.push(leader_command);
+                None
+            }
+        };
+
+        let r = &mut self.record;
+        r.position_m.extend_from_slice(state.positions);
+        r.speed_mps.extend_from_slice(state.speeds);
+        r.acceleration.extend_from_slice(state.accelerations);
+        r.fuel_mg_per_s.extend_from_slice(state.fuel_mg_per_s);
+        r.gap.push(f64::NAN);
+        r.closing_speed_mps.push(f64::NAN);
+        for i in 1..n {
+            let rear = state.positions[i - 1] - self.lengths[i - 1];
+            r.gap.push(rear - state.positions[i]);
+            r.closing_speed_mps
+                .push(state.speeds[i] - state.speeds[i - 1]);
+        }
+        match &decision {
+            Some(d) => {
+                r.safe_distance.extend_from_slice(&d.safe_distance);
+                r.delay_bound_s.extend_from_slice(&d.delay_bound);
+                r.emergency_braking.extend_from_slice(&d.emergency_braking);
+                r.commanded_speed_mps.extend_from_slice(&self.commands);
+            }
+            None => {
+                let nan = std::iter::repeat_n(f64::NAN, n);
+                r.safe_distance.extend(nan.clone());
+                r.delay_bound_s.extend(nan.clone());
+                r.emergency_braking.extend(std::iter::repeat_n(false, n));
+                r.commanded_speed_mps.push(leader_command);
+                r.commanded_speed_mps.extend(nan.skip(1));
+            }
+        }
+        r.snr_db.push(conditions.snr_db);
+        r.arrival_rate.push(conditions.arrival_rate);
+        r.n_vehicles.push(conditions.n_vehicles);
+        r.steps += 1;
+        Ok(&self.commands)
+    }
+
+    /// The record of the steps so far.
+    pub fn record(&self) -> &Record {
+        &self.record
+    }
+
+    /// Ends the session and hands back its record.
+    pub fn into_record(self) -> Record {
+        self.record
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{Arc, Mutex};
+
+    use super::*;
+    use crate::control::Decision;
+
+    /// What a controller saw in one step.
+    #[derive(Debug, Clone, PartialEq)]
+    struct Seen {
+        time_s: f64,
+        conditions: Conditions,
+        beacon_delays: Vec<f64>,
+        emergency: Vec<bool>,
+        emergency_delays: Vec<f64>,
+    }
+
+    /// A controller that commands every follower its speed + 1 and reports i as the safe
+    /// distance, 10·i as the delay bound and odd vehicles as emergency braking; it keeps what it
+    /// was given.
+    #[derive(Default)]
+    struct Probe {
+        seen: Vec<Seen>,
+    }
+
+    impl Controller for Probe {
+        fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
+            input.validate()?;
+            self.seen.push(Seen {
+                time_s: input.time_s,
+                conditions: input.conditions,
+                beacon_delays: input.beacon_delays_s.to_vec(),
+                emergency: input.emergency.to_vec(),
+                emergency_delays: input.emergency_delays_s.to_vec(),
+            });
+            let n = input.len();
+            Ok(Decision {
+                speed: input.speeds.iter().map(|v| v + 1.0).collect(),
+                acceleration: vec![0.0; n],
+                gap: vec![f64::NAN; n],
+                safe_distance: (0..n).map(|i| i as f64).collect(),
+                delay_bound: (0..n).map(|i| 10.0 * i as f64).collect(),
+                emergency_braking: (0..n).map(|i| i % 2 == 1).collect(),
+            })
+        }
+        fn reset(&mut self) {
+            self.seen.clear();
+        }
+    }
+
+    const DT: f64 = 0.1;
+
+    fn cond(lambda: f64) -> Conditions {
+        Conditions::new(20.0, lambda, 6).unwrap()
+    }
+
+    fn setup(n: usize) -> SessionSetup {
+        SessionSetup {
+            lengths: vec![5.0; n],
+            dt_s: DT,
+            capacity_steps: 4,
+            leader_profile: SpeedProfile::constant(7.5).unwrap(),
+            brake_events: vec![],
+            conditions: ConditionSeries::constant(cond(2.0)).unwrap(),
+            delays: None,
+            controller: None,
+        }
+    }
+
+    /// A platoon of `n` at 15 m pitch (10 m gaps), the leader at `v0`, the others at 7.5 m/s.
+    struct States {
+        positions: Vec<f64>,
+        speeds: Vec<f64>,
+        accelerations: Vec<f64>,
+        fuel: Vec<f64>,
+    }
+
+    impl States {
+        fn new(n: usize, v0: f64) -> States {
+            let mut speeds = vec![7.5; n];
+            speeds[0] = v0;
+            States {
+                positions: (0..n).map(|i| 500.0 - 15.0 * i as f64).collect(),
+                speeds,
+                accelerations: (0..n).map(|i| -(i as f64) / 10.0).collect(),
+                fuel: (0..n).map(|i| 1000.0 + i as f64).collect(),
+            }
+        }
+        fn view(&self) -> PlatoonState<'_> {
+            PlatoonState {
+                positions: &self.positions,
+                speeds: &self.speeds,
+                accelerations: &self.accelerations,
+                fuel_mg_per_s: &self.fuel,
+            }
+        }
+    }
+
+    fn shared_probe() -> (Arc<Mutex<Probe>>, Box<dyn Controller>) {
+        let probe = Arc::new(Mutex::new(Probe::default()));
+        let boxed: Box<dyn Controller> = Box::new(Arc::clone(&probe));
+        (probe, boxed)
+    }
+
+    /// The parameter an `Err` names (None for `Ok`).
+    fn name<T>(r: Result<T>) -> Option<String> {
+        r.err().map(invalid_name)
+    }
+
+    fn invalid_name(e: Error) -> String {
+        match e {
+            Error::InvalidParameter { name, .. } => name,
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn speed_profile_interpolates_and_holds_its_ends() {
+        let p = SpeedProfile::new(vec![(8.0, 7.5), (14.0, 10.0), (20.0, 4.0)]).unwrap();
+        assert_eq!(p.speed_at(0.0), 7.5);
+        assert_eq!(p.speed_at(8.0), 7.5);
+        assert_eq!(p.speed_at(11.0), 7.5 + 2.5 * 3.0 / 6.0);
+        assert_eq!(p.speed_at(14.0), 10.0);
+        assert_eq!(p.speed_at(17.0), 7.0);
+        assert_eq!(p.speed_at(100.0), 4.0);
+    }
+
+    #[test]
+    fn leader_follows_its_profile_one_step_ahead_without_a_controller() {
+        let mut s = setup(3);
+        s.leader_profile = SpeedProfile::new(vec![(0.0, 5.0), (10.0, 10.0)]).unwrap();
+        let mut session = PlatoonSession::new(s).unwrap();
+        let st = States::new(3, 5.0);
+        assert_eq!(
+            session.step(1.0, &st.view()).unwrap(),
+            &[5.0 + 5.0 * 1.1 / 10.0]
+        );
+        assert_eq!(session.step(20.0, &st.view()).unwrap(), &[10.0]);
+        assert!(!session.has_controller());
+        assert_eq!(session.leader_braking(), None);
+    }
+
+    #[test]
+    fn urgent_brake_commands_the_leader_to_a_stop_and_flags_it_while_moving() {
+        let (probe, controller) = shared_probe();
+        let mut s = setup(3);
+        s.brake_events = vec![BrakeEvent {
+            time_s: 2.0,
+            decel_mps2: 6.0,
+            emergency_message: true,
+        }];
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        // Before the event: the profile, no emergency.
+        let cmd = session
+            .step(1.9, &States::new(3, 7.5).view())
+            .unwrap()
+            .to_vec();
+        assert_eq!(cmd, vec![7.5, 8.5, 8.5]);
+        assert_eq!(session.leader_braking(), None);
+        // Within the tolerance before the event time, the brake is in force.
+        let cmd = session
+            .step(2.0 - 1e-10, &States::new(3, 7.5).view())
+            .unwrap()[0];
+        assert_eq!(cmd, 7.5 - 6.0 * DT);
+        assert_eq!(session.leader_braking(), Some(6.0));
+        // The rule uses the leader's current speed; it never commands a negative speed.
+        let cmd = session.step(2.1, &States::new(3, 0.3).view()).unwrap()[0];
+        assert_eq!(cmd, 0.0);
+        // Stopped: still braking, but no more emergency message.
+        let cmd = session.step(2.2, &States::new(3, 0.0).view()).unwrap()[0];
+        assert_eq!(cmd, 0.0);
+        let seen = probe.lock().unwrap().seen.clone();
+        let flags: Vec<bool> = seen.iter().map(|s| s.emergency[0]).collect();
+        assert_eq!(flags, vec![false, true, true, false]);
+        // Followers never broadcast one.
+        assert!(seen.iter().all(|s| !s.emergency[1..].iter().any(|&f| f)));
+        // The record holds the leader's command, not the controller's.
+        let r = session.record();
+        assert_eq!(r.commanded_speed_mps[3], 7.5 - 6.0 * DT);
+    }
+
+    #[test]
+    fn brake_without_message_and_events_in_any_order() {
+        let (probe, controller) = shared_probe();
+        let mut s = setup(2);
+        s.brake_events = vec![
+            BrakeEvent {
+                time_s: 5.0,
+                decel_mps2: 2.0,
+                emergency_message: true,
+            },
+            BrakeEvent {
+                time_s: 1.0,
+                decel_mps2: 4.0,
+                emergency_message: false,
+            },
+        ];
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let st = States::new(2, 10.0);
+        assert_eq!(session.step(1.0, &st.view()).unwrap()[0], 10.0 - 4.0 * DT);
+        assert_eq!(session.step(5.0, &st.view()).unwrap()[0], 10.0 - 2.0 * DT);
+        let flags: Vec<bool> = probe
+            .lock()
+            .unwrap()
+            .seen
+            .iter()
+            .map(|s| s.emergency[0])
+            .collect();
+        assert_eq!(flags, vec![false, true]);
+    }
+
+    #[test]
+    fn record_holds_states_gaps_decisions_and_conditions() {
+        let (_probe, controller) = shared_probe();
+        let mut s = setup(3);
+        s.lengths = vec![4.0, 5.0, 6.0];
+        s.conditions = ConditionSeries::new(vec![0.0, 1.0], vec![cond(1.8), cond(3.25)]).unwrap();
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let mut st = States::new(3, 8.0);
+        session.step(0.5, &st.view()).unwrap();
+        st.positions = vec![510.0, 496.0, 480.0];
+        session.step(1.0 - 1e-10, &st.view()).unwrap();
+        let r = session.into_record();
+        assert_eq!((r.vehicles, r.steps), (3, 2));
+        assert_eq!(&r.position_m[3..], &[510.0, 496.0, 480.0]);
+        assert_eq!(&r.speed_mps[..3], &[8.0, 7.5, 7.5]);
+        assert_eq!(&r.acceleration[..3], &[-0.0, -0.1, -0.2]);
+        assert_eq!(&r.fuel_mg_per_s[..3], &[1000.0, 1001.0, 1002.0]);
+        // gap = x[i−1] − len[i−1] − x[i]; closing speed = v[i] − v[i−1].
+        assert!(r.gap[0].is_nan() && r.gap[3].is_nan());
+        assert_eq!(&r.gap[1..3], &[500.0 - 4.0 - 485.0, 485.0 - 5.0 - 470.0]);
+        assert_eq!(&r.gap[4..6], &[510.0 - 4.0 - 496.0, 496.0 - 5.0 - 480.0]);
+        assert!(r.closing_speed_mps[0].is_nan());
+        assert_eq!(&r.closing_speed_mps[1..3], &[-0.5, 0.0]);
+        assert_eq!(&r.safe_distance[..3], &[0.0, 1.0, 2.0]);
+        assert_eq!(&r.delay_bound_s[..3], &[0.0, 10.0, 20.0]);
+        assert_eq!(&r.emergency_braking[..3], &[false, true, false]);
+        assert_eq!(&r.commanded_speed_mps[..3], &[7.5, 8.5, 8.5]);
+        // The second step is within the tolerance of the second piece.
+        assert_eq!(r.arrival_rate, vec![1.8, 3.25]);
+        assert_eq!(r.snr_db, vec![20.0, 20.0]);
+        assert_eq!(r.n_vehicles, vec![6, 6]);
+    }
+
+    #[test]
+    fn without_a_controller_only_the_leader_is_commanded_and_recorded() {
+        let mut session = PlatoonSession::new(setup(3)).unwrap();
+        session.step(0.1, &States::new(3, 7.5).view()).unwrap();
+        let r = session.record();
+        assert_eq!(r.commanded_speed_mps[0], 7.5);
+        assert!(r.commanded_speed_mps[1..].iter().all(|v| v.is_nan()));
+        assert!(r.safe_distance.iter().all(|v| v.is_nan()));
+        assert!(r.delay_bound_s.iter().all(|v| v.is_nan()));
+        assert_eq!(r.emergency_braking, vec![false; 3]);
+        assert_eq!(r.gap[1], 10.0);
+    }
+
+    #[test]
+    fn delays_come_from_the_pool_of_the_piece_in_force() {
+        let (probe, controller) = shared_probe();
+        let mut s = setup(4);
+        s.conditions =
+            ConditionSeries::new(vec![0.0, 1.0, 2.0], vec![cond(1.0), cond(2.0), cond(1.0)])
+                .unwrap();
+        let low = vec![0.01, 0.02, 0.03];
+        let high = vec![0.5, 0.7];
+        // Pieces 0 and 2 have the same conditions and share a pool.
+        s.delays = Some(
+            DelayPools::new(
+                vec![low.clone(), high.clone()],
+                vec![Some(0), Some(1), Some(0)],
+                7,
+            )
+            .unwrap(),
+        );
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let st = States::new(4, 7.5);
+        let times: Vec<f64> = (0..30).map(|k| 0.1 * k as f64).collect();
+        for &t in &times {
+            session.step(t, &st.view()).unwrap();
+        }
+        let seen = probe.lock().unwrap().seen.clone();
+        for s in &seen {
+            let pool = if s.conditions.arrival_rate == 2.0 {
+                &high
+            } else {
+                &low
+            };
+            assert_eq!(s.beacon_delays.len(), 4);
+            assert_eq!(s.emergency_delays.len(), 4);
+            for d in s.beacon_delays.iter().chain(&s.emergency_delays) {
+                assert!(pool.contains(d), "{d} not in {pool:?} at t = {}", s.time_s);
+            }
+        }
+        assert!(seen.iter().any(|s| s.conditions.arrival_rate == 2.0));
+    }
+
+    #[test]
+    fn draws_cover_the_pool_uniformly_and_repeat_per_seed() {
+        let run = |seed: u64| -> Vec<Seen> {
+            let (probe, controller) = shared_probe();
+            let mut s = setup(5);
+            s.delays =
+                Some(DelayPools::new(vec![vec![1.0, 2.0, 3.0]], vec![Some(0)], seed).unwrap());
+            s.controller = Some(controller);
+            let mut session = PlatoonSession::new(s).unwrap();
+            let st = States::new(5, 7.5);
+            for k in 0..600 {
+                session.step(0.1 * k as f64, &st.view()).unwrap();
+            }
+            let seen = probe.lock().unwrap().seen.clone();
+            seen
+        };
+        let a = run(3);
+        assert_eq!(a, run(3));
+        assert_ne!(a, run(4));
+        // 600 steps × 5 vehicles × 2 messages = 6000 draws from three values.
+        let draws: Vec<f64> = a
+            .iter()
+            .flat_map(|s| s.beacon_delays.iter().chain(&s.emergency_delays))
+            .copied()
+            .collect();
+        assert_eq!(draws.len(), 6000);
+        for v in [1.0, 2.0, 3.0] {
+            let share = draws.iter().filter(|&&d| d == v).count() as f64 / 6000.0;
+            assert!((share - 1.0 / 3.0).abs() < 0.03, "{v}: {share}");
+        }
+        // Beacons and emergency messages get different draws.
+        assert!(a.iter().any(|s| s.beacon_delays != s.emergency_delays));
+    }
+
+    #[test]
+    fn without_pools_every_delay_is_zero() {
+        let (probe, controller) = shared_probe();
+        let mut s = setup(3);
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        session.step(0.0, &States::new(3, 7.5).view()).unwrap();
+        let seen = probe.lock().unwrap().seen[0].clone();
+        // Empty means zero for every vehicle (StepInput).
+        assert!(seen.beacon_delays.is_empty() && seen.emergency_delays.is_empty());
+    }
+
+    #[test]
+    fn bad_setup_is_rejected_naming_the_parameter() {
+        let with = |f: fn(&mut SessionSetup)| {
+            let mut s = setup(3);
+            f(&mut s);
+            PlatoonSession::new(s).err().map(invalid_name)
+        };
+        assert_eq!(
+            with(|s| s.lengths.clear()).as_deref(),
+            Some("lengths (number of vehicles)")
+        );
+        assert_eq!(with(|s| s.lengths[1] = 0.0).as_deref(), Some("lengths"));
+        assert_eq!(with(|s| s.dt_s = f64::NAN).as_deref(), Some("dt_s"));
+        assert_eq!(
+            with(|s| s.brake_events.push(BrakeEvent {
+                time_s: 1.0,
+                decel_mps2: -6.0,
+                emergency_message: true
+            }))
+            .as_deref(),
+            Some("brake_events decel_mps2")
+        );
+        assert_eq!(
+            with(|s| s.delays =
+                Some(DelayPools::new(vec![vec![0.1]], vec![Some(0), None], 0).unwrap()))
+            .as_deref(),
+            Some("piece_pools")
+        );
+        assert_eq!(
+            name(DelayPools::new(vec![vec![]], vec![Some(0)], 0)).as_deref(),
+            Some("delay_pools (delays per pool)")
+        );
+        assert_eq!(
+            name(DelayPools::new(vec![vec![-0.1]], vec![Some(0)], 0)).as_deref(),
+            Some("delay_pools")
+        );
+        assert_eq!(
+            name(DelayPools::new(vec![vec![0.1]], vec![Some(1)], 0)).as_deref(),
+            Some("piece_pools")
+        );
+        assert_eq!(
+            name(SpeedProfile::new(vec![(1.0, 5.0), (1.0, 6.0)])).as_deref(),
+            Some("leader_profile time_s")
+        );
+        assert_eq!(
+            name(SpeedProfile::new(vec![(0.0, -1.0)])).as_deref(),
+            Some("leader_profile speed_mps")
+        );
+        assert_eq!(
+            name(SpeedProfile::new(vec![])).as_deref(),
+            Some("leader_profile (number of points)")
+        );
+        assert_eq!(
+            name(ConditionSeries::new(
+                vec![1.0, 0.0],
+                vec![cond(1.0), cond(1.0)]
+            ))
+            .as_deref(),
+            Some("condition_times")
+        );
+        assert_eq!(
+            name(ConditionSeries::new(vec![0.0], vec![])).as_deref(),
+            Some("conditions")
+        );
+        let bad = Conditions {
+            snr_db: 20.0,
+            arrival_rate: 1.0,
+            n_vehicles: 0,
+        };
+        assert_eq!(
+            name(ConditionSeries::new(vec![0.0], vec![bad])).as_deref(),
+            Some("n_vehicles")
+        );
+    }
+
+    #[test]
+    fn bad_steps_are_rejected_and_leave_the_record_alone() {
+        let (_probe, controller) = shared_probe();
+        let mut s = setup(3);
+        s.conditions = ConditionSeries::new(vec![0.0, 5.0], vec![cond(1.0), cond(2.0)]).unwrap();
+        s.delays = Some(DelayPools::new(vec![vec![0.1]], vec![Some(0), None], 0).unwrap());
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let st = States::new(3, 7.5);
+        let short = PlatoonState {
+            speeds: &st.speeds[..2],
+            ..st.view()
+        };
+        assert_eq!(
+            invalid_name(session.step(0.0, &short).unwrap_err()),
+            "speeds"
+        );
+        assert_eq!(
+            invalid_name(session.step(f64::NAN, &st.view()).unwrap_err()),
+            "time_s"
+        );
+        // The second piece has no pool: its steps cannot draw delays.
+        let e = session.step(6.0, &st.view()).unwrap_err();
+        assert_eq!(invalid_name(e.clone()), "time_s");
+        assert!(e.to_string().contains("piece 1"), "{e}");
+        // The controller's own checks come through.
+        let mut negative = States::new(3, 7.5);
+        negative.speeds[2] = -1.0;
+        assert_eq!(
+            invalid_name(session.step(1.0, &negative.view()).unwrap_err()),
+            "speeds"
+        );
+        assert_eq!(session.record().steps, 0);
+        assert!(session.record().position_m.is_empty());
+        session.step(1.0, &st.view()).unwrap();
+        assert_eq!(session.record().steps, 1);
+        assert_eq!(session.record().gap.len(), 3);
+    }
+}
