@@ -16,6 +16,7 @@ __all__ = [
     "Hybrid",
     "Idc",
     "MmWaveChain",
+    "PlatoonSession",
     "PointMassPlatoon",
     "Scdc",
     "Surrogate",
@@ -371,6 +372,35 @@ class PointMassPlatoon:
         emergency: _BoolArray | None = None,
         emergency_delays_s: _FloatArray | None = None,
     ) -> Decision: ...
+
+@final
+class PlatoonSession:
+    """One SUMO run's per-step work: conditions, delays, the leader's command, the controller
+    call and the per-step record (``safegap.sumo`` drives it)."""
+
+    def __new__(
+        cls,
+        *,
+        vehicles: Sequence[str],
+        variables: tuple[int, int, int, int],
+        lengths: _FloatArray | Sequence[float],
+        dt_s: float,
+        capacity_steps: int,
+        leader_profile: Sequence[tuple[float, float]],
+        brake_events: Sequence[tuple[float, float, bool]],
+        condition_times: _FloatArray | Sequence[float],
+        snr_db: _FloatArray | Sequence[float],
+        arrival_rate: _FloatArray | Sequence[float],
+        n_vehicles: Sequence[int],
+        controller: Controller | None = None,
+        delay_pools: Sequence[_FloatArray | Sequence[float]] | None = None,
+        piece_pools: Sequence[int | None] | None = None,
+        seed: int = 0,
+    ) -> PlatoonSession: ...
+    def step(self, results: dict[str, dict[int, Any]], time_s: float) -> list[float] | None: ...
+    @property
+    def leader_braking_mps2(self) -> float | None: ...
+    def record(self) -> dict[str, NDArray[Any]]: ...
 
 __all__ += [
     "ConditionPredictors",

@@ -3,8 +3,6 @@ resolved once into a time series and looked up per step."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from safegap.scenario import Scenario
@@ -16,7 +14,9 @@ class ConditionSource:
     """The network conditions ``(snr_db, arrival_rate, n_vehicles)`` at any time of a run.
 
     The scenario's source is resolved once into a piecewise-constant series (times, values);
-    :meth:`at` returns the values in force at a time.
+    :meth:`at` returns the values in force at a time. The SUMO loop hands the series to the
+    Rust session, which looks the pieces up by the same rule (the last point at or before
+    t + 10⁻⁹ s).
     """
 
     def __init__(self, scenario: Scenario, *, seed: int = 0) -> None:
@@ -41,27 +41,19 @@ class ConditionSource:
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         self.times = times
         self.values = values
-        # at() is called once per SUMO step with times that mostly stay in the same piece: the
-        # last piece found, as (lower edge, upper edge, values), answers those without a search.
-        self._piece: tuple[float, float, tuple[float, float, int]] | None = None
+
+    def pieces(self, times_s: np.ndarray) -> np.ndarray:
+        """The piece in force at each of ``times_s``: the index of the last point at or before
+        it (the first point before the series starts)."""
+        idx = np.searchsorted(self.times, np.asarray(times_s) + 1e-9, side="right") - 1
+        return np.maximum(idx, 0)
 
     def series(self, times_s: np.ndarray) -> np.ndarray:
         """The conditions at each of ``times_s``: an array of shape (len, 3) whose columns are
         snr_db, arrival_rate and n_vehicles."""
-        idx = np.searchsorted(self.times, np.asarray(times_s) + 1e-9, side="right") - 1
-        return self.values[np.maximum(idx, 0)]
+        return self.values[self.pieces(times_s)]
 
     def at(self, time_s: float) -> tuple[float, float, int]:
         """The conditions in force at ``time_s``: the last point at or before it."""
-        x = time_s + 1e-9
-        piece = self._piece
-        if piece is not None and piece[0] <= x < piece[1]:
-            return piece[2]
-        i = int(np.searchsorted(self.times, x, side="right")) - 1
-        snr, lam, n = self.values[max(i, 0)]
-        found = (float(snr), float(lam), round(n))
-        # The piece holds for times[i] <= x < times[i + 1] (x < times[0] when i = -1).
-        lo = float(self.times[i]) if i >= 0 else -math.inf
-        hi = float(self.times[i + 1]) if i + 1 < len(self.times) else math.inf
-        self._piece = (lo, hi, found)
-        return found
+        snr, lam, n = self.values[int(self.pieces(np.array([time_s]))[0])]
+        return (float(snr), float(lam), round(n))

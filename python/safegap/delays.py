@@ -1,49 +1,49 @@
-"""Message delays in the SUMO loop, drawn from the Monte Carlo simulator of the network."""
+"""Message delays in the SUMO loop: pools drawn from the Monte Carlo simulator of the network.
+
+The pools are built here, once per distinct condition of a run; the per-step draws from them
+are made by the Rust session (:class:`safegap._core.PlatoonSession`) with its own seeded
+generator.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Iterable
 
 import numpy as np
 
 from safegap.network import network_model, simulate_delays
 from safegap.scenario import Scenario
 
-__all__ = ["DelaySampler"]
+__all__ = ["DelayPools"]
 
 
-class DelaySampler:
-    """Draws message delays for the current network conditions.
+class DelayPools:
+    """The pools of simulated message delays of a run, one per distinct network condition.
 
     For each distinct condition (SNR rounded to 0.1 dB, arrival rate to 3 significant digits)
-    the network's Monte Carlo simulator is run once for ``communication.delay_samples`` delays;
-    each draw picks from that sample uniformly at random. ``communication.delays``:
+    the network's Monte Carlo simulator is run once for ``communication.delay_samples`` delays,
+    seeded ``seed + k`` for the k-th distinct condition met. ``communication.delays``:
 
     - ``"simulated"``: the simulated delays as they are;
     - ``"within_bound"``: only delays at or below the exact bound at the controller's violation
       probability (the condition under which IDC's guarantee holds);
-    - ``"none"``: every delay is zero.
+    - ``"none"``: no pool is needed (every delay is zero; the runner passes none).
     """
 
-    def __init__(
-        self,
-        scenario: Scenario,
-        *,
-        rng: np.random.Generator,
-        seed: int = 0,
-        epsilon: float = 0.01,
-    ) -> None:
+    def __init__(self, scenario: Scenario, *, seed: int = 0, epsilon: float = 0.01) -> None:
         self.scenario = scenario
-        self.rng = rng
         self.seed = seed
         self.epsilon = epsilon
         self._pools: dict[tuple[float, float, int], np.ndarray] = {}
-        # The pool of the last exact (snr_db, arrival_rate, n_vehicles) asked for: draw() is
-        # called twice per SUMO step with conditions that rarely change, and building the
-        # rounded key (string formatting) costs more than the draw itself.
-        self._last: tuple[tuple[float, float, int], np.ndarray] | None = None
+
+    @staticmethod
+    def key(snr_db: float, arrival_rate: float, n_vehicles: int) -> tuple[float, float, int]:
+        """The rounded condition a pool stands for."""
+        return (round(snr_db, 1), float(f"{arrival_rate:.3g}"), int(n_vehicles))
 
     def pool(self, snr_db: float, arrival_rate: float, n_vehicles: int) -> np.ndarray:
         """The simulated delays (s) for these conditions (computed once, then cached)."""
-        key = (round(snr_db, 1), float(f"{arrival_rate:.3g}"), int(n_vehicles))
+        key = self.key(snr_db, arrival_rate, n_vehicles)
         pool = self._pools.get(key)
         if pool is None:
             com = self.scenario.communication
@@ -66,15 +66,26 @@ class DelaySampler:
             self._pools[key] = pool
         return pool
 
-    def draw(self, n: int, snr_db: float, arrival_rate: float, n_vehicles: int) -> np.ndarray:
-        """``n`` delays (s) for the given conditions."""
-        if self.scenario.communication.delays == "none":
-            return np.zeros(n)
-        args = (snr_db, arrival_rate, n_vehicles)
-        last = self._last
-        if last is not None and last[0] == args:
-            pool = last[1]
-        else:
-            pool = self.pool(snr_db, arrival_rate, n_vehicles)
-            self._last = (args, pool)
-        return pool[self.rng.integers(0, pool.size, size=n)]
+    def for_pieces(
+        self, values: np.ndarray, visited: Iterable[int]
+    ) -> tuple[list[np.ndarray], list[int | None]]:
+        """The pools of a piecewise-constant condition series, for the session.
+
+        ``values`` has one row ``(snr_db, arrival_rate, n_vehicles)`` per piece; ``visited``
+        lists the pieces the run's steps fall in, in step order (repeats allowed). Returns the
+        distinct pools in the order first met and, per piece, the index of its pool (``None``
+        for a piece no step falls in, which gets no pool).
+        """
+        pools: list[np.ndarray] = []
+        index: dict[tuple[float, float, int], int] = {}
+        piece_pools: list[int | None] = [None] * len(values)
+        for k in visited:
+            if piece_pools[k] is not None:
+                continue
+            snr, lam, n = values[k]
+            key = self.key(float(snr), float(lam), round(n))
+            if key not in index:
+                index[key] = len(pools)
+                pools.append(self.pool(*key))
+            piece_pools[k] = index[key]
+        return pools, piece_pools

@@ -1,9 +1,11 @@
 """The SUMO driver: one libsumo session per run, platoon speeds overridden by a Rust controller.
 
 :class:`PlatoonRun` owns one libsumo session (libsumo allows one simulation per process). Each
-step it reads the platoon's states by subscription, makes one controller call for the whole
-platoon, and applies the decisions with ``vehicle.setSpeed`` under speed mode 32 (SUMO's safety
-checks off: the controller owns safety, and collisions are detected and counted, never hidden).
+step it reads the platoon's states by subscription and hands them to the Rust core's
+:class:`safegap._core.PlatoonSession`, which records the step, draws the message delays, makes
+the one controller call for the whole platoon and returns the speeds; the runner applies them
+with ``vehicle.setSpeed`` under speed mode 32 (SUMO's safety checks off: the controller owns
+safety, and collisions are detected and counted, never hidden).
 
 SUMO's own peers (``sumo-cacc``, ``plexe-ploeg``) drive themselves through their vType's
 car-following model; the runner then only sets the leader's speed profile.
@@ -13,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import operator
 import os
 import shutil
 import tempfile
@@ -28,10 +29,10 @@ import libsumo
 import numpy as np
 import pandas as pd
 
-from safegap import metrics
+from safegap import _core, metrics
 from safegap.conditions import ConditionSource
 from safegap.controllers import CONTROLLED, make_controller
-from safegap.delays import DelaySampler
+from safegap.delays import DelayPools
 from safegap.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario
 
 __all__ = ["COLUMNS", "PlatoonRun", "RunResult"]
@@ -302,23 +303,12 @@ class PlatoonRun:
     def _loop(self, progress: Callable[[int, int], None] | None) -> RunResult:
         sc = self.scenario
         ids = list(sc.platoon.vehicles)
-        n = len(ids)
         dt = sc.step_length_s
         total = round(sc.duration_s / dt)
-        rng = np.random.default_rng(self.seed)
-        conditions = ConditionSource(sc, seed=self.seed)
         controlled = self.controller_name in CONTROLLED
         controller = (
             make_controller(self.controller_name, sc, seed=self.seed) if controlled else None
         )
-        epsilon = float(sc.controller_params("idc").get("violation_probability", 0.01))
-        sampler = DelaySampler(sc, rng=rng, seed=self.seed, epsilon=epsilon) if controlled else None
-
-        # Every per-step row is written in place into these (NaN where a value does not exist,
-        # e.g. the leader's gap): no per-step allocation beyond what the controller returns.
-        rec = {k: np.full((total, n), np.nan) for k in _ARRAY_COLUMNS}
-        rec_emergency = np.zeros((total, n), dtype=bool)
-        cond_rec = np.full((total, 3), np.nan)
         reason = "completed"
         collisions: list[dict[str, Any]] = []
         teleports: list[str] = []
@@ -336,101 +326,49 @@ class PlatoonRun:
                 f"vehicles {missing} could not be inserted at t = 0 (check route and positions)",
             )
         self._configure_vehicles(ids, controlled)
+        session = self._session(ids, lengths, controller, libsumo.simulation.getTime(), total)
 
-        brake_events = [e for e in sc.events if e.kind == "urgent_brake"]
-        leader_braking: float | None = None
-        emergency = False
-        # Hoisted out of the loop (the profile of docs/performance.md): the membership test runs
-        # in C (dict keys >= set), the state rows are gathered by C-level map/itemgetter instead
-        # of a per-vehicle list comprehension, and the emergency flags array is reused (the
-        # controller copies its inputs).
-        id_set = frozenset(ids)
-        state_of = operator.itemgetter(*SUBSCRIBED)
+        # Per step: the subscription results go to the session whole (it reads them, records
+        # the step and makes the one controller call); what remains here are the libsumo calls.
+        get_time = libsumo.simulation.getTime
+        get_results = libsumo.vehicle.getAllSubscriptionResults
         set_speed = libsumo.vehicle.setSpeed
-        flags = np.zeros(n, dtype=bool)
-        rear_lengths = lengths[:-1]
+        simulation_step = libsumo.simulationStep
+        get_collisions = libsumo.simulation.getCollisions
+        get_teleports = libsumo.simulation.getStartingTeleportIDList
+        plexe = self.controller_name == "plexe-ploeg"
         try:
             for step in range(total):
-                t = libsumo.simulation.getTime()
-                results = libsumo.vehicle.getAllSubscriptionResults()
-                if not results.keys() >= id_set:
+                t = get_time()
+                results = get_results()
+                speeds = session.step(results, t)
+                if speeds is None:
                     gone = [v for v in ids if v not in results]
                     reason = f"vehicle(s) {', '.join(gone)} left the simulation at t = {t:.2f} s"
                     break
-                state = np.array(list(map(state_of, map(results.__getitem__, ids))))
-                pos, speed, acc, fuel = state.T
-                snr, lam, nveh = conditions.at(t)
-                cond_rec[step] = (snr, lam, nveh)
-
-                # The leader's command: its speed profile, or an urgent brake to a stop. While it
-                # brakes it broadcasts an emergency-brake message every step (if the event says so).
-                while brake_events and t >= brake_events[0].time_s - 1e-9:
-                    ev = brake_events.pop(0)
-                    leader_braking = ev.decel_mps2
-                    emergency = ev.emergency_message
-                if leader_braking is not None:
-                    leader_cmd = max(0.0, speed[0] - leader_braking * dt)
+                if plexe:
+                    self._drive_plexe_leader(ids[0], speeds[0], session.leader_braking_mps2)
                 else:
-                    leader_cmd = sc.leader.speed_at(t + dt)
-
-                # Gap and closing speed straight into their rows (index 0 stays NaN).
-                np.subtract(pos[:-1] - rear_lengths, pos[1:], out=rec["gap"][step, 1:])
-                np.subtract(speed[1:], speed[:-1], out=rec["closing_speed_mps"][step, 1:])
-                rec["position_m"][step] = pos
-                rec["speed_mps"][step] = speed
-                rec["acceleration"][step] = acc
-                rec["fuel_mg_per_s"][step] = fuel
-
-                if controller is not None and sampler is not None:
-                    flags[0] = emergency and leader_braking is not None and speed[0] > 0.0
-                    beacon_delays = sampler.draw(n, snr, lam, nveh)
-                    decision = controller.step(
-                        pos,
-                        speed,
-                        acc,
-                        lengths,
-                        time_s=t,
-                        dt_s=dt,
-                        snr_db=snr,
-                        arrival_rate=lam,
-                        n_vehicles=nveh,
-                        beacon_delays_s=beacon_delays,
-                        emergency=flags,
-                        emergency_delays_s=sampler.draw(n, snr, lam, nveh),
-                    )
-                    cmd = np.asarray(decision.speed, dtype=float)
-                    rec["safe_distance"][step] = decision.safe_distance
-                    rec["delay_bound_s"][step] = decision.delay_bound
-                    rec_emergency[step] = decision.emergency_braking
-                    cmd[0] = leader_cmd
-                    # libsumo has no batch setter: one call per vehicle, Python floats via tolist.
-                    for v, s in zip(ids, cmd.tolist(), strict=True):
-                        set_speed(v, s)
-                else:
-                    cmd = np.full(n, np.nan)
-                    cmd[0] = leader_cmd
-                    self._drive_peer_leader(ids[0], leader_cmd, leader_braking)
-                rec["commanded_speed_mps"][step] = cmd
-
-                libsumo.simulationStep()
+                    # libsumo has no batch setter: one call per commanded vehicle (all of them
+                    # under a safegap controller, the leader alone under sumo-cacc).
+                    for v, speed in zip(ids, speeds, strict=False):
+                        set_speed(v, speed)
+                simulation_step()
                 steps_done = step + 1
-                colliding = libsumo.simulation.getCollisions()
-                for c in colliding:
-                    collisions.append(
-                        {
-                            "time_s": libsumo.simulation.getTime(),
-                            "collider": c.collider,
-                            "victim": c.victim,
-                            "type": c.type,
-                        }
+                colliding = get_collisions()
+                if colliding:
+                    now = get_time()
+                    collisions.extend(
+                        {"time_s": now, "collider": c.collider, "victim": c.victim, "type": c.type}
+                        for c in colliding
                     )
-                teleports.extend(libsumo.simulation.getStartingTeleportIDList())
+                teleports.extend(get_teleports())
                 if progress is not None:
                     progress(step + 1, total)
         except libsumo.TraCIException as exc:
             reason = f"SUMO raised at t = {libsumo.simulation.getTime():.2f} s: {exc}"
 
-        table = self._table(ids, rec, rec_emergency, cond_rec, steps_done, dt)
+        table = self._table(ids, session.record(), steps_done, dt)
         band = None
         if self.controller_name.startswith("idc"):
             p = sc.controller_params("idc")
@@ -529,24 +467,65 @@ class PlatoonRun:
                         v, "carFollowModel.ccaf", f"1:{ids[0]}:{ids[i - 1]}"
                     )
 
-    def _drive_peer_leader(self, leader: str, speed: float, braking: float | None) -> None:
-        if self.controller_name == "plexe-ploeg":
-            if braking is not None:
-                libsumo.vehicle.setParameter(leader, "carFollowModel.ccfa", f"1:{-float(braking)}")
-            else:
-                libsumo.vehicle.setParameter(leader, "carFollowModel.ccds", str(float(speed)))
-        else:
-            libsumo.vehicle.setSpeed(leader, speed)
-
-    def _table(
+    def _session(
         self,
         ids: list[str],
-        rec: dict[str, np.ndarray],
-        emergency: np.ndarray,
-        cond: np.ndarray,
-        steps: int,
-        dt: float,
+        lengths: np.ndarray,
+        controller: Any,
+        first_time_s: float,
+        total: int,
+    ) -> _core.PlatoonSession:
+        """The run's per-step session: conditions, delay pools, leader rule, controller, record.
+
+        The delay pools are built here, before the loop, for the condition pieces the run's
+        steps fall in (SUMO's times ``first_time_s + k dt``), in the order the steps meet them.
+        """
+        sc = self.scenario
+        dt = sc.step_length_s
+        source = ConditionSource(sc, seed=self.seed)
+        pools: list[np.ndarray] | None = None
+        piece_pools: list[int | None] | None = None
+        if controller is not None and sc.communication.delays != "none":
+            epsilon = float(sc.controller_params("idc").get("violation_probability", 0.01))
+            visited = source.pieces(first_time_s + dt * np.arange(total)).tolist()
+            pools, piece_pools = DelayPools(sc, seed=self.seed, epsilon=epsilon).for_pieces(
+                source.values, visited
+            )
+        return _core.PlatoonSession(
+            vehicles=ids,
+            variables=SUBSCRIBED,
+            lengths=np.asarray(lengths, dtype=float),
+            dt_s=dt,
+            capacity_steps=total,
+            leader_profile=list(sc.leader.profile),
+            brake_events=[
+                (e.time_s, e.decel_mps2, e.emergency_message)
+                for e in sc.events
+                if e.kind == "urgent_brake"
+            ],
+            condition_times=np.asarray(source.times, dtype=float),
+            snr_db=np.asarray(source.values[:, 0], dtype=float),
+            arrival_rate=np.asarray(source.values[:, 1], dtype=float),
+            # np.rint rounds half to even, like round() in ConditionSource.at.
+            n_vehicles=np.rint(source.values[:, 2]).astype(np.int64).tolist(),
+            controller=controller,
+            delay_pools=pools,
+            piece_pools=piece_pools,
+            seed=self.seed,
+        )
+
+    def _drive_plexe_leader(self, leader: str, speed: float, braking: float | None) -> None:
+        """Plexe's leader takes a fixed deceleration while braking, else a desired speed."""
+        if braking is not None:
+            libsumo.vehicle.setParameter(leader, "carFollowModel.ccfa", f"1:{-float(braking)}")
+        else:
+            libsumo.vehicle.setParameter(leader, "carFollowModel.ccds", str(float(speed)))
+
+    def _table(
+        self, ids: list[str], rec: Mapping[str, np.ndarray], steps: int, dt: float
     ) -> pd.DataFrame:
+        """The per-step table from the session's record (its first ``steps`` rows: a step whose
+        SUMO step raised is recorded but not taken)."""
         n = len(ids)
         step_idx = np.repeat(np.arange(steps), n)
         cols: dict[str, Any] = {
@@ -555,18 +534,17 @@ class PlatoonRun:
             "vehicle": np.tile(np.array(ids, dtype=object), steps),
             "index": np.tile(np.arange(n), steps),
         }
-        for name in _ARRAY_COLUMNS:
+        for name in _VEHICLE_COLUMNS:
             cols[name] = rec[name][:steps].reshape(-1)
-        cols["delay_bound_s"] = rec["delay_bound_s"][:steps].reshape(-1)
-        cols["emergency_braking"] = emergency[:steps].reshape(-1)
-        for j, name in enumerate(("snr_db", "arrival_rate", "n_vehicles")):
-            cols[name] = np.repeat(cond[:steps, j], n)
-        acc = rec["acceleration"][:steps].reshape(-1)
+        for name in ("snr_db", "arrival_rate", "n_vehicles"):
+            cols[name] = np.repeat(rec[name][:steps], n)
+        acc = cols["acceleration"]
         cols["speed_change"] = np.abs(acc) > metrics.SPEED_CHANGE_THRESHOLD_MPS2
         return pd.DataFrame(cols)[list(COLUMNS)]
 
 
-_ARRAY_COLUMNS = (
+#: Columns of the session's record with one entry per vehicle and step.
+_VEHICLE_COLUMNS = (
     "position_m",
     "speed_mps",
     "acceleration",
@@ -575,6 +553,7 @@ _ARRAY_COLUMNS = (
     "safe_distance",
     "delay_bound_s",
     "commanded_speed_mps",
+    "emergency_braking",
     "fuel_mg_per_s",
 )
 

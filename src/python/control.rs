@@ -141,16 +141,23 @@ fn conditions(snr_db: f64, arrival_rate: f64, n_vehicles: usize) -> crate::Resul
 }
 
 /// The base class of every controller: `step` and `reset` live here once.
+///
+/// The controller is shared (`Arc`) so that a `PlatoonSession` can drive the same object.
 #[pyclass(module = "safegap._core", name = "Controller", subclass, frozen)]
 pub struct PyController {
-    inner: Mutex<Box<dyn control::Controller>>,
+    inner: Arc<Mutex<Box<dyn control::Controller>>>,
 }
 
 impl PyController {
     fn new(inner: Box<dyn control::Controller>) -> Self {
         PyController {
-            inner: Mutex::new(inner),
+            inner: Arc::new(Mutex::new(inner)),
         }
+    }
+
+    /// A handle on this controller for a session: its steps are this object's steps.
+    pub(crate) fn shared(&self) -> Box<dyn control::Controller> {
+        Box::new(Arc::clone(&self.inner))
     }
 
     fn run(

@@ -1,0 +1,244 @@
+//! Binding of the per-step session of a SUMO run (`crate::control::session`).
+//!
+//! Conversions only: the SUMO subscription results (a dict of vehicle id → dict of variable
+//! code → value) are read into the session's state arrays, and the commanded speeds come back
+//! as a list of floats for `libsumo.vehicle.setSpeed`.
+
+use std::sync::{Mutex, MutexGuard};
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyString};
+
+use super::control::PyController;
+use super::convert::{count, f64_vec};
+use crate::control::{
+    BrakeEvent, ConditionSeries, Conditions, DelayPools, PlatoonSession, PlatoonState,
+    SessionSetup, SpeedProfile,
+};
+use crate::Error;
+
+/// One SUMO run's per-step work: conditions, delays, the leader's command, the controller and
+/// the record.
+#[pyclass(module = "safegap._core", name = "PlatoonSession", frozen)]
+pub struct PyPlatoonSession {
+    /// Locked per call: pyo3 needs a `Sync` class and the controller is only `Send`.
+    inner: Mutex<Stepper>,
+    vehicles: Vec<Py<PyString>>,
+    /// Subscription codes of position, speed, acceleration and fuel consumption, in that order.
+    variables: [Py<PyAny>; 4],
+}
+
+struct Stepper {
+    session: PlatoonSession,
+    /// The state read from the last results, one array per variable.
+    state: [Vec<f64>; 4],
+}
+
+impl PyPlatoonSession {
+    fn lock(&self) -> MutexGuard<'_, Stepper> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+#[pymethods]
+impl PyPlatoonSession {
+    #[new]
+    #[pyo3(signature = (*, vehicles, variables, lengths, dt_s, capacity_steps, leader_profile,
+        brake_events, condition_times, snr_db, arrival_rate, n_vehicles, controller = None,
+        delay_pools = None, piece_pools = None, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        vehicles: Vec<Bound<'_, PyString>>,
+        variables: [Bound<'_, PyAny>; 4],
+        lengths: &Bound<'_, PyAny>,
+        dt_s: f64,
+        capacity_steps: i64,
+        leader_profile: Vec<(f64, f64)>,
+        brake_events: Vec<(f64, f64, bool)>,
+        condition_times: &Bound<'_, PyAny>,
+        snr_db: &Bound<'_, PyAny>,
+        arrival_rate: &Bound<'_, PyAny>,
+        n_vehicles: Vec<i64>,
+        controller: Option<PyRef<'_, PyController>>,
+        delay_pools: Option<Vec<Bound<'_, PyAny>>>,
+        piece_pools: Option<Vec<Option<i64>>>,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let lengths = f64_vec(lengths)?;
+        if vehicles.len() != lengths.len() {
+            return Err(Error::invalid(
+                "vehicles",
+                format!("{} ids", vehicles.len()),
+                format!("{} ids, one per entry of lengths", lengths.len()),
+            )
+            .into());
+        }
+        let (times, snr, rate) = (
+            f64_vec(condition_times)?,
+            f64_vec(snr_db)?,
+            f64_vec(arrival_rate)?,
+        );
+        if snr.len() != times.len() || rate.len() != times.len() || n_vehicles.len() != times.len()
+        {
+            return Err(Error::invalid(
+                "snr_db, arrival_rate, n_vehicles",
+                format!(
+                    "lengths {}, {}, {}",
+                    snr.len(),
+                    rate.len(),
+                    n_vehicles.len()
+                ),
+                format!(
+                    "{} entries each, one per entry of condition_times",
+                    times.len()
+                ),
+            )
+            .into());
+        }
+        let conditions = (0..times.len())
+            .map(|k| {
+                let n = count("n_vehicles", n_vehicles[k], "an integer >= 1")?;
+                Conditions::new(snr[k], rate[k], n)
+            })
+            .collect::<crate::Result<Vec<_>>>()?;
+        let delays = match (delay_pools, piece_pools) {
+            (None, None) => None,
+            (Some(pools), Some(pieces)) => {
+                let pools = pools.iter().map(f64_vec).collect::<PyResult<Vec<_>>>()?;
+                let pieces = pieces
+                    .into_iter()
+                    .map(|p| {
+                        p.map(|p| count("piece_pools", p, "a pool index >= 0 or None"))
+                            .transpose()
+                    })
+                    .collect::<crate::Result<Vec<_>>>()?;
+                Some(DelayPools::new(pools, pieces, seed)?)
+            }
+            (pools, _) => {
+                return Err(Error::invalid(
+                    if pools.is_some() {
+                        "piece_pools"
+                    } else {
+                        "delay_pools"
+                    },
+                    "None",
+                    "delay_pools and piece_pools both given, or neither",
+                )
+                .into())
+            }
+        };
+        let setup = SessionSetup {
+            lengths,
+            dt_s,
+            capacity_steps: count("capacity_steps", capacity_steps, "an integer >= 0")?,
+            leader_profile: SpeedProfile::new(leader_profile)?,
+            brake_events: brake_events
+                .into_iter()
+                .map(|(time_s, decel_mps2, emergency_message)| BrakeEvent {
+                    time_s,
+                    decel_mps2,
+                    emergency_message,
+                })
+                .collect(),
+            conditions: ConditionSeries::new(times, conditions)?,
+            delays,
+            controller: controller.map(|c| c.shared()),
+        };
+        let session = PlatoonSession::new(setup)?;
+        let n = session.vehicles();
+        Ok(PyPlatoonSession {
+            inner: Mutex::new(Stepper {
+                session,
+                state: std::array::from_fn(|_| vec![0.0; n]),
+            }),
+            vehicles: vehicles.into_iter().map(Bound::unbind).collect(),
+            variables: variables.map(Bound::unbind),
+        })
+    }
+
+    /// One step at `time_s` from SUMO's subscription `results`: the speeds to command, leader
+    /// first (every vehicle with a controller, the leader alone without), or `None` when a
+    /// platoon vehicle is missing from `results` (it left the simulation; nothing is recorded).
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        results: &Bound<'py, PyDict>,
+        time_s: f64,
+    ) -> PyResult<Option<Bound<'py, PyList>>> {
+        let mut guard = self.lock();
+        let Stepper { session, state } = &mut *guard;
+        for (i, id) in self.vehicles.iter().enumerate() {
+            let Some(values) = results.get_item(id.bind(py))? else {
+                return Ok(None);
+            };
+            let values = values.cast_into::<PyDict>()?;
+            for (code, column) in self.variables.iter().zip(state.iter_mut()) {
+                let value = values.get_item(code.bind(py))?.ok_or_else(|| {
+                    Error::invalid(
+                        "results",
+                        format!("no variable {} for vehicle {}", code.bind(py), id.bind(py)),
+                        "the subscription results of every platoon vehicle, with each of \
+                         `variables`",
+                    )
+                })?;
+                column[i] = value.extract::<f64>()?;
+            }
+        }
+        let [positions, speeds, accelerations, fuel] = &*state;
+        let state = PlatoonState {
+            positions,
+            speeds,
+            accelerations,
+            fuel_mg_per_s: fuel,
+        };
+        // The GIL stays held: a step costs microseconds, less than releasing it would.
+        let commands = session.step(time_s, &state)?;
+        Ok(Some(PyList::new(py, commands)?))
+    }
+
+    /// The leader's deceleration while an urgent brake is in force (m/s²), else None.
+    #[getter]
+    fn leader_braking_mps2(&self) -> Option<f64> {
+        self.lock().session.leader_braking()
+    }
+
+    /// The record so far: a dict of numpy arrays, shape (steps, vehicles) per vehicle column and
+    /// (steps,) for the conditions.
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let guard = self.lock();
+        let r = guard.session.record();
+        let shape = (r.steps, r.vehicles);
+        let out = PyDict::new(py);
+        let grid = |v: &Vec<f64>| {
+            Array2::from_shape_vec(shape, v.clone()).expect("the record is steps × vehicles")
+        };
+        for (name, column) in [
+            ("position_m", &r.position_m),
+            ("speed_mps", &r.speed_mps),
+            ("acceleration", &r.acceleration),
+            ("fuel_mg_per_s", &r.fuel_mg_per_s),
+            ("gap", &r.gap),
+            ("closing_speed_mps", &r.closing_speed_mps),
+            ("safe_distance", &r.safe_distance),
+            ("delay_bound_s", &r.delay_bound_s),
+            ("commanded_speed_mps", &r.commanded_speed_mps),
+        ] {
+            out.set_item(name, grid(column).into_pyarray(py))?;
+        }
+        let flags = Array2::from_shape_vec(shape, r.emergency_braking.clone())
+            .expect("the record is steps × vehicles");
+        out.set_item("emergency_braking", flags.into_pyarray(py))?;
+        out.set_item("snr_db", PyArray1::from_slice(py, &r.snr_db))?;
+        out.set_item("arrival_rate", PyArray1::from_slice(py, &r.arrival_rate))?;
+        let n: Vec<f64> = r.n_vehicles.iter().map(|&n| n as f64).collect();
+        out.set_item("n_vehicles", n.into_pyarray(py))?;
+        Ok(out)
+    }
+}
+
+/// Adds the session class to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyPlatoonSession>()
+}
