@@ -107,11 +107,14 @@ def _results(*ids: str) -> dict[str, dict[int, float]]:
 
 def test_session_reads_subscription_results_and_signals_a_missing_vehicle() -> None:
     session = _session()
-    assert session.step(_results("a", "b"), 1.0) == [7.5]
+    assert session.step(_results("a", "b"), 1.0) == [("a", 7.5)]
+    # The leader's command did not change: nothing to resend.
+    assert session.step(_results("a", "b"), 1.1) == []
+    assert session.leader_command_mps == 7.5
     # A vehicle gone from the results: None, and nothing recorded.
-    assert session.step(_results("a"), 1.1) is None
+    assert session.step(_results("a"), 1.2) is None
     rec = session.record()
-    assert rec["gap"].shape == (1, 2)
+    assert rec["gap"].shape == (2, 2)
     assert rec["gap"][0, 1] == pytest.approx(10.0)
     assert rec["commanded_speed_mps"][0, 0] == 7.5
     assert np.isnan(rec["commanded_speed_mps"][0, 1])

@@ -3,9 +3,10 @@
 :class:`PlatoonRun` owns one libsumo session (libsumo allows one simulation per process). Each
 step it reads the platoon's states by subscription and hands them to the Rust core's
 :class:`safegap._core.PlatoonSession`, which records the step, draws the message delays, makes
-the one controller call for the whole platoon and returns the speeds; the runner applies them
-with ``vehicle.setSpeed`` under speed mode 32 (SUMO's safety checks off: the controller owns
-safety, and collisions are detected and counted, never hidden).
+the one controller call for the whole platoon and returns the speed commands that changed; the
+runner applies them with ``vehicle.setSpeed`` (which stays in force until replaced) under speed
+mode 32 (SUMO's safety checks off: the controller owns safety, and collisions are detected and
+counted, never hidden).
 
 SUMO's own peers (``sumo-cacc``, ``plexe-ploeg``) drive themselves through their vType's
 car-following model; the runner then only sets the leader's speed profile.
@@ -341,17 +342,19 @@ class PlatoonRun:
             for step in range(total):
                 t = get_time()
                 results = get_results()
-                speeds = session.step(results, t)
-                if speeds is None:
+                commands = session.step(results, t)
+                if commands is None:
                     gone = [v for v in ids if v not in results]
                     reason = f"vehicle(s) {', '.join(gone)} left the simulation at t = {t:.2f} s"
                     break
                 if plexe:
-                    self._drive_plexe_leader(ids[0], speeds[0], session.leader_braking_mps2)
+                    self._drive_plexe_leader(
+                        ids[0], session.leader_command_mps, session.leader_braking_mps2
+                    )
                 else:
-                    # libsumo has no batch setter: one call per commanded vehicle (all of them
-                    # under a safegap controller, the leader alone under sumo-cacc).
-                    for v, speed in zip(ids, speeds, strict=False):
+                    # libsumo has no batch setter: one call per command that changed (a speed
+                    # set stays in force until replaced, so resending it would change nothing).
+                    for v, speed in commands:
                         set_speed(v, speed)
                 simulation_step()
                 steps_done = step + 1
@@ -514,11 +517,12 @@ class PlatoonRun:
             seed=self.seed,
         )
 
-    def _drive_plexe_leader(self, leader: str, speed: float, braking: float | None) -> None:
+    def _drive_plexe_leader(self, leader: str, speed: float | None, braking: float | None) -> None:
         """Plexe's leader takes a fixed deceleration while braking, else a desired speed."""
         if braking is not None:
             libsumo.vehicle.setParameter(leader, "carFollowModel.ccfa", f"1:{-float(braking)}")
         else:
+            assert speed is not None  # the session has stepped
             libsumo.vehicle.setParameter(leader, "carFollowModel.ccds", str(float(speed)))
 
     def _table(

@@ -343,6 +343,18 @@ impl Record {
     }
 }
 
+/// The speeds one step commands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Commands<'a> {
+    /// The speeds to command, m/s, leader first: every vehicle with a controller, the leader
+    /// alone without.
+    pub speeds: &'a [f64],
+    /// The indices of `speeds` that differ from what the previous step returned for the same
+    /// vehicle (all of them at the first step), in increasing order. A simulator whose speed
+    /// commands stay in force until replaced (SUMO's `vehicle.setSpeed`) needs only these.
+    pub changed: &'a [usize],
+}
+
 /// One controlled run's per-step work: conditions, delays, the leader's command, the controller
 /// call and the record (module docs).
 pub struct PlatoonSession {
@@ -361,6 +373,9 @@ pub struct PlatoonSession {
     emergency_delays: Vec<f64>,
     emergency: Vec<bool>,
     commands: Vec<f64>,
+    /// The commands the previous step returned (NaN: none yet).
+    in_force: Vec<f64>,
+    changed: Vec<usize>,
 }
 
 impl PlatoonSession {
@@ -394,8 +409,9 @@ impl PlatoonSession {
     ///     fuel_mg_per_s: &[1.0, 1.0],
     /// };
     /// // Without a controller only the leader is commanded: its profile one step ahead.
-    /// let speeds = session.step(4.9, &state)?;
-    /// assert_eq!(speeds, &[7.5 + 2.5 * 5.0 / 10.0]);
+    /// let commands = session.step(4.9, &state)?;
+    /// assert_eq!(commands.speeds, &[7.5 + 2.5 * 5.0 / 10.0]);
+    /// assert_eq!(commands.changed, &[0]);
     /// assert_eq!(session.record().gap[1], 10.0);
     /// # Ok::<(), _core::Error>(())
     /// ```
@@ -439,6 +455,8 @@ impl PlatoonSession {
             emergency_delays: vec![0.0; draws],
             emergency: vec![false; n],
             commands: Vec::with_capacity(n),
+            in_force: vec![f64::NAN; n],
+            changed: Vec::with_capacity(n),
         })
     }
 
@@ -452,6 +470,11 @@ impl PlatoonSession {
         self.controller.is_some()
     }
 
+    /// The leader's command of the last step, m/s (`None` before the first step).
+    pub fn leader_command(&self) -> Option<f64> {
+        self.commands.first().copied()
+    }
+
     /// The leader's deceleration while an urgent brake is in force, m/s² (> 0), else `None`.
     pub fn leader_braking(&self) -> Option<f64> {
         self.braking
@@ -459,7 +482,7 @@ impl PlatoonSession {
 
     /// One step at simulation time `time_s` with the platoon's `state`: records the step and
     /// returns the speeds to command, leader first — every vehicle with a controller, the leader
-    /// alone without.
+    /// alone without — and which of them changed since the previous step.
     ///
     /// The followers' speeds are the controller's decision; the leader's is its own rule
     /// (module docs). Nothing is recorded when an error is returned.
@@ -468,7 +491,7 @@ impl PlatoonSession {
     /// [`Error::InvalidParameter`] for a state slice whose length is not the number of vehicles
     /// (naming it), a non-finite `time_s`, a time in a condition piece without a delay pool, or
     /// the controller's errors (an invalid state value, time going backwards, …).
-    pub fn step(&mut self, time_s: f64, state: &PlatoonState<'_>) -> Result<&[f64]> {
+    pub fn step(&mut self, time_s: f64, state: &PlatoonState<'_>) -> Result<Commands<'_>> {
         let n = self.lengths.len();
         for (name, len) in [
             ("positions", state.positions.len()),
@@ -588,7 +611,24 @@ impl PlatoonSession {
         r.arrival_rate.push(conditions.arrival_rate);
         r.n_vehicles.push(conditions.n_vehicles);
         r.steps += 1;
-        Ok(&self.commands)
+
+        self.changed.clear();
+        for (i, (&cmd, held)) in self
+            .commands
+            .iter()
+            .zip(self.in_force.iter_mut())
+            .enumerate()
+        {
+            // Exact comparison: an unchanged command is the same float the controller returned.
+            if cmd.to_bits() != held.to_bits() {
+                self.changed.push(i);
+                *held = cmd;
+            }
+        }
+        Ok(Commands {
+            speeds: &self.commands,
+            changed: &self.changed,
+        })
     }
 
     /// The record of the steps so far.
@@ -736,12 +776,13 @@ mod tests {
         let mut session = PlatoonSession::new(s).unwrap();
         let st = States::new(3, 5.0);
         assert_eq!(
-            session.step(1.0, &st.view()).unwrap(),
+            session.step(1.0, &st.view()).unwrap().speeds,
             &[5.0 + 5.0 * 1.1 / 10.0]
         );
-        assert_eq!(session.step(20.0, &st.view()).unwrap(), &[10.0]);
+        assert_eq!(session.step(20.0, &st.view()).unwrap().speeds, &[10.0]);
         assert!(!session.has_controller());
         assert_eq!(session.leader_braking(), None);
+        assert_eq!(session.leader_command(), Some(10.0));
     }
 
     #[test]
@@ -759,20 +800,28 @@ mod tests {
         let cmd = session
             .step(1.9, &States::new(3, 7.5).view())
             .unwrap()
+            .speeds
             .to_vec();
         assert_eq!(cmd, vec![7.5, 8.5, 8.5]);
         assert_eq!(session.leader_braking(), None);
         // Within the tolerance before the event time, the brake is in force.
         let cmd = session
             .step(2.0 - 1e-10, &States::new(3, 7.5).view())
-            .unwrap()[0];
+            .unwrap()
+            .speeds[0];
         assert_eq!(cmd, 7.5 - 6.0 * DT);
         assert_eq!(session.leader_braking(), Some(6.0));
         // The rule uses the leader's current speed; it never commands a negative speed.
-        let cmd = session.step(2.1, &States::new(3, 0.3).view()).unwrap()[0];
+        let cmd = session
+            .step(2.1, &States::new(3, 0.3).view())
+            .unwrap()
+            .speeds[0];
         assert_eq!(cmd, 0.0);
         // Stopped: still braking, but no more emergency message.
-        let cmd = session.step(2.2, &States::new(3, 0.0).view()).unwrap()[0];
+        let cmd = session
+            .step(2.2, &States::new(3, 0.0).view())
+            .unwrap()
+            .speeds[0];
         assert_eq!(cmd, 0.0);
         let seen = probe.lock().unwrap().seen.clone();
         let flags: Vec<bool> = seen.iter().map(|s| s.emergency[0]).collect();
@@ -803,8 +852,14 @@ mod tests {
         s.controller = Some(controller);
         let mut session = PlatoonSession::new(s).unwrap();
         let st = States::new(2, 10.0);
-        assert_eq!(session.step(1.0, &st.view()).unwrap()[0], 10.0 - 4.0 * DT);
-        assert_eq!(session.step(5.0, &st.view()).unwrap()[0], 10.0 - 2.0 * DT);
+        assert_eq!(
+            session.step(1.0, &st.view()).unwrap().speeds[0],
+            10.0 - 4.0 * DT
+        );
+        assert_eq!(
+            session.step(5.0, &st.view()).unwrap().speeds[0],
+            10.0 - 2.0 * DT
+        );
         let flags: Vec<bool> = probe
             .lock()
             .unwrap()
@@ -847,6 +902,34 @@ mod tests {
         assert_eq!(r.arrival_rate, vec![1.8, 3.25]);
         assert_eq!(r.snr_db, vec![20.0, 20.0]);
         assert_eq!(r.n_vehicles, vec![6, 6]);
+    }
+
+    #[test]
+    fn changed_lists_the_commands_that_differ_from_the_previous_step() {
+        let (_probe, controller) = shared_probe();
+        let mut s = setup(3);
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let mut st = States::new(3, 7.5);
+        // The first step commands everything.
+        let c = session.step(0.1, &st.view()).unwrap();
+        assert_eq!(
+            (c.speeds, c.changed),
+            (&[7.5, 8.5, 8.5][..], &[0, 1, 2][..])
+        );
+        // Same state, same commands: nothing to resend.
+        assert!(session.step(0.2, &st.view()).unwrap().changed.is_empty());
+        // One follower's command moves.
+        st.speeds[2] = 8.0;
+        let c = session.step(0.3, &st.view()).unwrap();
+        assert_eq!((c.speeds, c.changed), (&[7.5, 8.5, 9.0][..], &[2][..]));
+        // A failed step returns nothing, so the commands in force stay those of the last step.
+        st.speeds[1] = -1.0;
+        assert!(session.step(0.4, &st.view()).is_err());
+        st.speeds[1] = 7.5;
+        assert!(session.step(0.5, &st.view()).unwrap().changed.is_empty());
+        // The record keeps every command, changed or not.
+        assert_eq!(session.record().commanded_speed_mps.len(), 4 * 3);
     }
 
     #[test]

@@ -158,9 +158,10 @@ impl PyPlatoonSession {
         })
     }
 
-    /// One step at `time_s` from SUMO's subscription `results`: the speeds to command, leader
-    /// first (every vehicle with a controller, the leader alone without), or `None` when a
-    /// platoon vehicle is missing from `results` (it left the simulation; nothing is recorded).
+    /// One step at `time_s` from SUMO's subscription `results`: the `(vehicle, speed)` commands
+    /// that changed since the previous step (every commanded vehicle at the first step; SUMO's
+    /// setSpeed stays in force until replaced), or `None` when a platoon vehicle is missing from
+    /// `results` (it left the simulation; nothing is recorded).
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -195,7 +196,17 @@ impl PyPlatoonSession {
         };
         // The GIL stays held: a step costs microseconds, less than releasing it would.
         let commands = session.step(time_s, &state)?;
-        Ok(Some(PyList::new(py, commands)?))
+        let pairs = PyList::empty(py);
+        for &i in commands.changed {
+            pairs.append((self.vehicles[i].bind(py), commands.speeds[i]))?;
+        }
+        Ok(Some(pairs))
+    }
+
+    /// The leader's command of the last step (m/s), None before the first.
+    #[getter]
+    fn leader_command_mps(&self) -> Option<f64> {
+        self.lock().session.leader_command()
     }
 
     /// The leader's deceleration while an urgent brake is in force (m/s²), else None.
