@@ -32,6 +32,7 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::Mutex;
 
 use rand::{Rng as _, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -735,7 +736,7 @@ impl Progress for Silent {
 }
 
 /// The neural surrogate of one network kind.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Surrogate {
     kind: &'static str,
     mlp: Mlp,
@@ -749,6 +750,25 @@ pub struct Surrogate {
     resolution_s: Option<f64>,
     on_out_of_domain: OutOfDomain,
     file: ModelFile,
+    /// The workspace of [`Surrogate::delay_bound`], reused while no other thread holds it.
+    spare: Mutex<Option<Workspace>>,
+}
+
+impl Clone for Surrogate {
+    fn clone(&self) -> Self {
+        Surrogate {
+            kind: self.kind,
+            mlp: self.mlp.clone(),
+            features: self.features.clone(),
+            margin: self.margin,
+            domain: self.domain.clone(),
+            unstable_from_rate: self.unstable_from_rate,
+            resolution_s: self.resolution_s,
+            on_out_of_domain: self.on_out_of_domain,
+            file: self.file.clone(),
+            spare: Mutex::new(None),
+        }
+    }
 }
 
 /// The surrogate's answer from the network output y (module docs): exp(y + m), or for a slotted
@@ -1085,6 +1105,7 @@ impl Surrogate {
             resolution_s,
             on_out_of_domain: OutOfDomain::Exact,
             file,
+            spare: Mutex::new(None),
         })
     }
 
@@ -1177,12 +1198,19 @@ impl Surrogate {
         Ok(finish(y, self.margin, self.resolution_s))
     }
 
-    /// [`Surrogate::delay_bound_with`] with a fresh workspace.
+    /// [`Surrogate::delay_bound_with`] with the surrogate's own workspace (kept between calls;
+    /// a fresh one when another thread is using it), so a single query does not allocate.
     ///
     /// # Errors
     /// As [`Surrogate::delay_bound_with`].
     pub fn delay_bound(&self, kind: &str, q: &Query) -> Result<f64> {
-        self.delay_bound_with(kind, q, &mut self.workspace())
+        match self.spare.try_lock() {
+            Ok(mut guard) => {
+                let ws = guard.get_or_insert_with(|| self.workspace());
+                self.delay_bound_with(kind, q, ws)
+            }
+            Err(_) => self.delay_bound_with(kind, q, &mut self.workspace()),
+        }
     }
 
     /// Bounds for many queries, in parallel (rayon), one workspace per block.

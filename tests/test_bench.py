@@ -9,7 +9,6 @@ from pathlib import Path
 import libsumo
 import pytest
 
-import safegap
 from safegap import cli
 from safegap.bench import platoon_overrides
 from safegap.sumo import PlatoonRun
@@ -45,11 +44,15 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
     exact = report["bounds"]["exact"]
     assert set(exact) == {"cellular_us", "mmwave_us", "hybrid_split_us"}
     assert all(_positive(v) for v in exact.values())
-    status = report["bounds"]["surrogate"]["status"]
-    if hasattr(safegap, "Surrogate"):
-        assert status != "not available"
-    else:
-        assert status == "not available"
+    surrogate = report["bounds"]["surrogate"]
+    assert set(surrogate) == {"cellular", "mmwave", "hybrid"}
+    for kind, q in surrogate.items():
+        for key in ("surrogate_us", "exact_us", "batch_qps"):
+            assert _positive(q[key]), (kind, key, q[key])
+        assert q["speedup"] == pytest.approx(q["exact_us"] / q["surrogate_us"])
+        assert q["batch_speedup"] == pytest.approx(q["exact_us"] * 1e-6 * q["batch_qps"])
+        assert q["batch_points"] == 10_000
+        assert f"{kind} surrogate vs exact" in printed
 
     batch = report["batch"]
     assert batch["executed"] == [batch["runs"], batch["runs"]]

@@ -112,3 +112,25 @@ def test_dask_gives_the_same_summaries_as_the_local_path(tmp_path: Path) -> None
         dask = run_batch(specs, tmp_path / "dask", executor=executor)
     assert dask.failures == []
     assert [_comparable(s) for s in dask.summaries] == [_comparable(s) for s in local.summaries]
+
+
+def test_reused_workers_give_the_same_summaries_as_fresh_ones(tmp_path: Path) -> None:
+    # A local worker runs several tasks, each in its own libsumo session; a fresh process per
+    # task must give the same results.
+    specs = [
+        RunSpec("w", "straight", controller, seed, (("duration_s", 4.0),))
+        for controller in ("idc", "vcdc")
+        for seed in (1, 2)
+    ]
+    with open_executor("local", workers=1) as executor:
+        reused = run_batch(specs, tmp_path / "reused", executor=executor)
+    with open_executor("local", workers=2, fresh_process_per_task=True) as executor:
+        fresh = run_batch(specs, tmp_path / "fresh", executor=executor)
+    assert reused.failures == []
+    assert fresh.failures == []
+    assert [_comparable(s) for s in reused.summaries] == [_comparable(s) for s in fresh.summaries]
+
+
+def test_open_executor_rejects_a_bad_worker_count() -> None:
+    with pytest.raises(ValueError, match="workers"), open_executor("local", workers=0):
+        pass

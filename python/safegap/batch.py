@@ -1,10 +1,10 @@
 """Batch runs: independent SUMO runs executed through a ``concurrent.futures``-style executor.
 
 Each :class:`RunSpec` is one task (scenario, controller, seed, overrides). Tasks run in a local
-process pool by default — one libsumo session per process, a fresh process per task — or on a
-Dask distributed cluster. Results are written atomically under ``out/<experiment>/runs/``; a task
-whose summary already exists is skipped, so an interrupted batch restarted with the same
-arguments continues where it stopped.
+process pool by default — workers running their tasks one after another, one libsumo session
+per task — or on a Dask distributed cluster. Results are written atomically under
+``out/<experiment>/runs/``; a task whose summary already exists is skipped, so an interrupted
+batch restarted with the same arguments continues where it stopped.
 """
 
 from __future__ import annotations
@@ -93,16 +93,31 @@ def execute(spec: RunSpec, out: str) -> dict[str, Any]:
 
 @contextmanager
 def open_executor(
-    kind: str = "local", *, workers: int = 2, scheduler: str | None = None
+    kind: str = "local",
+    *,
+    workers: int = 2,
+    scheduler: str | None = None,
+    fresh_process_per_task: bool = False,
 ) -> Iterator[Executor]:
-    """A ``concurrent.futures`` executor: ``"local"`` (a process pool, one task per process so
-    each libsumo session starts clean) or ``"dask"`` (a Dask distributed client's executor, at
-    ``scheduler`` or on a new local cluster when ``scheduler`` is None)."""
+    """A ``concurrent.futures`` executor: ``"local"`` (a process pool of spawned workers) or
+    ``"dask"`` (a Dask distributed client's executor, at ``scheduler`` or on a new local cluster
+    when ``scheduler`` is None).
+
+    A local worker runs its tasks one after another, each in its own libsumo session (opened
+    and closed by :class:`~safegap.sumo.PlatoonRun`), as Dask's workers do. With
+    ``fresh_process_per_task`` every task gets a new process instead, which pays the ≈ 0.8 s
+    import of pandas, libsumo and the extension per run: that dominates short runs
+    (docs/performance.md). Replacing workers after some other number of tasks is not offered:
+    Python 3.11's ``ProcessPoolExecutor`` with ``max_tasks_per_child`` > 1 stopped spawning
+    replacements once both workers had retired (a 205-run batch hung at run 100 with 50 per
+    worker).
+    """
     if workers < 1:
         raise ValueError(f"workers = {workers} is invalid: expected an integer >= 1")
     if kind == "local":
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+        per_child = 1 if fresh_process_per_task else None
+        with ProcessPoolExecutor(workers, mp_context=ctx, max_tasks_per_child=per_child) as pool:
             yield pool
     elif kind == "dask":
         from distributed import Client, LocalCluster

@@ -5,11 +5,11 @@ Three parts, each a ratio of two measurements taken by this command on this mach
 (a) the controlled SUMO loop (IDC, :meth:`PlatoonRun.run`) against a bare SUMO run of the same
     scenario with the same vehicles under SUMO's own car-following (:meth:`PlatoonRun.run_bare`),
     for the 6-vehicle ``straight`` scenario and a 100-vehicle variant of it;
-(b) the surrogate against the exact bound through the Python API, if ``safegap.Surrogate``
-    exists in this build (otherwise "not available"); the exact per-query times are always
-    measured;
+(b) the shipped surrogate of each network kind against its exact bound through the Python API
+    (single queries and a numpy batch), and the exact per-query times of the models of the
+    criterion benches;
 (c) batch throughput (``batch.open_executor("local")``) with 2 workers against 1 worker on the
-    same set of short runs.
+    same set of runs, on warmed pools and from a cold start.
 
 Writes JSON (``--out``) and prints a table. ``--quick`` shortens every part (for tests: the
 structure of the output, not its figures).
@@ -134,9 +134,9 @@ def _per_call_s(f: Callable[[], object], min_time_s: float) -> float:
     return statistics.median(rounds)
 
 
-def bound_queries(min_time_s: float = 1.0) -> dict[str, Any]:
-    """Per-query time of the exact bounds through the Python API, and the surrogate's if this
-    build has one.
+def bound_queries(min_time_s: float = 1.0, *, batch_points: int = 1_000_000) -> dict[str, Any]:
+    """Per-query time of the exact bounds through the Python API, and the surrogate against the
+    exact bound of each kind (:func:`surrogate_queries`).
 
     The models are those of the criterion benches (``benches/bounds.rs``,
     ``benches/mmwave_hybrid.rs``): cellular n = 10, λ = 4 /s; mmWave n = 10, λ = 20 000 /s;
@@ -155,23 +155,99 @@ def bound_queries(min_time_s: float = 1.0) -> dict[str, Any]:
         "mmwave_us": _per_call_s(lambda: mm.delay_bound(1e-3), min_time_s) * 1e6,
         "hybrid_split_us": _per_call_s(lambda: hyb.delay_bound(1e-3), min_time_s) * 1e6,
     }
-    surrogate: dict[str, Any]
-    if hasattr(safegap, "Surrogate"):
-        # The surrogate's API did not exist when this command was written: measuring it needs
-        # its query call here. Reported as unmeasured rather than guessed.
-        surrogate = {
-            "status": "available, not measured (bench.bound_queries has no call for its API yet)"
-        }
-    else:
-        surrogate = {"status": "not available"}
+    surrogate = {
+        kind: surrogate_queries(kind, min_time_s, batch=batch_points) for kind in SURROGATE_KINDS
+    }
     return {"exact": exact, "surrogate": surrogate, "target_speedup": TARGET_SURROGATE_SPEEDUP}
 
 
+#: Network kinds with a shipped surrogate.
+SURROGATE_KINDS = ("cellular", "mmwave", "hybrid")
+
+#: Throughput target of the surrogate's numpy batch (issue 5), queries per second.
+TARGET_SURROGATE_BATCH_QPS = 1e6
+
+
+def surrogate_queries(kind: str, min_time_s: float = 1.0, *, batch: int = 1_000_000) -> dict:
+    """The shipped surrogate of ``kind`` against its exact bound through the Python API.
+
+    Single queries use the inputs of the criterion bench (``benches/surrogate.rs``): ε = 1e-3,
+    λ the geometric middle of the domain, n = 8, SNR = 15 dB, φ = 0.5. ``speedup`` is the
+    exact per-query time over the surrogate's (both including the Python call);
+    ``batch_qps`` is the throughput of ``delay_bound_batch`` over ``batch`` random points of
+    the domain (numpy in and out, GIL released) and ``batch_speedup`` the exact per-query time
+    over the batch's.
+    """
+    import numpy as np
+
+    import safegap
+
+    s = safegap.Surrogate.default(kind)
+    d = s.domain
+    lam = float(np.sqrt(d["arrival_rate"][0] * d["arrival_rate"][1]))
+    # Literal keywords, not **kwargs: unpacking a dict per call would add ≈ 0.3 µs of harness.
+    sur = _per_call_s(
+        lambda: s.delay_bound(
+            kind=kind, epsilon=1e-3, arrival_rate=lam, n_vehicles=8, snr_db=15.0, mmwave_share=0.5
+        ),
+        min_time_s,
+    )
+    exact = _per_call_s(
+        lambda: s.exact_delay_bound(
+            kind=kind, epsilon=1e-3, arrival_rate=lam, n_vehicles=8, snr_db=15.0, mmwave_share=0.5
+        ),
+        min_time_s,
+    )
+    g = np.random.default_rng(0)
+
+    def log_uniform(r: tuple[float, float]) -> np.ndarray:
+        return np.exp(g.uniform(np.log(r[0]), np.log(r[1]), batch))
+
+    points: dict[str, Any] = {
+        "epsilon": log_uniform(d["epsilon"]),
+        "arrival_rate": log_uniform(d["arrival_rate"]),
+        "n_vehicles": g.integers(d["n_vehicles"][0], d["n_vehicles"][1] + 1, batch),
+    }
+    for key in ("snr_db", "mmwave_share"):
+        if key in d:
+            points[key] = g.uniform(*d[key], batch)
+    rounds = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s.delay_bound_batch(kind=kind, **points)
+        rounds.append(time.perf_counter() - t0)
+    per_query = min(rounds) / batch
+    return {
+        "surrogate_us": sur * 1e6,
+        "exact_us": exact * 1e6,
+        "speedup": exact / sur,
+        "batch_points": batch,
+        "batch_qps": 1.0 / per_query,
+        "batch_speedup": exact / per_query,
+        "target_speedup": TARGET_SURROGATE_SPEEDUP,
+        "target_batch_qps": TARGET_SURROGATE_BATCH_QPS,
+    }
+
+
+def _warm_worker() -> int:
+    """A pool task that imports what a run needs, then holds its worker briefly (so the pool's
+    other workers take the other warm-up tasks); returns the worker's pid."""
+    import safegap.sumo  # noqa: F401
+
+    time.sleep(0.3)
+    return os.getpid()
+
+
 def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str, Any]:
-    """Wall time of ``runs`` short IDC runs through ``open_executor("local")`` with 1 and with
-    2 workers (pool start-up included: it is part of a batch's cost); the speed-up is
-    t(1 worker) / t(2 workers), each the fastest of ``repeats`` alternating rounds (1, 2, 1,
-    2, ...), so a change of the machine's other load between the two halves weighs less."""
+    """``runs`` IDC runs through ``open_executor("local")`` with 1 and with 2 workers.
+
+    Each round opens the pool and warms every worker (one task per worker that imports
+    pandas, libsumo and the extension: ``startup_s``), then times the batch itself
+    (``one_worker_s``, ``two_workers_s``) and the pool's shutdown (``shutdown_s``). The speed-up
+    is t(1 worker) / t(2 workers) of the batch on warm pools, each the fastest of ``repeats``
+    alternating rounds (1, 2, 1, 2, ...); ``whole_speedup`` is the same ratio with start-up and
+    shutdown included, the cost of a batch of this size from a cold start.
+    """
     from safegap.batch import RunSpec, open_executor, run_batch
 
     specs = [
@@ -179,14 +255,23 @@ def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str
         for seed in range(runs)
     ]
     times: dict[int, list[float]] = {1: [], 2: []}
+    whole: dict[int, list[float]] = {1: [], 2: []}
+    startup: dict[int, list[float]] = {1: [], 2: []}
     executed: dict[int, int] = {}
     for _ in range(repeats):
         for workers in (1, 2):
             with tempfile.TemporaryDirectory(prefix="safegap-bench-") as out:
                 t0 = time.perf_counter()
                 with open_executor("local", workers=workers) as pool:
+                    for f in [pool.submit(_warm_worker) for _ in range(workers)]:
+                        f.result()
+                    t1 = time.perf_counter()
                     result = run_batch(specs, out, executor=pool)
-                times[workers].append(time.perf_counter() - t0)
+                    t2 = time.perf_counter()
+                t3 = time.perf_counter()
+                times[workers].append(t2 - t1)
+                whole[workers].append(t3 - t0)
+                startup[workers].append(t1 - t0)
                 if result.failures:
                     raise RuntimeError(f"batch runs failed: {result.failures}")
                 executed[workers] = result.executed
@@ -198,6 +283,10 @@ def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str
         "two_workers_s": min(times[2]),
         "one_worker_all_s": times[1],
         "two_workers_all_s": times[2],
+        "startup_s": {str(w): min(v) for w, v in startup.items()},
+        "whole_one_worker_s": min(whole[1]),
+        "whole_two_workers_s": min(whole[2]),
+        "whole_speedup": min(whole[1]) / min(whole[2]),
         "executed": [executed[1], executed[2]],
         "speedup": min(times[1]) / min(times[2]),
         "target_speedup": TARGET_BATCH_SPEEDUP,
@@ -212,7 +301,7 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
         repeats, query_time, batch_runs, batch_s, batch_repeats = 1, 0.05, 2, 1.0, 1
     else:
         sumo_cases = [(6, 60.0), (100, 20.0)]
-        repeats, query_time, batch_runs, batch_s, batch_repeats = 3, 2.0, 4, 10.0, 2
+        repeats, query_time, batch_runs, batch_s, batch_repeats = 3, 2.0, 24, 60.0, 2
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
         "quick": quick,
@@ -223,7 +312,7 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
             "load_average_at_start": load,
         },
         "sumo": [sumo_overhead(n, d, repeats=repeats) for n, d in sumo_cases],
-        "bounds": bound_queries(query_time),
+        "bounds": bound_queries(query_time, batch_points=10_000 if quick else 1_000_000),
         "batch": batch_scaling(batch_runs, batch_s, repeats=batch_repeats),
     }
 
@@ -252,19 +341,35 @@ def format_table(report: dict[str, Any]) -> str:
     rows.append(("cellular delay_bound (Python)", f"{exact['cellular_us']:.1f} us", "<= 20 us"))
     rows.append(("mmWave delay_bound (Python)", f"{exact['mmwave_us']:.1f} us", "<= 200 us"))
     rows.append(("hybrid delay_bound (Python)", f"{exact['hybrid_split_us']:.1f} us", "<= 200 us"))
-    rows.append(
-        (
-            "surrogate vs exact",
-            report["bounds"]["surrogate"]["status"],
-            f">= {report['bounds']['target_speedup']:.0f}x",
+    for kind, q in report["bounds"]["surrogate"].items():
+        rows.append(
+            (
+                f"{kind} surrogate vs exact, single query (Python)",
+                f"{q['speedup']:.0f}x ({q['surrogate_us']:.2f} us / {q['exact_us']:.1f} us)",
+                f">= {q['target_speedup']:.0f}x",
+            )
         )
-    )
+        rows.append(
+            (
+                f"{kind} surrogate batch of {q['batch_points']:,} (numpy)",
+                f"{q['batch_qps'] / 1e6:.1f} M queries/s ({q['batch_speedup']:.0f}x exact)",
+                f">= {q['target_batch_qps'] / 1e6:.0f} M/s",
+            )
+        )
     b = report["batch"]
     rows.append(
         (
-            f"batch, {b['runs']} runs, 2 workers / 1 worker",
-            f"{b['speedup']:.2f}x ({b['one_worker_s']:.1f} s / {b['two_workers_s']:.1f} s)",
+            f"batch, {b['runs']} runs, 2 workers / 1 worker (warm pools)",
+            f"{b['speedup']:.2f}x ({b['one_worker_s']:.2f} s / {b['two_workers_s']:.2f} s)",
             f">= {b['target_speedup']}x",
+        )
+    )
+    rows.append(
+        (
+            "  same, pool start-up and shutdown included",
+            f"{b['whole_speedup']:.2f}x ({b['whole_one_worker_s']:.2f} s / "
+            f"{b['whole_two_workers_s']:.2f} s)",
+            "-",
         )
     )
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
@@ -280,7 +385,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         help="measure the SUMO loop, bound queries and batch scaling as ratios",
         description=(
             "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
-            "(6 and 100 vehicles), (b) the surrogate against the exact bound (if available), "
+            "(6 and 100 vehicles), (b) the surrogate against the exact bound, "
             "(c) batch throughput with 2 workers against 1. Prints a table and writes JSON."
         ),
     )
