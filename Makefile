@@ -15,6 +15,7 @@ $(STAMP): $(SOURCES)
 lint: $(STAMP)
 	cargo fmt --check
 	cargo clippy --all-targets --all-features -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --all-features --quiet
 	$(PYTHON) -m ruff check python tests
 	$(PYTHON) -m ruff format --check python tests
 	$(PYTHON) -m mypy.stubtest safegap._core

@@ -1,7 +1,7 @@
 //! safegap: stochastic-network-calculus delay bounds for vehicle-to-vehicle links, their Monte
 //! Carlo validators, and the safe-distance controllers that use them.
 //!
-//! The crate is a pure Rust core. The Python binding lives in [`python`] behind the `python`
+//! The crate is a pure Rust core. The Python binding lives in `src/python/` behind the `python`
 //! feature and only converts arguments and results; every decision is made here.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

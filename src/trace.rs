@@ -74,7 +74,7 @@ pub struct TraceParams {
     pub step_s: f64,
     /// The states clear, rain, fog, in that order.
     pub weather: [WeatherState; 3],
-    /// Jump probabilities J[w][w'] of the weather when it changes: zero diagonal, rows sum to 1.
+    /// Jump probabilities J\[w\]\[w'\] of the weather when it changes: zero diagonal, rows sum to 1.
     pub weather_jump: [[f64; 3]; 3],
     /// The initial weather (0 clear, 1 rain, 2 fog).
     pub initial_weather: usize,

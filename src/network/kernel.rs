@@ -50,7 +50,7 @@ pub trait DelayModel: Send + Sync {
         }
     }
 
-    /// Upper bound on the mean delay, ∫₀^∞ min(1, ε(d)) dd, in seconds (E[D] = ∫ P(D > d) dd).
+    /// Upper bound on the mean delay, ∫₀^∞ min(1, ε(d)) dd, in seconds (E\[D\] = ∫ P(D > d) dd).
     ///
     /// # Errors
     /// [`Error::Unstable`] as above.
@@ -335,7 +335,7 @@ pub fn integrate_tail(f: impl Fn(f64) -> Result<f64>, scale: f64) -> Result<f64>
 }
 
 /// Σ_{w≥0} min(1, f(w·step))·step: the mean of a delay that takes whole steps, bounded through
-/// E[D] = step · Σ_{w≥0} P(D > w·step). Stops when a block of terms adds < 1e-10 of the total.
+/// E\[D\] = step · Σ_{w≥0} P(D > w·step). Stops when a block of terms adds < 1e-10 of the total.
 ///
 /// # Errors
 /// Propagates errors of `f`.

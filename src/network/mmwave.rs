@@ -46,7 +46,7 @@ pub enum ChainKernel {
 /// chain) enter the kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HopCombination {
-    /// The exact product series Π_k 1/(1 − x_k z) ([`ProductSeriesTail`]). Only with
+    /// The exact product series Π_k 1/(1 − x_k z) ([`crate::network::kernel::ProductSeriesTail`]). Only with
     /// [`ChainKernel::Exact`].
     Product,
     /// Every hop takes the worst hop's factor max_k x_k: a closed form, conservative.
@@ -123,7 +123,7 @@ pub struct Hop {
     pub cross_flows: usize,
 }
 
-/// The per-slot capacity law of one hop: C = T_B log2(1 + γ), γ[dB] = `mean_db` − v·Z.
+/// The per-slot capacity law of one hop: C = T_B log2(1 + γ), γ\[dB\] = `mean_db` − v·Z.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FadingCapacity {
     /// Mean SNR in dB.
@@ -171,7 +171,7 @@ impl FadingCapacity {
             / std::f64::consts::LN_2
     }
 
-    /// E[C] in bits per slot, by 64-point Gauss–Hermite quadrature.
+    /// E\[C\] in bits per slot, by 64-point Gauss–Hermite quadrature.
     pub fn mean_bits(&self) -> f64 {
         let (t, w) = hermite();
         let s: f64 = t
