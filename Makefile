@@ -31,7 +31,7 @@ test: test-rust test-python
 bench:
 	cargo bench
 
-# The main job: the paper's evaluation reproduced in SUMO (quick version, < 10 min on 2 cores):
+# The main job: the paper's evaluation reproduced in SUMO (quick version, ≈ 10 s on 2 cores once installed):
 # delay figures, stability, prediction, distances, urgent brake, capacity, safety, report.md.
 demo: $(STAMP)
 	$(PYTHON) -m safegap.cli reproduce --quick --out results
