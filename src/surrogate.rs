@@ -34,7 +34,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Mutex;
 
-use rand::{Rng as _, SeedableRng};
+use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
@@ -510,9 +510,9 @@ impl Domain {
         }
     }
 
-    /// A uniform random point of the box (ε and λ log-uniform).
-    fn sample(&self, g: &mut Xoshiro256PlusPlus) -> Query {
-        let log_uniform = |g: &mut Xoshiro256PlusPlus, (lo, hi): (f64, f64)| {
+    /// A uniform random point of the box (ε and λ log-uniform; n, SNR and φ uniform).
+    pub fn sample<R: Rng + ?Sized>(&self, g: &mut R) -> Query {
+        let log_uniform = |g: &mut R, (lo, hi): (f64, f64)| {
             (lo.ln() + (hi.ln() - lo.ln()) * g.random::<f64>()).exp()
         };
         Query {
@@ -592,6 +592,16 @@ impl Dataset {
     /// Number of unstable points.
     pub fn unstable(&self) -> usize {
         self.ln_bound.iter().filter(|l| l.is_none()).count()
+    }
+
+    /// The stable points as (query, ln D, regression target): the target is ln D, or
+    /// ln(1 + d*) for a slotted model (module docs).
+    pub fn stable(&self) -> impl Iterator<Item = (&Query, f64, f64)> + '_ {
+        self.queries
+            .iter()
+            .zip(&self.ln_bound)
+            .zip(&self.crossing_slots)
+            .filter_map(|((q, l), c)| l.map(|l| (q, l, c.map_or(l, f64::ln_1p))))
     }
 }
 
@@ -844,21 +854,12 @@ impl Surrogate {
             let mid = domain.sample(&mut g);
             exact_model(kind, &mid)?.resolution_s()
         };
-        // The regression target of a labelled point.
-        let target = |ln_d: f64, crossing: Option<f64>| crossing.map_or(ln_d, f64::ln_1p);
         let (mut xs, mut ys) = (Vec::new(), Vec::new());
         let mut buf = [0.0; MAX_INPUTS];
-        for ((q, l), c) in train
-            .queries
-            .iter()
-            .zip(&train.ln_bound)
-            .zip(&train.crossing_slots)
-        {
-            if let Some(l) = l {
-                features.compute(q, &mut buf);
-                xs.extend_from_slice(&buf[..d]);
-                ys.push(target(*l, *c));
-            }
+        for (q, _, target) in train.stable() {
+            features.compute(q, &mut buf);
+            xs.extend_from_slice(&buf[..d]);
+            ys.push(target);
         }
         if ys.is_empty() {
             return Err(Error::invalid(
@@ -906,23 +907,16 @@ impl Surrogate {
             let mut ws = mlp.workspace();
             let mut buf = [0.0; MAX_INPUTS];
             let mut out = Vec::new();
-            for ((q, l), c) in data
-                .queries
-                .iter()
-                .zip(&data.ln_bound)
-                .zip(&data.crossing_slots)
-            {
-                if let Some(l) = l {
-                    features.compute(q, &mut buf);
-                    // Slotted bounds are k·r exactly: snap exp(ln D) back to the grid so that
-                    // round-off is not counted as an over- or underestimate.
-                    let exact = match resolution_s {
-                        Some(r) => (l.exp() / r).round() * r,
-                        None => l.exp(),
-                    };
-                    let y = mlp.forward_into(&buf[..d], &mut ws)?[0];
-                    out.push((exact, target(*l, *c), y));
-                }
+            for (q, l, target) in data.stable() {
+                features.compute(q, &mut buf);
+                // Slotted bounds are k·r exactly: snap exp(ln D) back to the grid so that
+                // round-off is not counted as an over- or underestimate.
+                let exact = match resolution_s {
+                    Some(r) => (l.exp() / r).round() * r,
+                    None => l.exp(),
+                };
+                let y = mlp.forward_into(&buf[..d], &mut ws)?[0];
+                out.push((exact, target, y));
             }
             Ok(out)
         };

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use _core::control::{BoundProvider, Conditions};
 use _core::surrogate::{exact_delay_bound, OutOfDomain, Query, Surrogate, SurrogateBound, KINDS};
 use _core::Error;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn shipped(kind: &str) -> Surrogate {
@@ -16,21 +16,9 @@ fn shipped(kind: &str) -> Surrogate {
     Surrogate::load(&path).unwrap()
 }
 
-/// A uniform point of the surrogate's domain (ε and λ log-uniform), from the test's own seed.
+/// A uniform point of the surrogate's domain, from the test's own seed.
 fn sample(s: &Surrogate, g: &mut Xoshiro256PlusPlus) -> Query {
-    let d = s.domain();
-    let log_u = |g: &mut Xoshiro256PlusPlus, (lo, hi): (f64, f64)| {
-        (lo.ln() + (hi.ln() - lo.ln()) * g.random::<f64>()).exp()
-    };
-    Query {
-        epsilon: log_u(g, d.epsilon),
-        arrival_rate: log_u(g, d.arrival_rate),
-        n_vehicles: g.random_range(d.n_vehicles.0..=d.n_vehicles.1),
-        snr_db: d.snr_db.map(|(lo, hi)| lo + (hi - lo) * g.random::<f64>()),
-        mmwave_share: d
-            .mmwave_share
-            .map(|(lo, hi)| lo + (hi - lo) * g.random::<f64>()),
-    }
+    s.domain().sample(g)
 }
 
 #[test]
