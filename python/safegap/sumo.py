@@ -547,19 +547,9 @@ class PlatoonRun:
         return pd.DataFrame(cols)[list(COLUMNS)]
 
 
-#: Columns of the session's record with one entry per vehicle and step.
-_VEHICLE_COLUMNS = (
-    "position_m",
-    "speed_mps",
-    "acceleration",
-    "gap",
-    "closing_speed_mps",
-    "safe_distance",
-    "delay_bound_s",
-    "commanded_speed_mps",
-    "emergency_braking",
-    "fuel_mg_per_s",
-)
+#: Columns of the session's record with one entry per vehicle and step: those of the table from
+#: the position to the fuel rate.
+_VEHICLE_COLUMNS = COLUMNS[COLUMNS.index("position_m") : COLUMNS.index("fuel_mg_per_s") + 1]
 
 
 def _flat(raw: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
