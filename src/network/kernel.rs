@@ -63,42 +63,6 @@ pub trait DelayModel: Send + Sync {
     }
 }
 
-impl<T: DelayModel + ?Sized> DelayModel for &T {
-    fn violation_probability(&self, delay_s: f64) -> Result<f64> {
-        (**self).violation_probability(delay_s)
-    }
-    fn delay_scale_s(&self) -> f64 {
-        (**self).delay_scale_s()
-    }
-    fn resolution_s(&self) -> Option<f64> {
-        (**self).resolution_s()
-    }
-    fn delay_bound(&self, epsilon: f64) -> Result<f64> {
-        (**self).delay_bound(epsilon)
-    }
-    fn mean_delay_bound_s(&self) -> Result<f64> {
-        (**self).mean_delay_bound_s()
-    }
-}
-
-impl<T: DelayModel + ?Sized> DelayModel for Box<T> {
-    fn violation_probability(&self, delay_s: f64) -> Result<f64> {
-        (**self).violation_probability(delay_s)
-    }
-    fn delay_scale_s(&self) -> f64 {
-        (**self).delay_scale_s()
-    }
-    fn resolution_s(&self) -> Option<f64> {
-        (**self).resolution_s()
-    }
-    fn delay_bound(&self, epsilon: f64) -> Result<f64> {
-        (**self).delay_bound(epsilon)
-    }
-    fn mean_delay_bound_s(&self) -> Result<f64> {
-        (**self).mean_delay_bound_s()
-    }
-}
-
 /// Checks a delay argument: finite and ≥ 0.
 ///
 /// # Errors
