@@ -101,6 +101,70 @@ impl Actuators {
     }
 }
 
+/// What a sensor-only control law decides for one follower from its radar measurement.
+pub(crate) struct SensorCommand {
+    /// Commanded acceleration, m/s², before the actuation lag.
+    pub(crate) accel: f64,
+    /// The desired spacing, m (recorded as the decision's safe distance).
+    pub(crate) desired_m: f64,
+    /// Whether the law brakes at its maximum because of a constraint.
+    pub(crate) constrained: bool,
+}
+
+/// The loop the sensor-only controllers (SCDC, VCDC) share: the step clock, one radar
+/// measurement per follower, the control law, the first-order actuation lag and the decision.
+#[derive(Debug, Clone)]
+pub(crate) struct SensorChain {
+    radar: Radar,
+    actuators: Actuators,
+    clock: StepClock,
+}
+
+impl SensorChain {
+    pub(crate) fn new(sigma_gap_m: f64, sigma_speed_ms: f64, seed: u64) -> Result<Self> {
+        Ok(SensorChain {
+            radar: Radar::new(sigma_gap_m, sigma_speed_ms, seed)?,
+            actuators: Actuators::default(),
+            clock: StepClock::default(),
+        })
+    }
+
+    /// One step: for every follower i, `law(v_i, measured gap, measured v_{i−1} − v_i)`, lagged
+    /// by `lag_s`, commanded within [0, `v_max`].
+    ///
+    /// # Errors
+    /// As [`StepClock::check`].
+    pub(crate) fn step(
+        &mut self,
+        input: &StepInput<'_>,
+        lag_s: f64,
+        v_max: f64,
+        mut law: impl FnMut(f64, f64, f64) -> SensorCommand,
+    ) -> Result<Decision> {
+        self.clock.check(input)?;
+        let mut out = Decision::with_leader(input);
+        for i in 1..input.len() {
+            let v = input.speeds[i];
+            let (gap, dv) = self
+                .radar
+                .measure(input.true_gap(i), input.speeds[i - 1] - v);
+            let c = law(v, gap, dv);
+            let a = self.actuators.apply(input, i, c.accel, lag_s);
+            out.command(i, v, a, input.dt_s, v_max);
+            out.gap[i] = gap;
+            out.safe_distance[i] = c.desired_m;
+            out.emergency_braking[i] = c.constrained;
+        }
+        Ok(out)
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.radar.reset();
+        self.actuators.reset();
+        self.clock = StepClock::default();
+    }
+}
+
 /// Parameters of SCDC.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScdcParams {
@@ -194,9 +258,7 @@ impl ScdcParams {
 /// The SCDC reconstruction (see the module documentation).
 pub struct Scdc {
     params: ScdcParams,
-    radar: Radar,
-    actuators: Actuators,
-    clock: StepClock,
+    chain: SensorChain,
 }
 
 impl Scdc {
@@ -208,9 +270,7 @@ impl Scdc {
         params.validate()?;
         Ok(Scdc {
             params,
-            radar: Radar::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
-            actuators: Actuators::default(),
-            clock: StepClock::default(),
+            chain: SensorChain::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
         })
     }
 
@@ -222,35 +282,26 @@ impl Scdc {
 
 impl Controller for Scdc {
     fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
-        self.clock.check(input)?;
         let p = self.params;
-        let mut out = Decision::with_leader(input);
-        for i in 1..input.len() {
-            let v = input.speeds[i];
-            let (gap, dv) = self
-                .radar
-                .measure(input.true_gap(i), input.speeds[i - 1] - v);
+        self.chain.step(input, p.lag_s, p.v_max, |v, gap, dv| {
             let desired = p.standstill_m + p.headway_s * v;
             let e = gap - desired;
             let constrained = e < -p.max_spacing_error_m;
-            let command = if constrained {
+            let accel = if constrained {
                 -p.max_brake
             } else {
                 (p.kp * e + p.kd * dv).clamp(-p.max_brake, p.accel)
             };
-            let a = self.actuators.apply(input, i, command, p.lag_s);
-            out.command(i, v, a, input.dt_s, p.v_max);
-            out.gap[i] = gap;
-            out.safe_distance[i] = desired;
-            out.emergency_braking[i] = constrained;
-        }
-        Ok(out)
+            SensorCommand {
+                accel,
+                desired_m: desired,
+                constrained,
+            }
+        })
     }
 
     fn reset(&mut self) {
-        self.radar.reset();
-        self.actuators.reset();
-        self.clock = StepClock::default();
+        self.chain.reset();
     }
 }
 

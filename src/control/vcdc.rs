@@ -22,8 +22,8 @@
 //!
 //! Low frequencies need 2h + k_v h² ≥ 2 τ_v; the constructor rejects gains with ‖Γ‖∞ > 1.
 
-use super::scdc::{Actuators, Radar};
-use super::{string_stability_gain, Controller, Decision, StepClock, StepInput};
+use super::scdc::{SensorChain, SensorCommand};
+use super::{string_stability_gain, Controller, Decision, StepInput};
 use crate::error::{check, Error, Result};
 use crate::prec::STRING_GAIN_TOL;
 
@@ -116,9 +116,7 @@ impl VcdcParams {
 /// The VCDC reconstruction (see the module documentation).
 pub struct Vcdc {
     params: VcdcParams,
-    radar: Radar,
-    actuators: Actuators,
-    clock: StepClock,
+    chain: SensorChain,
 }
 
 impl Vcdc {
@@ -130,9 +128,7 @@ impl Vcdc {
         params.validate()?;
         Ok(Vcdc {
             params,
-            radar: Radar::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
-            actuators: Actuators::default(),
-            clock: StepClock::default(),
+            chain: SensorChain::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
         })
     }
 
@@ -144,29 +140,20 @@ impl Vcdc {
 
 impl Controller for Vcdc {
     fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
-        self.clock.check(input)?;
         let p = self.params;
-        let mut out = Decision::with_leader(input);
-        for i in 1..input.len() {
-            let v = input.speeds[i];
-            let (gap, dv) = self
-                .radar
-                .measure(input.true_gap(i), input.speeds[i - 1] - v);
+        self.chain.step(input, p.lag_s, p.v_max, |v, gap, dv| {
             let desired = p.standstill_m + p.headway_s * v;
             let v_ref = (v + dv + p.kv * (gap - desired)).clamp(0.0, p.v_max);
-            let command = ((v_ref - v) / p.tracking_s).clamp(-p.max_brake, p.accel);
-            let a = self.actuators.apply(input, i, command, p.lag_s);
-            out.command(i, v, a, input.dt_s, p.v_max);
-            out.gap[i] = gap;
-            out.safe_distance[i] = desired;
-        }
-        Ok(out)
+            SensorCommand {
+                accel: ((v_ref - v) / p.tracking_s).clamp(-p.max_brake, p.accel),
+                desired_m: desired,
+                constrained: false,
+            }
+        })
     }
 
     fn reset(&mut self) {
-        self.radar.reset();
-        self.actuators.reset();
-        self.clock = StepClock::default();
+        self.chain.reset();
     }
 }
 
