@@ -36,7 +36,7 @@ def test_typing_marker_and_stub_ship() -> None:
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "safegap.cli", *args],
+        [sys.executable, "-m", "safegap", *args],
         capture_output=True,
         text=True,
         check=False,
@@ -50,18 +50,39 @@ def test_cli_version() -> None:
     assert out.stdout.strip() == f"safegap {safegap.__version__}"
 
 
-def test_cli_help_lists_subcommands() -> None:
-    from safegap.cli import build_parser
+#: The subcommands DESIGN §1 and the README promise, one module each under safegap/cli/.
+SUBCOMMANDS = (
+    "bench",
+    "bound",
+    "figures",
+    "generate-trace",
+    "reproduce",
+    "run",
+    "train-surrogate",
+)
 
-    parser = build_parser()
-    names = set()
-    for action in parser._subparsers._group_actions if parser._subparsers else []:
-        names |= set(getattr(action, "choices", {}) or {})
+
+def test_cli_help_lists_subcommands() -> None:
     out = _cli("--help")
     assert out.returncode == 0
     assert "usage: safegap" in out.stdout
-    for name in names:
-        assert name in out.stdout
+    listed = out.stdout.split("positional arguments:")[1].split("options:")[0]
+    for name in SUBCOMMANDS:
+        assert f"    {name}" in listed, name
+        sub = _cli(name, "--help")
+        assert sub.returncode == 0, (name, sub.stderr)
+        assert f"usage: safegap {name}" in sub.stdout
+
+
+def test_import_safegap_loads_neither_pandas_nor_libsumo() -> None:
+    code = (
+        "import sys, safegap, safegap.sumo, safegap.registry; "
+        "print(sorted(m for m in ('pandas', 'libsumo', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.strip() == "[]"
 
 
 @pytest.mark.parametrize("bad", [["--no-such-flag"], ["no-such-command"]])

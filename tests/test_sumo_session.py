@@ -9,7 +9,8 @@ import pytest
 
 from safegap import _core
 from safegap.errors import InvalidParameterError
-from safegap.sumo import SUBSCRIBED, PlatoonRun
+from safegap.sumo import PlatoonRun
+from safegap.sumo.runner import SUBSCRIBED
 
 DT = 0.1
 

@@ -105,8 +105,10 @@ def test_generate_trace_command_writes_a_readable_file(
 ) -> None:
     import argparse
 
+    from safegap.cli import generate_trace
+
     parser = argparse.ArgumentParser()
-    traces.add_parser(parser.add_subparsers())
+    generate_trace.add_parser(parser.add_subparsers())
     out = tmp_path / "t.csv"
     argv = ["generate-trace", "--n-steps", "50", "--seed", "4", "--out", str(out)]
     args = parser.parse_args([*argv, "--set", "step_s=0.5", "--set", "load_rate_pps=[5, 20]"])

@@ -6,7 +6,9 @@ The numerical core (delay bounds, simulators, surrogate, predictor, controllers)
 
 from __future__ import annotations
 
-from safegap import _core, traces
+from typing import TYPE_CHECKING, Any
+
+from safegap import _core
 from safegap._core import (
     CellularV2V,
     ConditionPredictors,
@@ -24,6 +26,9 @@ from safegap._core import (
     safe_distance,
 )
 from safegap.errors import InvalidParameterError, ModelFileError, SafegapError, UnstableError
+
+if TYPE_CHECKING:
+    from safegap import traces
 
 __version__: str = _core.__version__
 
@@ -49,3 +54,12 @@ __all__ = [
     "safe_distance",
     "traces",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # `safegap.traces` needs pandas: it loads on first use, so `import safegap` stays light.
+    if name == "traces":
+        import importlib
+
+        return importlib.import_module("safegap.traces")
+    raise AttributeError(f"module 'safegap' has no attribute {name!r}")

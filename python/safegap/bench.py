@@ -17,18 +17,15 @@ structure of the output, not its figures).
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import statistics
 import tempfile
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-__all__ = ["add_parser", "batch_scaling", "bound_queries", "run_bench", "sumo_overhead"]
+__all__ = ["batch_scaling", "bound_queries", "run_bench", "sumo_overhead"]
 
 #: Targets of DESIGN §12 used by this command.
 TARGET_SUMO_RATIO = 1.5
@@ -376,30 +373,3 @@ def format_table(report: dict[str, Any]) -> str:
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
-
-
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap bench``."""
-    p = subparsers.add_parser(
-        "bench",
-        help="measure the SUMO loop, bound queries and batch scaling as ratios",
-        description=(
-            "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
-            "(6 and 100 vehicles), (b) the surrogate against the exact bound, "
-            "(c) batch throughput with 2 workers against 1. Prints a table and writes JSON."
-        ),
-    )
-    p.add_argument("--out", type=Path, default=None, help="JSON file to write")
-    p.add_argument("--quick", action="store_true", help="short runs (checks, not figures)")
-    p.set_defaults(handler=_run)
-
-
-def _run(args: argparse.Namespace) -> int:
-    report = run_bench(quick=args.quick)
-    print(format_table(report))
-    if args.out is not None:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(report, indent=2) + "\n")
-        print(f"wrote {out}")
-    return 0

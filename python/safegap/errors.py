@@ -11,6 +11,7 @@ __all__ = [
     "ModelFileError",
     "SafegapError",
     "UnstableError",
+    "check_seed",
 ]
 
 
@@ -55,3 +56,20 @@ class ModelFileError(SafegapError):
     def __init__(self, message: str, path: str | None = None) -> None:
         super().__init__(message)
         self.path = path
+
+
+#: Largest seed a run takes: SUMO's ``--seed`` is a 32-bit signed integer.
+MAX_SEED = 2**31 - 1
+
+
+def check_seed(seed: object, name: str = "seed") -> int:
+    """``seed`` if it is an integer in [0, :data:`MAX_SEED`]; else
+    :class:`InvalidParameterError` naming ``name`` and that range."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise InvalidParameterError(
+            f"{name} = {seed!r} is invalid: expected an integer in [0, {MAX_SEED}]",
+            name,
+            repr(seed),
+            f"an integer in [0, {MAX_SEED}]",
+        )
+    return seed

@@ -8,12 +8,11 @@ our measured value, and whether it is confirmed. Results land under ``DIR/<exper
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from safegap.batch import RunSpec, replicate, run_dir
+from safegap.registry import CONTROLLERS
 
 __all__ = [
     "EXPERIMENTS",
@@ -32,15 +32,11 @@ __all__ = [
     "speed_changing_vehicles",
 ]
 
-EXPERIMENTS = (
-    "delay",
-    "stability",
-    "prediction",
-    "distances",
-    "urgent_brake",
-    "capacity",
-    "safety",
-)
+
+#: The runs of the selected experiments, by experiment name.
+Plan = Mapping[str, list[RunSpec]]
+#: An analysis's verdicts: rows of ``claim``, ``measured``, ``verdict``.
+Claims = list[dict[str, Any]]
 
 #: A noisy channel after the degradation: the load alternates between two levels every 3 s.
 #: IDC without prediction follows each change; with prediction it keeps the worst level.
@@ -76,67 +72,68 @@ class ReproduceConfig:
         return cls(out=out, seeds=seeds or 5, safety_seeds=max(8 * (seeds or 5), 40))
 
 
-def plan(cfg: ReproduceConfig) -> dict[str, list[RunSpec]]:
-    """The runs of every SUMO experiment (``delay`` and ``capacity`` need none of their own:
-    the first is computed from the models, the second from the ``distances`` runs)."""
+def _plan_stability(cfg: ReproduceConfig) -> list[RunSpec]:
     dur = {"duration_s": cfg.duration_s}
-    k2s = (1.1, 1.2, 1.3)
-    stability = replicate(
-        "stability",
-        "straight",
-        [("idc", f"IDC k2={k2}", {**dur, "controllers.idc.k2": k2}) for k2 in k2s]
-        + [("scdc", "SCDC", dur), ("vcdc", "VCDC", dur)],
-        cfg.seeds,
+    idc = [("idc", f"IDC k2={k2}", {**dur, "controllers.idc.k2": k2}) for k2 in (1.1, 1.2, 1.3)]
+    return replicate(
+        "stability", "straight", [*idc, ("scdc", "SCDC", dur), ("vcdc", "VCDC", dur)], cfg.seeds
     )
-    fluct = {**dur, "conditions.schedule": FLUCTUATING}
-    prediction = replicate(
+
+
+def _plan_prediction(cfg: ReproduceConfig) -> list[RunSpec]:
+    fluct = {"duration_s": cfg.duration_s, "conditions.schedule": FLUCTUATING}
+    return replicate(
         "prediction",
         "straight",
         [("idc", "IDC with prediction", fluct), ("idc-no-prediction", "IDC without", fluct)],
         cfg.seeds,
     )
-    names = {
-        "idc": "IDC",
-        "scdc": "SCDC",
-        "vcdc": "VCDC",
-        "sumo-cacc": "SUMO CACC",
-        "plexe-ploeg": "Plexe PLOEG",
-    }
-    distances = replicate(
-        "distances", "straight", [(c, label, dur) for c, label in names.items()], cfg.seeds
-    )
-    urgent = replicate(
-        "urgent_brake", "urgent-brake", [(c, label, {}) for c, label in names.items()], cfg.seeds
-    )
-    safety = replicate(
-        "safety",
-        "urgent-brake",
-        [
-            (
-                "idc",
-                f"p={p:g}",
-                {
-                    "controllers.idc.violation_probability": p,
-                    "communication.saturated": True,
-                },
-            )
-            for p in cfg.violation_probabilities
-        ],
-        cfg.safety_seeds,
-    )
-    return {
-        "stability": stability,
-        "prediction": prediction,
-        "distances": distances,
-        "urgent_brake": urgent,
-        "safety": safety,
-    }
+
+
+#: The controllers compared in the distances and urgent-brake experiments.
+COMPARED = ("idc", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg")
+
+
+def _plan_distances(cfg: ReproduceConfig) -> list[RunSpec]:
+    dur = {"duration_s": cfg.duration_s}
+    runs = [(c, CONTROLLERS[c].label, dur) for c in COMPARED]
+    return replicate("distances", "straight", runs, cfg.seeds)
+
+
+def _plan_urgent_brake(cfg: ReproduceConfig) -> list[RunSpec]:
+    runs = [(c, CONTROLLERS[c].label, {}) for c in COMPARED]
+    return replicate("urgent_brake", "urgent-brake", runs, cfg.seeds)
+
+
+def _plan_safety(cfg: ReproduceConfig) -> list[RunSpec]:
+    runs = [
+        (
+            "idc",
+            f"p={p:g}",
+            {"controllers.idc.violation_probability": p, "communication.saturated": True},
+        )
+        for p in cfg.violation_probabilities
+    ]
+    return replicate("safety", "urgent-brake", runs, cfg.safety_seeds)
+
+
+def _no_runs(cfg: ReproduceConfig) -> list[RunSpec]:
+    return []
+
+
+def plan(cfg: ReproduceConfig) -> dict[str, list[RunSpec]]:
+    """The SUMO runs of every experiment that has runs of its own."""
+    return {name: runs for name, e in EXPERIMENTS.items() if (runs := e.plan(cfg))}
 
 
 def selected_plan(cfg: ReproduceConfig, experiments: Sequence[str]) -> dict[str, list[RunSpec]]:
-    """The runs the chosen experiments need (``capacity`` reads the ``distances`` runs)."""
-    wanted = set(experiments) | ({"distances"} if "capacity" in experiments else set())
-    return {k: v for k, v in plan(cfg).items() if k in wanted}
+    """The runs the chosen experiments need, their own and those they read (``capacity``
+    reads the ``distances`` runs)."""
+    wanted = set(experiments)
+    wanted |= {n for e in experiments if e in EXPERIMENTS for n in EXPERIMENTS[e].reads}
+    return {
+        name: runs for name, e in EXPERIMENTS.items() if name in wanted and (runs := e.plan(cfg))
+    }
 
 
 # -- aggregation (pure functions of tables, tested on synthetic inputs) --------------------------
@@ -255,6 +252,7 @@ def _summaries(out: Path, specs: Sequence[RunSpec]) -> pd.DataFrame:
                     "fuel_g": _num(d.get("fuel_g")),
                     "capacity_veh_per_km_lane": _num(d.get("capacity_veh_per_km_lane")),
                     "last_vehicle_reaction_s": _num(d.get("last_vehicle_reaction_s")),
+                    "vehicle_length_m": _num(d.get("vehicle_length_m")),
                 }
             )
     return pd.DataFrame(rows)
@@ -283,8 +281,12 @@ def _write_series(
     return agg
 
 
-def _delay_claims(out: Path, quick: bool) -> list[dict[str, Any]]:
+def _analyse_delay(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
     from safegap import figures
+
+    quick = cfg.quick
 
     folder = out / "delay"
     folder.mkdir(parents=True, exist_ok=True)
@@ -349,23 +351,265 @@ def _claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
     }
 
 
+def _analyse_stability(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    claims: list[dict[str, Any]] = []
+    _write_series(
+        out,
+        "stability",
+        specs["stability"],
+        speed_changing_vehicles,
+        "Stability: followers changing speed per 1 s slot (straight, channel degrades at 5 s)",
+        "vehicles changing speed",
+    )
+    s = _summaries(out, specs["stability"])
+    conv = s.groupby("label")["convergence_time_s"].max()
+    idc = conv[[c for c in conv.index if c.startswith("IDC")]]
+    claims.append(
+        _claim(
+            "IDC platoon stable within 20 s (Fig. stability)",
+            "slowest convergence over seeds: "
+            + ", ".join(f"{k} {v:.1f} s" for k, v in idc.items()),
+            bool(len(idc)) and bool((idc <= 20.0).all()),
+        )
+    )
+    order = [idc.get(f"IDC k2={k}", math.nan) for k in (1.1, 1.2, 1.3)]
+    claims.append(
+        _claim(
+            "Lower f2 (k2) settles faster (Fig. stability)",
+            "convergence for k2 = 1.1, 1.2, 1.3: " + ", ".join(f"{v:.1f} s" for v in order),
+            all(a <= b for a, b in itertools.pairwise(order)),
+        )
+    )
+    return claims
+
+
+def _analyse_prediction(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    claims: list[dict[str, Any]] = []
+    _write_series(
+        out,
+        "prediction",
+        specs["prediction"],
+        speed_changing_vehicles,
+        "Prediction: followers changing speed per 1 s slot (load fluctuates after 5 s)",
+        "vehicles changing speed",
+    )
+    stable_from = cfg.duration_s / 3
+    counts = {}
+    for spec, table in _tables(out, specs["prediction"]):
+        c = speed_changing_vehicles(table)
+        counts.setdefault(spec.label, []).append(
+            float(c[c["time_s"] >= stable_from]["value"].sum())
+        )
+    w = float(np.mean(counts.get("IDC with prediction", [math.nan])))
+    wo = float(np.mean(counts.get("IDC without", [math.nan])))
+    claims.append(
+        _claim(
+            "Prediction: far fewer speed changes in the stable period (Fig. prediction)",
+            f"vehicle-slots with a speed change after {stable_from:g} s: with {w:.1f}, "
+            f"without {wo:.1f} (mean over seeds)",
+            w < 0.5 * wo,
+        )
+    )
+    return claims
+
+
+def _analyse_distances(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    claims: list[dict[str, Any]] = []
+    _write_series(
+        out,
+        "distances",
+        specs["distances"],
+        follower_mean_gap,
+        "Mean inter-vehicle gap over time (straight, k2 = 1.1 for IDC)",
+        "mean gap (m)",
+    )
+    s = _summaries(out, specs["distances"])
+    conv = s.groupby("label")["convergence_time_s"].mean()
+    gap = s.groupby("label")["settled_mean_gap_m"].mean()
+    claims.append(
+        _claim(
+            "IDC converges within about 10 s (Fig. distances)",
+            f"IDC convergence, mean over seeds: {conv.get('IDC', math.nan):.1f} s",
+            conv.get("IDC", math.inf) <= 10.0,
+        )
+    )
+    claims.append(
+        _claim(
+            "IDC keeps the shortest gap of all controllers (Fig. distances)",
+            "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
+            bool(len(gap)) and gap.idxmin() == "IDC",
+        )
+    )
+    return claims
+
+
+def _analyse_capacity(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    from safegap.metrics import MANUAL_DRIVING_GAP_M, capacity_veh_per_km
+
+    claims: list[dict[str, Any]] = []
+    s = _summaries(out, specs["distances"])
+    lengths = s["vehicle_length_m"].dropna().unique()
+    if len(lengths) != 1:
+        raise ValueError(f"capacity needs one vehicle length over the runs, found {lengths}")
+    length = float(lengths[0])
+    cap = s.groupby("label")["settled_mean_gap_m"].agg(["mean", "std"]).fillna(0.0)
+    labels = [*cap.index, "manual 30 m rule"]
+    caps = [capacity_veh_per_km(g, length) for g in cap["mean"]]
+    errs = [
+        abs(capacity_veh_per_km(g, length) - capacity_veh_per_km(g + sd, length))
+        for g, sd in zip(cap["mean"], cap["std"], strict=True)
+    ]
+    manual = capacity_veh_per_km(MANUAL_DRIVING_GAP_M, length)
+    folder = out / "capacity"
+    folder.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(
+        {"label": labels, "capacity_veh_per_km_lane": [*caps, manual], "spread": [*errs, 0.0]}
+    ).to_csv(folder / "aggregate.csv", index=False)
+    _bar_figure(
+        labels,
+        [*caps, manual],
+        [*errs, 0.0],
+        "Road capacity at the settled gap (5 m vehicles)",
+        "vehicles per km per lane",
+        folder / "capacity.png",
+    )
+    by = dict(zip(cap.index, caps, strict=True))
+    idc_cap = by.get("IDC", math.nan)
+    claims.append(
+        _claim(
+            "About 3× the road capacity of the 30 m manual-driving rule",
+            f"IDC {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: {idc_cap / manual:.2f}×",
+            idc_cap / manual >= 2.7,
+        )
+    )
+    sensor = max(by.get("SCDC", math.nan), by.get("VCDC", math.nan))
+    claims.append(
+        _claim(
+            "About 10 % more capacity than sensor-only control (SCDC/VCDC)",
+            f"IDC {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
+            f"{(idc_cap / sensor - 1) * 100:+.0f} %",
+            idc_cap >= 1.05 * sensor,
+        )
+    )
+    return claims
+
+
+def _analyse_urgent_brake(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    claims: list[dict[str, Any]] = []
+    _write_series(
+        out,
+        "urgent_brake",
+        specs["urgent_brake"],
+        last_vehicle_speed,
+        "Urgent brake: speed of the last vehicle (leader brakes at 6 m/s² at 15 s)",
+        "speed (m/s)",
+    )
+    s = _summaries(out, specs["urgent_brake"])
+    react = s.groupby("label")["last_vehicle_reaction_s"].mean()
+    coop = react.get("IDC", math.nan)
+    sensor = min(react.get("SCDC", math.inf), react.get("VCDC", math.inf))
+    claims.append(
+        _claim(
+            "Cooperative urgent-brake reaction far faster than a sensor chain",
+            f"last vehicle starts braking after: IDC {coop:.2f} s, fastest sensor-only "
+            f"{sensor:.2f} s",
+            coop < sensor,
+        )
+    )
+    claims.append(
+        _claim(
+            "Cooperative reaction within milliseconds",
+            f"IDC last-vehicle reaction {coop * 1e3:.0f} ms (emergency messages are relayed "
+            "vehicle to vehicle, one 0.1 s step per hop)",
+            coop < 0.05,
+        )
+    )
+    return claims
+
+
+def _analyse_safety(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    claims: list[dict[str, Any]] = []
+    s = _summaries(out, specs["safety"])
+    s["p"] = s["label"].str.removeprefix("p=").astype(float)
+    s["collided"] = s["collisions"].fillna(0) > 0
+    frac = s.groupby("p")["collided"].agg(["mean", "count"]).reset_index()
+    folder = out / "safety"
+    frac.rename(columns={"mean": "collision_fraction", "count": "runs"}).to_csv(
+        folder / "aggregate.csv", index=False
+    )
+    _safety_figure(frac, folder / "safety.png")
+    ok = bool((frac["mean"] <= frac["p"]).all())
+    claims.append(
+        _claim(
+            "Collision probability of urgent-brake runs ≤ the violation probability p",
+            ", ".join(
+                f"p={r.p:g}: {r['mean']:.3f} of {int(r['count'])} runs" for _, r in frac.iterrows()
+            )
+            + " (cellular delays with saturated contenders)",
+            ok,
+        )
+    )
+    return claims
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of the reproduction: the SUMO runs it plans, the experiments whose runs
+    it reads besides its own, and its analysis (aggregates, figure, claims)."""
+
+    name: str
+    plan: Callable[[ReproduceConfig], list[RunSpec]]
+    analyse: Callable[[Path, ReproduceConfig, Plan], Claims]
+    reads: tuple[str, ...] = ()
+
+
+#: Every experiment, by name, in the order of the report.
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment("delay", _no_runs, _analyse_delay),
+        Experiment("stability", _plan_stability, _analyse_stability),
+        Experiment("prediction", _plan_prediction, _analyse_prediction),
+        Experiment("distances", _plan_distances, _analyse_distances),
+        Experiment("urgent_brake", _plan_urgent_brake, _analyse_urgent_brake),
+        Experiment("capacity", _no_runs, _analyse_capacity, reads=("distances",)),
+        Experiment("safety", _plan_safety, _analyse_safety),
+    )
+}
+
+
 def reproduce(
     cfg: ReproduceConfig,
     *,
     executor: Any = None,
     progress: Any = None,
-    experiments: Sequence[str] = EXPERIMENTS,
+    experiments: Sequence[str] = tuple(EXPERIMENTS),
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Runs every experiment, writes results, figures and ``report.md``; returns the claims and
     the counts of executed and skipped runs."""
     from safegap.batch import run_batch
-    from safegap.metrics import MANUAL_DRIVING_GAP_M, capacity_veh_per_km
 
+    unknown = [e for e in experiments if e not in EXPERIMENTS]
+    if unknown:
+        raise ValueError(f"unknown experiment(s) {unknown}; choose from {', '.join(EXPERIMENTS)}")
+    selected = [e for e in EXPERIMENTS if e in experiments]
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    specs = selected_plan(cfg, experiments)
+    specs = selected_plan(cfg, selected)
     flat = [s for group in specs.values() for s in group]
     result = run_batch(flat, out, executor=executor, progress=progress)
     log(f"runs: {result.executed} executed, {result.skipped} skipped (already written)")
@@ -378,188 +622,8 @@ def reproduce(
         folder.mkdir(parents=True, exist_ok=True)
         _summaries(out, group).to_csv(folder / "summary.csv", index=False)
 
-    if "delay" in experiments:
-        claims += _delay_claims(out, cfg.quick)
-
-    if "stability" in specs:
-        _write_series(
-            out,
-            "stability",
-            specs["stability"],
-            speed_changing_vehicles,
-            "Stability: followers changing speed per 1 s slot (straight, channel degrades at 5 s)",
-            "vehicles changing speed",
-        )
-        s = _summaries(out, specs["stability"])
-        conv = s.groupby("label")["convergence_time_s"].max()
-        idc = conv[[c for c in conv.index if c.startswith("IDC")]]
-        claims.append(
-            _claim(
-                "IDC platoon stable within 20 s (Fig. stability)",
-                "slowest convergence over seeds: "
-                + ", ".join(f"{k} {v:.1f} s" for k, v in idc.items()),
-                bool(len(idc)) and bool((idc <= 20.0).all()),
-            )
-        )
-        order = [idc.get(f"IDC k2={k}", math.nan) for k in (1.1, 1.2, 1.3)]
-        claims.append(
-            _claim(
-                "Lower f2 (k2) settles faster (Fig. stability)",
-                "convergence for k2 = 1.1, 1.2, 1.3: " + ", ".join(f"{v:.1f} s" for v in order),
-                all(a <= b for a, b in itertools.pairwise(order)),
-            )
-        )
-
-    if "prediction" in specs:
-        _write_series(
-            out,
-            "prediction",
-            specs["prediction"],
-            speed_changing_vehicles,
-            "Prediction: followers changing speed per 1 s slot (load fluctuates after 5 s)",
-            "vehicles changing speed",
-        )
-        stable_from = cfg.duration_s / 3
-        counts = {}
-        for spec, table in _tables(out, specs["prediction"]):
-            c = speed_changing_vehicles(table)
-            counts.setdefault(spec.label, []).append(
-                float(c[c["time_s"] >= stable_from]["value"].sum())
-            )
-        w = float(np.mean(counts.get("IDC with prediction", [math.nan])))
-        wo = float(np.mean(counts.get("IDC without", [math.nan])))
-        claims.append(
-            _claim(
-                "Prediction: far fewer speed changes in the stable period (Fig. prediction)",
-                f"vehicle-slots with a speed change after {stable_from:g} s: with {w:.1f}, "
-                f"without {wo:.1f} (mean over seeds)",
-                w < 0.5 * wo,
-            )
-        )
-
-    if "distances" in specs:
-        _write_series(
-            out,
-            "distances",
-            specs["distances"],
-            follower_mean_gap,
-            "Mean inter-vehicle gap over time (straight, k2 = 1.1 for IDC)",
-            "mean gap (m)",
-        )
-        s = _summaries(out, specs["distances"])
-        conv = s.groupby("label")["convergence_time_s"].mean()
-        gap = s.groupby("label")["settled_mean_gap_m"].mean()
-        claims.append(
-            _claim(
-                "IDC converges within about 10 s (Fig. distances)",
-                f"IDC convergence, mean over seeds: {conv.get('IDC', math.nan):.1f} s",
-                conv.get("IDC", math.inf) <= 10.0,
-            )
-        )
-        claims.append(
-            _claim(
-                "IDC keeps the shortest gap of all controllers (Fig. distances)",
-                "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
-                bool(len(gap)) and gap.idxmin() == "IDC",
-            )
-        )
-
-    if "capacity" in experiments and "distances" in specs:
-        s = _summaries(out, specs["distances"])
-        length = 5.0
-        cap = s.groupby("label")["settled_mean_gap_m"].agg(["mean", "std"]).fillna(0.0)
-        labels = [*cap.index, "manual 30 m rule"]
-        caps = [capacity_veh_per_km(g, length) for g in cap["mean"]]
-        errs = [
-            abs(capacity_veh_per_km(g, length) - capacity_veh_per_km(g + sd, length))
-            for g, sd in zip(cap["mean"], cap["std"], strict=True)
-        ]
-        manual = capacity_veh_per_km(MANUAL_DRIVING_GAP_M, length)
-        folder = out / "capacity"
-        folder.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(
-            {"label": labels, "capacity_veh_per_km_lane": [*caps, manual], "spread": [*errs, 0.0]}
-        ).to_csv(folder / "aggregate.csv", index=False)
-        _bar_figure(
-            labels,
-            [*caps, manual],
-            [*errs, 0.0],
-            "Road capacity at the settled gap (5 m vehicles)",
-            "vehicles per km per lane",
-            folder / "capacity.png",
-        )
-        by = dict(zip(cap.index, caps, strict=True))
-        idc_cap = by.get("IDC", math.nan)
-        claims.append(
-            _claim(
-                "About 3× the road capacity of the 30 m manual-driving rule",
-                f"IDC {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: "
-                f"{idc_cap / manual:.2f}×",
-                idc_cap / manual >= 2.7,
-            )
-        )
-        sensor = max(by.get("SCDC", math.nan), by.get("VCDC", math.nan))
-        claims.append(
-            _claim(
-                "About 10 % more capacity than sensor-only control (SCDC/VCDC)",
-                f"IDC {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
-                f"{(idc_cap / sensor - 1) * 100:+.0f} %",
-                idc_cap >= 1.05 * sensor,
-            )
-        )
-
-    if "urgent_brake" in specs:
-        _write_series(
-            out,
-            "urgent_brake",
-            specs["urgent_brake"],
-            last_vehicle_speed,
-            "Urgent brake: speed of the last vehicle (leader brakes at 6 m/s² at 15 s)",
-            "speed (m/s)",
-        )
-        s = _summaries(out, specs["urgent_brake"])
-        react = s.groupby("label")["last_vehicle_reaction_s"].mean()
-        coop = react.get("IDC", math.nan)
-        sensor = min(react.get("SCDC", math.inf), react.get("VCDC", math.inf))
-        claims.append(
-            _claim(
-                "Cooperative urgent-brake reaction far faster than a sensor chain",
-                f"last vehicle starts braking after: IDC {coop:.2f} s, fastest sensor-only "
-                f"{sensor:.2f} s",
-                coop < sensor,
-            )
-        )
-        claims.append(
-            _claim(
-                "Cooperative reaction within milliseconds",
-                f"IDC last-vehicle reaction {coop * 1e3:.0f} ms (emergency messages are relayed "
-                "vehicle to vehicle, one 0.1 s step per hop)",
-                coop < 0.05,
-            )
-        )
-
-    if "safety" in specs:
-        s = _summaries(out, specs["safety"])
-        s["p"] = s["label"].str.removeprefix("p=").astype(float)
-        s["collided"] = s["collisions"].fillna(0) > 0
-        frac = s.groupby("p")["collided"].agg(["mean", "count"]).reset_index()
-        folder = out / "safety"
-        frac.rename(columns={"mean": "collision_fraction", "count": "runs"}).to_csv(
-            folder / "aggregate.csv", index=False
-        )
-        _safety_figure(frac, folder / "safety.png")
-        ok = bool((frac["mean"] <= frac["p"]).all())
-        claims.append(
-            _claim(
-                "Collision probability of urgent-brake runs ≤ the violation probability p",
-                ", ".join(
-                    f"p={r.p:g}: {r['mean']:.3f} of {int(r['count'])} runs"
-                    for _, r in frac.iterrows()
-                )
-                + " (cellular delays with saturated contenders)",
-                ok,
-            )
-        )
+    for name in selected:
+        claims += EXPERIMENTS[name].analyse(out, cfg, specs)
 
     elapsed = time.perf_counter() - t0
     _report(out, claims, cfg, result.executed, result.skipped, elapsed)
@@ -621,51 +685,3 @@ def _report(
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-# -- command line -------------------------------------------------------------------------------
-
-
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap reproduce``."""
-    p = subparsers.add_parser(
-        "reproduce",
-        help="reproduce the paper's evaluation: batch SUMO runs, figures and a report",
-        description=(
-            "Run every experiment of the paper's evaluation (delay figures, stability, "
-            "prediction, distances, urgent brake, capacity, safety) as independent SUMO runs, "
-            "aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
-            "with the same arguments it skips the runs already written."
-        ),
-    )
-    p.add_argument("--quick", action="store_true", help="short runs, 2 seeds (< 10 min)")
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
-    p.add_argument("--seeds", type=int, default=None, help="seeds per configuration")
-    p.add_argument("--workers", type=int, default=2, help="parallel runs")
-    p.add_argument("--executor", choices=("local", "dask"), default="local")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
-    p.add_argument(
-        "--only", nargs="+", choices=EXPERIMENTS, default=None, help="run only these experiments"
-    )
-    p.set_defaults(handler=_reproduce)
-
-
-def _reproduce(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from safegap.batch import open_executor
-
-    if args.seeds is not None and args.seeds < 1:
-        raise SystemExit(f"safegap: --seeds = {args.seeds} is invalid: expected an integer >= 1")
-    cfg = ReproduceConfig.make(args.out, quick=args.quick, seeds=args.seeds)
-    experiments = tuple(args.only or EXPERIMENTS)
-    n = sum(len(v) for v in selected_plan(cfg, experiments).values())
-    with (
-        open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex,
-        tqdm(total=n, unit="run", desc="reproduce") as bar,
-    ):
-        res = reproduce(cfg, executor=ex, progress=bar, experiments=experiments, log=tqdm.write)
-    for c in res["claims"]:
-        print(f"[{c['verdict']}] {c['claim']}: {c['measured']}")
-    print(f"report: {Path(args.out) / 'report.md'}")
-    return 0 if not res["failures"] else 1

@@ -14,8 +14,6 @@ Arrival rates are packets/s per vehicle (the paper gives none; DESIGN errata 12)
 
 from __future__ import annotations
 
-import argparse
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +26,7 @@ import pandas as pd
 from safegap import CellularV2V, Hybrid, MmWaveChain, plots
 from safegap.errors import SafegapError
 
-__all__ = ["DelayFigureConfig", "add_parser", "delay_figures"]
+__all__ = ["DelayFigureConfig", "delay_figures"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -231,30 +229,3 @@ def delay_figures(out: Path, cfg: DelayFigureConfig | None = None) -> list[Path]
     _summary(cfg).to_csv(summary, index=False)
     written.append(summary)
     return written
-
-
-def _delay_handler(args: argparse.Namespace) -> int:
-    cfg = DelayFigureConfig.quick(args.seed) if args.quick else DelayFigureConfig(seed=args.seed)
-    try:
-        paths = delay_figures(Path(args.out), cfg)
-    except SafegapError as err:
-        print(f"safegap figures: error: {err}", file=sys.stderr)
-        return 2
-    for p in paths:
-        print(p)
-    return 0
-
-
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Registers ``safegap figures``."""
-    parser = subparsers.add_parser("figures", help="the paper's figures (PNG + CSV)")
-    kinds = parser.add_subparsers(dest="kind", metavar="KIND", required=True)
-    delay = kinds.add_parser(
-        "delay", help="delay CCDFs and mean delays: bound vs simulation, figures (a)-(d)"
-    )
-    delay.add_argument("--out", required=True, help="output directory")
-    delay.add_argument("--seed", type=int, default=1, help="simulation seed (1)")
-    delay.add_argument(
-        "--quick", action="store_true", help="small samples (seconds, for tests), not for reading"
-    )
-    delay.set_defaults(handler=_delay_handler)

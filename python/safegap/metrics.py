@@ -120,7 +120,7 @@ def summarise(
     settle_from_s: float | None = None,
     band: tuple[float, float] | None = None,
     brake_time_s: float | None = None,
-    length_m: float = 5.0,
+    length_m: float,
 ) -> dict[str, Any]:
     """Summary metrics of one run: convergence time, speed changes, gaps, time-to-collision,
     energy, capacity and (with ``brake_time_s``) the last vehicle's reaction time."""

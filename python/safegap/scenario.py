@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from safegap.errors import SafegapError
+from safegap.registry import PARAMETER_TABLES, controller_spec
 
 __all__ = [
-    "CONTROLLERS",
     "Communication",
     "ConditionPoint",
     "Conditions",
@@ -40,7 +40,6 @@ __all__ = [
 ]
 
 #: Controllers the runner knows, by name. The last two are SUMO's own models, set through vTypes.
-CONTROLLERS = ("idc", "idc-no-prediction", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg")
 
 _BUNDLED = Path(__file__).resolve().parent / "scenarios"
 
@@ -185,8 +184,7 @@ class Scenario:
 
     def controller_params(self, controller: str) -> dict[str, Any]:
         """The scenario's parameters for ``controller`` (IDC variants share ``idc``'s table)."""
-        base = "idc" if controller.startswith("idc") else controller
-        return dict(self.controllers.get(base, {}))
+        return dict(self.controllers.get(controller_spec(controller).params, {}))
 
 
 def bundled_scenarios() -> list[str]:
@@ -407,8 +405,11 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
     if not isinstance(ctl, Mapping) or not all(isinstance(v, Mapping) for v in ctl.values()):
         raise r.fail("controllers", "must be a table of tables, one per controller")
     for cname in ctl:
-        if cname not in ("idc", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg"):
-            raise r.fail(f"controllers.{cname}", "is not a known controller")
+        if cname not in PARAMETER_TABLES:
+            raise r.fail(
+                f"controllers.{cname}",
+                f"is not a known controller table (one of {', '.join(PARAMETER_TABLES)})",
+            )
     r.finish()
     return Scenario(
         name=name,

@@ -8,12 +8,9 @@ column rules live in Rust (``src/trace.rs``); this module owns the files.
 
 from __future__ import annotations
 
-import argparse
 import csv
-import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -22,12 +19,12 @@ import numpy as np
 import pandas as pd
 
 from safegap import _core
+from safegap._io import atomic_write
 from safegap.errors import InvalidParameterError
 
 __all__ = [
     "OPTIONAL_COLUMNS",
     "TRACE_COLUMNS",
-    "add_parser",
     "default_trace_params",
     "generate",
     "generate_trace",
@@ -171,9 +168,9 @@ def write_trace_csv(trace: pd.DataFrame, path: str | os.PathLike[str]) -> None:
             raise _error(path, 1, name, ",".join(map(str, trace.columns)), f"a column {name}")
     _check(trace, path, first_line=2)
     columns = list(TRACE_COLUMNS) + [c for c in OPTIONAL_COLUMNS if c in trace.columns]
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as handle:
             writer = csv.writer(handle)
             writer.writerow(columns)
             cols = [trace[c].to_numpy() for c in columns]
@@ -184,10 +181,8 @@ def write_trace_csv(trace: pd.DataFrame, path: str | os.PathLike[str]) -> None:
                         for c, v in zip(columns, values, strict=True)
                     ]
                 )
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)
 
 
 read_csv = read_trace_csv
@@ -195,47 +190,3 @@ read_csv = read_trace_csv
 
 write_csv = write_trace_csv
 """Alias of :func:`write_trace_csv`."""
-
-
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap generate-trace`` (register it in :data:`safegap.cli.COMMANDS`)."""
-    p = subparsers.add_parser(
-        "generate-trace",
-        help="write a generated network-condition trace as CSV",
-        description=(
-            "Generate a seeded Markov-modulated trace (weather-driven SNR, arrival rate, "
-            "vehicles in range) and write it as CSV with columns "
-            "time_s, snr_db, arrival_rate, n_vehicles, weather."
-        ),
-    )
-    p.add_argument("--n-steps", type=int, required=True, help="number of samples")
-    p.add_argument("--seed", type=int, default=0, help="seed of the generator")
-    p.add_argument("--out", type=Path, required=True, help="CSV file to write")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=JSON",
-        help="override a generator parameter, e.g. step_s=0.1 or load_rate_pps=[5,20]; repeatable",
-    )
-    p.set_defaults(handler=_generate_command)
-
-
-def _generate_command(args: argparse.Namespace) -> int:
-    params: dict[str, Any] = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise InvalidParameterError(
-                f"--set {item!r} is invalid: expected KEY=JSON", "--set", item, "KEY=JSON"
-            )
-        try:
-            params[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            raise InvalidParameterError(
-                f"--set {item!r} is invalid: the value is not JSON", key, value, "a JSON value"
-            ) from None
-    frame = generate_trace(args.n_steps, seed=args.seed, params=params or None)
-    write_trace_csv(frame, args.out)
-    print(f"wrote {len(frame)} samples to {args.out}")
-    return 0

@@ -1,4 +1,7 @@
-"""The ``safegap`` command line."""
+"""The ``safegap`` command line: one module per subcommand, each exposing
+``add_parser(subparsers)``, which adds its parser and sets ``handler`` (a function of the parsed
+arguments returning the exit code). The modules only parse and print; the work is done by the
+library functions they call, which a script can call the same way."""
 
 from __future__ import annotations
 
@@ -6,28 +9,18 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from safegap import (
-    __version__,
-    bench,
-    bounds,
-    experiments,
-    figures,
-    run_cli,
-    surrogate_cli,
-    traces,
-)
+from safegap import __version__
+from safegap.cli import bench, bound, figures, generate_trace, reproduce, run, train_surrogate
 
-# Each subcommand module exposes `add_parser(subparsers)`, which adds its parser and sets
-# `handler` (a function of the parsed arguments returning the exit code) as a default.
 Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
 COMMANDS: list[Registrar] = [
     bench.add_parser,
-    bounds.add_parser,
-    experiments.add_parser,
+    bound.add_parser,
+    reproduce.add_parser,
     figures.add_parser,
-    run_cli.add_parser,
-    surrogate_cli.add_parser,
-    traces.add_parser,
+    run.add_parser,
+    train_surrogate.add_parser,
+    generate_trace.add_parser,
 ]
 
 

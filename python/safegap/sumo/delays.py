@@ -11,8 +11,9 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from safegap.network import network_model, simulate_delays
+from safegap.errors import InvalidParameterError
 from safegap.scenario import Scenario
+from safegap.sumo.network import network_model, simulate_delays
 
 __all__ = ["DelayPools"]
 
@@ -60,9 +61,18 @@ class DelayPools:
                 dtype=float,
             )
             if com.delays == "within_bound":
-                pool = pool[pool <= model.delay_bound(self.epsilon)]
-            if pool.size == 0:
-                pool = np.zeros(1)
+                bound = model.delay_bound(self.epsilon)
+                pool = pool[pool <= bound]
+                if pool.size == 0:
+                    raise InvalidParameterError(
+                        f"communication.delays = 'within_bound': none of the "
+                        f"{com.delay_samples} simulated delays is within the bound {bound:.6g} s "
+                        f"at snr_db = {key[0]}, arrival_rate = {key[1]}, n_vehicles = {key[2]}; "
+                        "raise communication.delay_samples or use 'simulated'",
+                        "communication.delays",
+                        "within_bound",
+                        "a condition with at least one simulated delay within the bound",
+                    )
             self._pools[key] = pool
         return pool
 

@@ -19,13 +19,10 @@ import numpy as np
 from safegap import _core
 from safegap.conditions import ConditionSource
 from safegap.errors import InvalidParameterError
-from safegap.network import network_model
 from safegap.scenario import Scenario, ScenarioError
+from safegap.sumo.network import network_model
 
-__all__ = ["CONTROLLED", "make_controller"]
-
-#: Controllers whose decisions come from safegap's Rust core (the others are SUMO's own).
-CONTROLLED = frozenset({"idc", "idc-no-prediction", "scdc", "vcdc"})
+__all__ = ["fit_predictor", "make_controller"]
 
 
 def make_controller(name: str, scenario: Scenario, *, seed: int = 0) -> Any:

@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from safegap.scenario import CONTROLLERS
+from safegap.registry import CONTROLLERS
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -23,7 +23,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         ),
     )
     p.add_argument("scenario", help="bundled scenario name or scenario folder")
-    p.add_argument("--controller", default="idc", choices=CONTROLLERS)
+    p.add_argument("--controller", default="idc", choices=list(CONTROLLERS))
     p.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds")
     p.add_argument(

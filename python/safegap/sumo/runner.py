@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import tempfile
 import time
@@ -31,17 +30,18 @@ import numpy as np
 import pandas as pd
 
 from safegap import _core, metrics
+from safegap._io import atomic_write
 from safegap.conditions import ConditionSource
-from safegap.controllers import CONTROLLED, make_controller
-from safegap.delays import DelayPools
-from safegap.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario
+from safegap.errors import check_seed
+from safegap.registry import controller_spec
+from safegap.scenario import Scenario, ScenarioError, load_scenario
+from safegap.sumo import peers
+from safegap.sumo.controllers import make_controller
+from safegap.sumo.delays import DelayPools
 
 __all__ = ["COLUMNS", "PlatoonRun", "RunResult"]
 
 tc = libsumo.constants
-
-#: Speed mode 32: all of SUMO's speed checks off except the right-of-way at junctions.
-SPEED_MODE_UNCHECKED = 32
 
 #: SUMO variables subscribed for every platoon vehicle.
 SUBSCRIBED = (
@@ -73,13 +73,6 @@ COLUMNS = (
     "speed_change",
 )
 
-#: vType used for each SUMO peer controller (defined in every bundled route file).
-PEER_VTYPES = {"sumo-cacc": "platoon_cacc", "plexe-ploeg": "platoon_ploeg"}
-
-#: Plexe's active-controller codes (parameter ``carFollowModel.ccac`` of the CC model).
-PLEXE_ACC = "1"
-PLEXE_PLOEG = "4"
-
 
 @dataclass
 class RunResult:
@@ -102,38 +95,31 @@ class RunResult:
             "summary": out / f"{stem}.summary.json",
             "scenario": out / f"{stem}.scenario.json",
         }
-        _atomic(paths["table"], lambda p: self.table.to_parquet(p, index=False))
-        _atomic(paths["scenario"], lambda p: p.write_text(json.dumps(self.config, indent=2)))
-        _atomic(
+        atomic_write(paths["table"], lambda p: self.table.to_parquet(p, index=False))
+        atomic_write(paths["scenario"], lambda p: p.write_text(json.dumps(self.config, indent=2)))
+        atomic_write(
             paths["summary"],
             lambda p: p.write_text(json.dumps(_jsonable(self.summary), indent=2)),
         )
         return paths
 
 
-def _atomic(path: Path, write: Callable[[Path], object]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def _vtype_lengths(routes: Path, vtypes: set[str]) -> dict[str, float]:
-    """Lengths of ``vtypes`` as the route file defines them (SUMO's default 5 m if unset)."""
+    """Lengths of ``vtypes`` as the route file defines them: the one source of the platoon's
+    vehicle lengths (its insertion positions, its gaps and its capacity figures). Each platoon
+    vType must set ``length`` (SUMO's default depends on the vClass, so it is not guessed)."""
     import xml.etree.ElementTree as ET
 
-    found = {
-        el.get("id"): float(el.get("length", "5.0"))
-        for el in ET.parse(routes).getroot().iter("vType")
-    }
+    found = {el.get("id"): el.get("length") for el in ET.parse(routes).getroot().iter("vType")}
     missing = sorted(vtypes - set(found))
     if missing:
         raise ScenarioError(str(routes), "vType", f"vType(s) {missing} are not defined")
-    return {vt: found[vt] for vt in vtypes}
+    unset = sorted(vt for vt in vtypes if found[vt] is None)
+    if unset:
+        raise ScenarioError(
+            str(routes), "vType", f"vType(s) {unset} must set length (the platoon is placed by it)"
+        )
+    return {vt: float(found[vt]) for vt in vtypes}
 
 
 def _jsonable(value: Any) -> Any:
@@ -176,16 +162,9 @@ class PlatoonRun:
             self.scenario = scenario
         else:
             self.scenario = load_scenario(scenario, overrides)
-        if controller not in CONTROLLERS:
-            raise ScenarioError(
-                str(self.scenario.folder / "scenario.toml"),
-                "controller",
-                f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}",
-            )
-        if not isinstance(seed, int) or seed < 0:
-            raise ScenarioError("(arguments)", "seed", f"must be an integer >= 0, got {seed!r}")
+        self.spec = controller_spec(controller)
         self.controller_name = controller
-        self.seed = seed
+        self.seed = check_seed(seed)
         self.gui = gui
         self._open = False
         # The generated platoon route file lives as long as this object.
@@ -306,7 +285,7 @@ class PlatoonRun:
         ids = list(sc.platoon.vehicles)
         dt = sc.step_length_s
         total = round(sc.duration_s / dt)
-        controlled = self.controller_name in CONTROLLED
+        controlled = self.spec.decides == "safegap"
         controller = (
             make_controller(self.controller_name, sc, seed=self.seed) if controlled else None
         )
@@ -316,7 +295,7 @@ class PlatoonRun:
         steps_done = 0
         wall0 = time.perf_counter()
 
-        lengths = np.array([libsumo.vehicletype.getLength(vt) for vt in self._vtypes()])
+        lengths = np.array([self._lengths[vt] for vt in self._vtypes()])
         libsumo.simulationStep()  # departures at t = 0
         present = set(libsumo.vehicle.getIDList())
         missing = [v for v in ids if v not in present]
@@ -326,7 +305,7 @@ class PlatoonRun:
                 "platoon",
                 f"vehicles {missing} could not be inserted at t = 0 (check route and positions)",
             )
-        self._configure_vehicles(ids, controlled)
+        self._configure_vehicles(ids)
         session = self._session(ids, lengths, controller, libsumo.simulation.getTime(), total)
 
         # Per step: the subscription results go to the session whole (it reads them, records
@@ -337,7 +316,8 @@ class PlatoonRun:
         simulation_step = libsumo.simulationStep
         get_collisions = libsumo.simulation.getCollisions
         get_teleports = libsumo.simulation.getStartingTeleportIDList
-        plexe = self.controller_name == "plexe-ploeg"
+        plexe = peers.is_plexe(self.spec)
+        set_plexe_leader = peers.drive_leader
         try:
             for step in range(total):
                 t = get_time()
@@ -348,8 +328,13 @@ class PlatoonRun:
                     reason = f"vehicle(s) {', '.join(gone)} left the simulation at t = {t:.2f} s"
                     break
                 if plexe:
-                    self._drive_plexe_leader(
-                        ids[0], session.leader_command_mps, session.leader_braking_mps2
+                    set_plexe_leader(
+                        libsumo,
+                        self.spec,
+                        ids[0],
+                        session.leader_command_mps,
+                        session.leader_braking_mps2,
+                        (),
                     )
                 else:
                     # libsumo has no batch setter: one call per command that changed (a speed
@@ -372,10 +357,7 @@ class PlatoonRun:
             reason = f"SUMO raised at t = {libsumo.simulation.getTime():.2f} s: {exc}"
 
         table = self._table(ids, session.record(), steps_done, dt)
-        band = None
-        if self.controller_name.startswith("idc"):
-            p = sc.controller_params("idc")
-            band = (float(p.get("k1", 1.0)), float(p.get("k2", 1.1)))
+        band = (controller.k1, controller.k2) if isinstance(controller, _core.Idc) else None
         summary = metrics.summarise(
             table,
             band=band,
@@ -397,6 +379,7 @@ class PlatoonRun:
                 "teleports": teleports,
                 "wall_time_s": time.perf_counter() - wall0,
                 "simulated_s": steps_done * dt,
+                "vehicle_length_m": float(np.mean(lengths)),
             }
         )
         config = {
@@ -410,12 +393,7 @@ class PlatoonRun:
     def _vtypes(self) -> list[str]:
         """Each platoon vehicle's vType under this run's controller, leader first."""
         p = self.scenario.platoon
-        n = len(p.vehicles)
-        if self.controller_name == "sumo-cacc":
-            return [p.vtype] + [PEER_VTYPES["sumo-cacc"]] * (n - 1)
-        if self.controller_name == "plexe-ploeg":
-            return [PEER_VTYPES["plexe-ploeg"]] * n
-        return [p.vtype] * n
+        return peers.vtypes(self.spec, p.vtype, len(p.vehicles))
 
     def _write_platoon_routes(self, folder: Path) -> Path:
         """Writes the platoon's vehicles (leader first, each ``initial_gap_m`` behind its
@@ -427,7 +405,7 @@ class PlatoonRun:
         sc = self.scenario
         p = sc.platoon
         vtypes = self._vtypes()
-        lengths = _vtype_lengths(sc.routes_path, set(vtypes))
+        lengths = self._lengths = _vtype_lengths(sc.routes_path, set(vtypes))
         front = p.leader_position_m
         lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>"]
         for i, (v, vt) in enumerate(zip(p.vehicles, vtypes, strict=True)):
@@ -449,26 +427,11 @@ class PlatoonRun:
         path.write_text("\n".join(lines) + "\n")
         return path
 
-    def _configure_vehicles(self, ids: list[str], controlled: bool) -> None:
-        """Speed modes and, for Plexe, the controllers and their automatic data feed."""
+    def _configure_vehicles(self, ids: list[str]) -> None:
+        """Subscriptions, speed modes and the peers' own set-up."""
         for v in ids:
             libsumo.vehicle.subscribe(v, SUBSCRIBED)
-        if controlled or self.controller_name == "sumo-cacc":
-            targets = ids if controlled else ids[:1]
-            for v in targets:
-                libsumo.vehicle.setSpeedMode(v, SPEED_MODE_UNCHECKED)
-        elif self.controller_name == "plexe-ploeg":
-            # Plexe's CC model: the leader cruises (ACC) at the profile speed; each follower runs
-            # PLOEG fed automatically with the leader's and its predecessor's data.
-            for i, v in enumerate(ids):
-                libsumo.vehicle.setSpeedMode(v, 0)
-                libsumo.vehicle.setParameter(
-                    v, "carFollowModel.ccac", PLEXE_ACC if i == 0 else PLEXE_PLOEG
-                )
-                if i > 0:
-                    libsumo.vehicle.setParameter(
-                        v, "carFollowModel.ccaf", f"1:{ids[0]}:{ids[i - 1]}"
-                    )
+        peers.configure(libsumo, self.spec, ids)
 
     def _session(
         self,
@@ -489,7 +452,11 @@ class PlatoonRun:
         pools: list[np.ndarray] | None = None
         piece_pools: list[int | None] | None = None
         if controller is not None and sc.communication.delays != "none":
-            epsilon = float(sc.controller_params("idc").get("violation_probability", 0.01))
+            epsilon = float(
+                controller.violation_probability
+                if isinstance(controller, _core.Idc)
+                else _core.Idc.defaults()["violation_probability"]
+            )
             visited = source.pieces(first_time_s + dt * np.arange(total)).tolist()
             pools, piece_pools = DelayPools(sc, seed=self.seed, epsilon=epsilon).for_pieces(
                 source.values, visited
@@ -516,14 +483,6 @@ class PlatoonRun:
             piece_pools=piece_pools,
             seed=self.seed,
         )
-
-    def _drive_plexe_leader(self, leader: str, speed: float | None, braking: float | None) -> None:
-        """Plexe's leader takes a fixed deceleration while braking, else a desired speed."""
-        if braking is not None:
-            libsumo.vehicle.setParameter(leader, "carFollowModel.ccfa", f"1:{-float(braking)}")
-        else:
-            assert speed is not None  # the session has stepped
-            libsumo.vehicle.setParameter(leader, "carFollowModel.ccds", str(float(speed)))
 
     def _table(
         self, ids: list[str], rec: Mapping[str, np.ndarray], steps: int, dt: float

@@ -1,0 +1,36 @@
+"""``safegap bench``: the SUMO loop, bound queries and batch scaling, measured as ratios."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap bench``."""
+    p = subparsers.add_parser(
+        "bench",
+        help="measure the SUMO loop, bound queries and batch scaling as ratios",
+        description=(
+            "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
+            "(6 and 100 vehicles), (b) the surrogate against the exact bound, "
+            "(c) batch throughput with 2 workers against 1. Prints a table and writes JSON."
+        ),
+    )
+    p.add_argument("--out", type=Path, default=None, help="JSON file to write")
+    p.add_argument("--quick", action="store_true", help="short runs (checks, not figures)")
+    p.set_defaults(handler=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from safegap.bench import format_table, run_bench
+
+    report = run_bench(quick=args.quick)
+    print(format_table(report))
+    if args.out is not None:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(report, indent=2) + "\n")
+        print(f"wrote {out}")
+    return 0

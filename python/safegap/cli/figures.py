@@ -1,0 +1,38 @@
+"""``safegap figures``: the paper's figures (PNG + CSV)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from safegap.errors import SafegapError
+
+
+def _delay_handler(args: argparse.Namespace) -> int:
+    from safegap.figures import DelayFigureConfig, delay_figures
+
+    cfg = DelayFigureConfig.quick(args.seed) if args.quick else DelayFigureConfig(seed=args.seed)
+    try:
+        paths = delay_figures(Path(args.out), cfg)
+    except SafegapError as err:
+        print(f"safegap figures: error: {err}", file=sys.stderr)
+        return 2
+    for p in paths:
+        print(p)
+    return 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Registers ``safegap figures``."""
+    parser = subparsers.add_parser("figures", help="the paper's figures (PNG + CSV)")
+    kinds = parser.add_subparsers(dest="kind", metavar="KIND", required=True)
+    delay = kinds.add_parser(
+        "delay", help="delay CCDFs and mean delays: bound vs simulation, figures (a)-(d)"
+    )
+    delay.add_argument("--out", required=True, help="output directory")
+    delay.add_argument("--seed", type=int, default=1, help="simulation seed (1)")
+    delay.add_argument(
+        "--quick", action="store_true", help="small samples (seconds, for tests), not for reading"
+    )
+    delay.set_defaults(handler=_delay_handler)

@@ -1,0 +1,56 @@
+"""``safegap generate-trace``: a generated network-condition trace written as CSV."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from safegap.errors import InvalidParameterError
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap generate-trace`` (register it in :data:`safegap.cli.COMMANDS`)."""
+    p = subparsers.add_parser(
+        "generate-trace",
+        help="write a generated network-condition trace as CSV",
+        description=(
+            "Generate a seeded Markov-modulated trace (weather-driven SNR, arrival rate, "
+            "vehicles in range) and write it as CSV with columns "
+            "time_s, snr_db, arrival_rate, n_vehicles, weather."
+        ),
+    )
+    p.add_argument("--n-steps", type=int, required=True, help="number of samples")
+    p.add_argument("--seed", type=int, default=0, help="seed of the generator")
+    p.add_argument("--out", type=Path, required=True, help="CSV file to write")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=JSON",
+        help="override a generator parameter, e.g. step_s=0.1 or load_rate_pps=[5,20]; repeatable",
+    )
+    p.set_defaults(handler=_generate_command)
+
+
+def _generate_command(args: argparse.Namespace) -> int:
+    from safegap.traces import generate_trace, write_trace_csv
+
+    params: dict[str, Any] = {}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InvalidParameterError(
+                f"--set {item!r} is invalid: expected KEY=JSON", "--set", item, "KEY=JSON"
+            )
+        try:
+            params[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            raise InvalidParameterError(
+                f"--set {item!r} is invalid: the value is not JSON", key, value, "a JSON value"
+            ) from None
+    frame = generate_trace(args.n_steps, seed=args.seed, params=params or None)
+    write_trace_csv(frame, args.out)
+    print(f"wrote {len(frame)} samples to {args.out}")
+    return 0

@@ -1,0 +1,57 @@
+"""``safegap reproduce``: the paper's evaluation as batch SUMO runs, figures and a report."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from safegap.experiments import EXPERIMENTS, ReproduceConfig, reproduce, selected_plan
+
+
+def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Adds ``safegap reproduce``."""
+    p = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper's evaluation: batch SUMO runs, figures and a report",
+        description=(
+            "Run every experiment of the paper's evaluation (delay figures, stability, "
+            "prediction, distances, urgent brake, capacity, safety) as independent SUMO runs, "
+            "aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
+            "with the same arguments it skips the runs already written."
+        ),
+    )
+    p.add_argument("--quick", action="store_true", help="short runs, 2 seeds (< 10 min)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--seeds", type=int, default=None, help="seeds per configuration")
+    p.add_argument("--workers", type=int, default=2, help="parallel runs")
+    p.add_argument("--executor", choices=("local", "dask"), default="local")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
+    p.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(EXPERIMENTS),
+        default=None,
+        help="run only these experiments",
+    )
+    p.set_defaults(handler=_reproduce)
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from safegap.batch import open_executor
+
+    if args.seeds is not None and args.seeds < 1:
+        raise SystemExit(f"safegap: --seeds = {args.seeds} is invalid: expected an integer >= 1")
+    cfg = ReproduceConfig.make(args.out, quick=args.quick, seeds=args.seeds)
+    experiments = tuple(args.only or EXPERIMENTS)
+    n = sum(len(v) for v in selected_plan(cfg, experiments).values())
+    with (
+        open_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex,
+        tqdm(total=n, unit="run", desc="reproduce") as bar,
+    ):
+        res = reproduce(cfg, executor=ex, progress=bar, experiments=experiments, log=tqdm.write)
+    for c in res["claims"]:
+        print(f"[{c['verdict']}] {c['claim']}: {c['measured']}")
+    print(f"report: {Path(args.out) / 'report.md'}")
+    return 0 if not res["failures"] else 1
