@@ -32,7 +32,8 @@ def test_reference_fixed_point_and_derived_quantities(model: CellularV2V) -> Non
     assert model.mean_delay_s == pytest.approx(pk, rel=1e-12)
     assert model.mean_delay_bound_s >= model.mean_delay_s
     assert model.mean_delay_bound("hoeffding") >= model.mean_delay_s
-    assert safegap.CellularV2V is CellularV2V
+    # The public name is the compiled binding re-exported, not a Python stand-in.
+    assert CellularV2V is safegap._core.CellularV2V
     assert "CellularV2V" in safegap.__all__
 
 

@@ -68,23 +68,25 @@ def test_safe_distance_errors_name_the_parameter(
 
 
 @pytest.mark.parametrize(
-    "kwargs",
+    ("kwargs", "parameter"),
     [
-        {"k1": 1.2, "k2": 1.2},
-        {"k1": 1.3, "k2": 1.1},
-        {"k1": 0.9},
-        {"accel": 0.0},
-        {"decel": 0.0},
-        {"decel": 0.5},
-        {"violation_probability": 0.0},
-        {"violation_probability": 1.0},
-        {"violation_probability": 1.5},
+        # k1 < k2 is a condition on k2 (its message names the k1 it must exceed).
+        ({"k1": 1.2, "k2": 1.2}, "k2"),
+        ({"k1": 1.3, "k2": 1.1}, "k2"),
+        ({"k1": 0.9}, "k1"),
+        ({"accel": 0.0}, "accel"),
+        ({"decel": 0.0}, "decel"),
+        ({"decel": 0.5}, "decel"),
+        ({"violation_probability": 0.0}, "violation_probability"),
+        ({"violation_probability": 1.0}, "violation_probability"),
+        ({"violation_probability": 1.5}, "violation_probability"),
     ],
 )
-def test_idc_rejects_invalid_parameters(kwargs: dict[str, float]) -> None:
+def test_idc_rejects_invalid_parameters(kwargs: dict[str, float], parameter: str) -> None:
     with pytest.raises(InvalidParameterError) as info:
         Idc(bound="fixed", delay_bound_s=0.1, **kwargs)
-    assert info.value.parameter == next(iter(kwargs)) or info.value.parameter == "k2"
+    assert info.value.parameter == parameter
+    assert f"{parameter} = " in str(info.value)
 
 
 def test_bound_argument_errors() -> None:
@@ -165,8 +167,9 @@ def run_stability(k2: float) -> float:
 
 
 def test_paper_stability_case_settles_inside_the_band() -> None:
+    # docs/model.md: "all stable within 20 s" for k2 <= 1.1.
     settled = run_stability(1.1)
-    assert settled < 40.0
+    assert settled <= 20.0
 
 
 def test_controllers_share_one_step_signature_and_respect_limits() -> None:

@@ -47,8 +47,11 @@ def test_zeta_limits(snr: np.ndarray) -> None:
     np.testing.assert_array_equal(hard.smoothed_row(h), raw)
     smoothed = soft.smoothed_row(h)
     assert smoothed is not None
-    if (raw == 0).any():
-        assert smoothed[raw == 0].sum() > 0.5
+    # In the fitted data this history was never followed by some levels (frequency row: 0);
+    # with zeta close to 0 the smoothed row puts most of its mass there.
+    unseen = raw == 0
+    assert unseen.any()
+    assert smoothed[unseen].sum() > 0.5
 
 
 def test_predictor_beats_persistence_on_held_out_data(

@@ -166,10 +166,9 @@ def test_generated_and_csv_trace_conditions_drive_the_run(tmp_path: Path) -> Non
 def test_scenario_idc_uses_the_surrogate_unless_the_network_is_custom(
     overrides: dict[str, float], bound: str
 ) -> None:
+    from safegap.scenario import load_scenario
     from safegap.sumo.controllers import make_controller
     from safegap.sumo.network import network_model
-
-    from safegap.scenario import load_scenario
 
     sc = load_scenario("straight", overrides=overrides)
     ctrl = make_controller("idc-no-prediction", sc)

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from safegap.scenario import ScenarioError
+from safegap import InvalidParameterError
 from safegap.sumo import COLUMNS, PlatoonRun
 
 SHORT = {"duration_s": 20.0, "leader.profile": [[0.0, 7.5], [8.0, 7.5], [14.0, 10.0]]}
@@ -87,8 +87,18 @@ def test_vehicle_removed_mid_run_ends_cleanly_with_partial_table() -> None:
     assert result.summary["simulated_s"] == pytest.approx(5.0)
 
 
-def test_unknown_controller_and_bad_seed_are_rejected() -> None:
-    with pytest.raises(ScenarioError, match="unknown controller"):
-        PlatoonRun("straight", controller="autopilot")
-    with pytest.raises(ScenarioError, match="seed"):
-        PlatoonRun("straight", controller="sumo-cacc", seed=-1)
+@pytest.mark.parametrize(
+    ("kwargs", "parameter"),
+    [
+        ({"controller": "autopilot"}, "controller"),
+        ({"controller": None}, "controller"),
+        ({"controller": "sumo-cacc", "seed": -1}, "seed"),
+        ({"controller": "sumo-cacc", "seed": 2**40}, "seed"),
+        ({"controller": "sumo-cacc", "seed": 1.5}, "seed"),
+    ],
+)
+def test_unknown_controller_and_bad_seed_are_rejected(kwargs: dict, parameter: str) -> None:
+    with pytest.raises(InvalidParameterError) as info:
+        PlatoonRun("straight", **kwargs)
+    assert info.value.parameter == parameter
+    assert f"{parameter} = " in str(info.value)

@@ -93,7 +93,6 @@ def test_generate_by_duration_for_the_scenario_runner() -> None:
     assert len(frame) == 21
     assert frame["time_s"].iloc[-1] == pytest.approx(10.0)
     pd.testing.assert_frame_equal(frame, traces.generate_trace(21, seed=2, params={"step_s": 0.5}))
-    assert traces.read_csv is traces.read_trace_csv
     with pytest.raises(InvalidParameterError, match="duration_s"):
         traces.generate(duration_s=-1.0)
     with pytest.raises(InvalidParameterError, match="step_s"):

@@ -28,7 +28,7 @@ class ConditionSource:
             from safegap import traces
 
             assert cond.trace is not None  # validated with the scenario
-            frame = traces.read_csv(scenario.folder / cond.trace)
+            frame = traces.read_trace_csv(scenario.folder / cond.trace)
             times = frame["time_s"].to_numpy(dtype=float)
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         else:

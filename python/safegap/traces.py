@@ -28,9 +28,7 @@ __all__ = [
     "default_trace_params",
     "generate",
     "generate_trace",
-    "read_csv",
     "read_trace_csv",
-    "write_csv",
     "write_trace_csv",
 ]
 
@@ -183,10 +181,3 @@ def write_trace_csv(trace: pd.DataFrame, path: str | os.PathLike[str]) -> None:
                 )
 
     atomic_write(path, write)
-
-
-read_csv = read_trace_csv
-"""Alias of :func:`read_trace_csv` (the name the scenario runner uses)."""
-
-write_csv = write_trace_csv
-"""Alias of :func:`write_trace_csv`."""

@@ -14,4 +14,4 @@ pub mod profile;
 
 pub use kernel::DelayModel;
 pub use mmwave::{MmWaveChain, MmWaveParams};
-pub use profile::{Conditions, NetworkProfile};
+pub use profile::{Conditions, NetworkModel, NetworkProfile};

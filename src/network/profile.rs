@@ -70,8 +70,9 @@ impl Conditions {
 /// - `Cellular`: the template's protocol parameters with `n_vehicles` and `arrival_rate` from
 ///   the conditions. The contention model has no SNR, so `snr_db` does not enter its bound.
 /// - `MmWave`: the template's radio and chain parameters with `snr_db`, `n_vehicles` and
-///   `arrival_rate` from the conditions. The default template bounds one hop (predecessor to
-///   follower), the link IDC's messages cross.
+///   `arrival_rate` from the conditions. A template without `hops` bounds one hop (predecessor
+///   to follower), the link IDC's beacons cross; this is the one place that decides it, for
+///   the bound a controller plans with and for the delays a simulation draws alike.
 ///
 /// - `Hybrid`: both templates, filled in as above, combined with the mmWave share φ
 ///   (DESIGN §4; default: equal split).
@@ -136,9 +137,21 @@ impl NetworkProfile {
     /// The exact delay model of this network under conditions `c`.
     ///
     /// # Errors
+    /// As [`NetworkProfile::build`].
+    pub fn model(&self, c: &Conditions) -> Result<Box<dyn DelayModel>> {
+        Ok(match self.build(c)? {
+            NetworkModel::Cellular(m) => Box::new(m),
+            NetworkModel::MmWave(m) => Box::new(m),
+            NetworkModel::Hybrid(m) => Box::new(m),
+        })
+    }
+
+    /// The exact delay model of this network under conditions `c`, as its concrete type.
+    ///
+    /// # Errors
     /// [`Error::InvalidParameter`] for conditions outside the model's domain (e.g. fewer than
     /// two vehicles, zero load); the model constructor's errors.
-    pub fn model(&self, c: &Conditions) -> Result<Box<dyn DelayModel>> {
+    pub fn build(&self, c: &Conditions) -> Result<NetworkModel> {
         c.validate()?;
         let cellular = |template: &CellularParams| {
             CellularV2V::new(CellularParams {
@@ -152,18 +165,19 @@ impl NetworkProfile {
                 n_vehicles: c.n_vehicles,
                 arrival_rate: c.arrival_rate,
                 snr_db: c.snr_db,
+                hops: template.hops.or(Some(1)),
                 ..template.clone()
             })
         };
         Ok(match self {
-            NetworkProfile::Cellular(t) => Box::new(cellular(t)?),
-            NetworkProfile::MmWave(t) => Box::new(mmwave(t)?),
+            NetworkProfile::Cellular(t) => NetworkModel::Cellular(cellular(t)?),
+            NetworkProfile::MmWave(t) => NetworkModel::MmWave(mmwave(t)?),
             NetworkProfile::Hybrid {
                 cellular: tc,
                 mmwave: tm,
                 mmwave_share,
                 combine,
-            } => Box::new(HybridNetwork::new(
+            } => NetworkModel::Hybrid(HybridNetwork::new(
                 &cellular(tc)?,
                 &mmwave(tm)?,
                 *mmwave_share,
@@ -171,6 +185,17 @@ impl NetworkProfile {
             )?),
         })
     }
+}
+
+/// The exact delay model a [`NetworkProfile`] builds for given conditions.
+#[derive(Debug, Clone)]
+pub enum NetworkModel {
+    /// Contention-based cellular V2V.
+    Cellular(CellularV2V),
+    /// Multi-hop mmWave chain.
+    MmWave(MmWaveChain),
+    /// Both together.
+    Hybrid(HybridNetwork),
 }
 
 #[cfg(test)]
@@ -211,6 +236,23 @@ mod tests {
         assert!(dh > 0.0 && dh <= dl, "hybrid {dh} vs cellular {dl}");
         assert!(NetworkProfile::from_kind("satellite").is_err());
         assert!(cell.model(&Conditions::new(20.0, 5.0, 1).unwrap()).is_err());
+    }
+
+    #[test]
+    fn an_mmwave_template_without_hops_bounds_one_hop() {
+        let c = Conditions::new(20.0, 10.0, 6).unwrap();
+        let mut chain = MmWaveParams::new(6, 10.0);
+        chain.hops = None;
+        let NetworkModel::MmWave(m) = NetworkProfile::MmWave(chain.clone()).build(&c).unwrap()
+        else {
+            panic!("an mmWave profile builds an mmWave model")
+        };
+        assert_eq!(m.params().hops, Some(1));
+        chain.hops = Some(5);
+        let NetworkModel::MmWave(m) = NetworkProfile::MmWave(chain).build(&c).unwrap() else {
+            panic!("an mmWave profile builds an mmWave model")
+        };
+        assert_eq!(m.params().hops, Some(5), "an explicit hop count is kept");
     }
 
     #[test]

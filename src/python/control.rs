@@ -230,7 +230,7 @@ impl PyController {
 /// The network profile from IDC's `network=` argument: a kind name (`None` = `"cellular"`), or
 /// a `CellularV2V` / `MmWaveChain` / split `Hybrid` object whose parameters become the template
 /// (vehicle count, load and SNR are replaced by each step's conditions).
-fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfile> {
+pub(crate) fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfile> {
     let Some(network) = network else {
         return Ok(NetworkProfile::from_kind("cellular")?);
     };

@@ -15,8 +15,8 @@ use crate::python::mmwave::PyMmWaveChain;
 #[pyclass(frozen, name = "Hybrid", module = "safegap._core")]
 pub struct PyHybrid {
     pub(crate) inner: HybridNetwork,
-    share: f64,
-    combine: Combine,
+    pub(crate) share: f64,
+    pub(crate) combine: Combine,
 }
 
 #[pymethods]

@@ -13,6 +13,7 @@ mod hybrid;
 mod mmwave;
 mod nn;
 mod predict;
+mod profile;
 mod session;
 mod surrogate;
 mod trace;
@@ -27,6 +28,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     nn::register(m)?;
     predict::register(m)?;
+    profile::register(m)?;
     session::register(m)?;
     surrogate::register(m)?;
     trace::register(m)?;

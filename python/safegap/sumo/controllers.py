@@ -20,7 +20,7 @@ from safegap import _core
 from safegap.conditions import ConditionSource
 from safegap.errors import InvalidParameterError
 from safegap.scenario import Scenario, ScenarioError
-from safegap.sumo.network import network_model
+from safegap.sumo.network import network_template
 
 __all__ = ["fit_predictor", "make_controller"]
 
@@ -48,7 +48,7 @@ def _idc(
     name: str, scenario: Scenario, params: dict[str, Any], limits: dict[str, float], seed: int
 ) -> Any:
     snr, lam, n = ConditionSource(scenario, seed=0).at(0.0)
-    template = network_model(scenario.network, snr_db=snr, arrival_rate=lam, n_vehicles=n)
+    template = network_template(scenario.network, snr_db=snr, arrival_rate=lam, n_vehicles=n)
     kwargs: dict[str, Any] = {
         **limits,
         "decel": -scenario.platoon.max_decel_mps2,
