@@ -2,7 +2,7 @@
 
 from collections.abc import Sequence
 from os import PathLike
-from typing import Any, Literal, final, overload
+from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -378,6 +378,7 @@ class PlatoonSession:
     """One SUMO run's per-step work: conditions, delays, the leader's command, the controller
     call and the per-step record (``safegap.sumo`` drives it)."""
 
+    RECORD_COLUMNS: ClassVar[tuple[list[str], list[str]]]
     def __new__(
         cls,
         *,

@@ -19,6 +19,23 @@ use crate::control::{
 };
 use crate::Error;
 
+/// The record's per-vehicle columns (arrays of shape (steps, vehicles)), in order.
+const VEHICLE_COLUMNS: [&str; 10] = [
+    "position_m",
+    "speed_mps",
+    "acceleration",
+    "fuel_mg_per_s",
+    "gap",
+    "closing_speed_mps",
+    "safe_distance",
+    "delay_bound_s",
+    "commanded_speed_mps",
+    "emergency_braking",
+];
+
+/// The record's per-step columns (arrays of shape (steps,)), in order.
+const STEP_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
+
 /// One SUMO run's per-step work: conditions, delays, the leader's command, the controller and
 /// the record.
 #[pyclass(module = "safegap._core", name = "PlatoonSession", frozen)]
@@ -215,6 +232,14 @@ impl PyPlatoonSession {
         self.lock().session.leader_braking()
     }
 
+    /// The names of the record's columns, per vehicle and per step, in the order of
+    /// :meth:`record`.
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn RECORD_COLUMNS() -> (Vec<&'static str>, Vec<&'static str>) {
+        (VEHICLE_COLUMNS.to_vec(), STEP_COLUMNS.to_vec())
+    }
+
     /// The record so far: a dict of numpy arrays, shape (steps, vehicles) per vehicle column and
     /// (steps,) for the conditions.
     fn record<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -225,26 +250,27 @@ impl PyPlatoonSession {
         let grid = |v: &Vec<f64>| {
             Array2::from_shape_vec(shape, v.clone()).expect("the record is steps × vehicles")
         };
-        for (name, column) in [
-            ("position_m", &r.position_m),
-            ("speed_mps", &r.speed_mps),
-            ("acceleration", &r.acceleration),
-            ("fuel_mg_per_s", &r.fuel_mg_per_s),
-            ("gap", &r.gap),
-            ("closing_speed_mps", &r.closing_speed_mps),
-            ("safe_distance", &r.safe_distance),
-            ("delay_bound_s", &r.delay_bound_s),
-            ("commanded_speed_mps", &r.commanded_speed_mps),
-        ] {
+        let floats = [
+            &r.position_m,
+            &r.speed_mps,
+            &r.acceleration,
+            &r.fuel_mg_per_s,
+            &r.gap,
+            &r.closing_speed_mps,
+            &r.safe_distance,
+            &r.delay_bound_s,
+            &r.commanded_speed_mps,
+        ];
+        for (name, column) in VEHICLE_COLUMNS.iter().zip(floats) {
             out.set_item(name, grid(column).into_pyarray(py))?;
         }
         let flags = Array2::from_shape_vec(shape, r.emergency_braking.clone())
             .expect("the record is steps × vehicles");
-        out.set_item("emergency_braking", flags.into_pyarray(py))?;
-        out.set_item("snr_db", PyArray1::from_slice(py, &r.snr_db))?;
-        out.set_item("arrival_rate", PyArray1::from_slice(py, &r.arrival_rate))?;
+        out.set_item(VEHICLE_COLUMNS[floats.len()], flags.into_pyarray(py))?;
         let n: Vec<f64> = r.n_vehicles.iter().map(|&n| n as f64).collect();
-        out.set_item("n_vehicles", n.into_pyarray(py))?;
+        for (name, column) in STEP_COLUMNS.iter().zip([&r.snr_db, &r.arrival_rate, &n]) {
+            out.set_item(name, PyArray1::from_slice(py, column))?;
+        }
         Ok(out)
     }
 }

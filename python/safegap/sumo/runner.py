@@ -20,7 +20,7 @@ import shutil
 import tempfile
 import time
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,27 +51,12 @@ SUBSCRIBED = (
     tc.VAR_FUELCONSUMPTION,
 )
 
-#: Columns of the per-step table, in order.
-COLUMNS = (
-    "step",
-    "time_s",
-    "vehicle",
-    "index",
-    "position_m",
-    "speed_mps",
-    "acceleration",
-    "gap",
-    "closing_speed_mps",
-    "safe_distance",
-    "delay_bound_s",
-    "commanded_speed_mps",
-    "emergency_braking",
-    "fuel_mg_per_s",
-    "snr_db",
-    "arrival_rate",
-    "n_vehicles",
-    "speed_change",
-)
+#: The session record's columns: one value per vehicle and step, and one per step.
+_VEHICLE_COLUMNS, _STEP_COLUMNS = _core.PlatoonSession.RECORD_COLUMNS
+
+#: Columns of the per-step table, in order: the keys of a row, the record's columns, and the
+#: flag derived from them.
+COLUMNS = ("step", "time_s", "vehicle", "index", *_VEHICLE_COLUMNS, *_STEP_COLUMNS, "speed_change")
 
 
 @dataclass
@@ -122,6 +107,14 @@ def _vtype_lengths(routes: Path, vtypes: set[str]) -> dict[str, float]:
     return {vt: float(found[vt]) for vt in vtypes}
 
 
+def state_time(dt: float) -> float:
+    """SUMO's time of the vehicle states libsumo reports now, s: the time its outputs (FCD and
+    the others) stamp them with. After a ``simulationStep()``, ``simulation.getTime()`` is
+    already the *next* step's time, one step length after the step whose states are reported.
+    Rounded to the microsecond (SUMO counts time in integer milliseconds)."""
+    return round(libsumo.simulation.getTime() - dt, 6)
+
+
 def _jsonable(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {str(k): _jsonable(v) for k, v in value.items()}
@@ -139,6 +132,7 @@ class PlatoonRun:
 
     ``scenario`` is a bundled scenario name, a folder path, or a loaded :class:`Scenario`;
     ``overrides`` maps dotted ``scenario.toml`` keys to values and is validated like the file.
+    ``sumo_args`` are appended to SUMO's command line (e.g. ``["--fcd-output", "fcd.xml"]``).
     Use it as a context manager (or call :meth:`close`, which is idempotent)::
 
         with PlatoonRun("straight", controller="idc", overrides={"duration_s": 30}) as run:
@@ -155,6 +149,7 @@ class PlatoonRun:
         seed: int = 0,
         overrides: Mapping[str, Any] | None = None,
         gui: bool = False,
+        sumo_args: Sequence[str] = (),
     ) -> None:
         if isinstance(scenario, Scenario):
             if overrides:
@@ -166,6 +161,7 @@ class PlatoonRun:
         self.controller_name = controller
         self.seed = check_seed(seed)
         self.gui = gui
+        self.sumo_args = [str(a) for a in sumo_args]
         self._open = False
         # The generated platoon route file lives as long as this object.
         tmp = tempfile.mkdtemp(prefix="safegap-run-")
@@ -194,6 +190,7 @@ class PlatoonRun:
             "true",
             "--duration-log.disable",
             "true",
+            *self.sumo_args,
         ]
 
     def __enter__(self) -> PlatoonRun:
@@ -293,6 +290,9 @@ class PlatoonRun:
         collisions: list[dict[str, Any]] = []
         teleports: list[str] = []
         steps_done = 0
+        # SUMO's time of each step's state: the one clock of the controller, the events and
+        # the table.
+        times: list[float] = []
         wall0 = time.perf_counter()
 
         lengths = np.array([self._lengths[vt] for vt in self._vtypes()])
@@ -306,11 +306,10 @@ class PlatoonRun:
                 f"vehicles {missing} could not be inserted at t = 0 (check route and positions)",
             )
         self._configure_vehicles(ids)
-        session = self._session(ids, lengths, controller, libsumo.simulation.getTime(), total)
+        session = self._session(ids, lengths, controller, state_time(dt), total)
 
         # Per step: the subscription results go to the session whole (it reads them, records
         # the step and makes the one controller call); what remains here are the libsumo calls.
-        get_time = libsumo.simulation.getTime
         get_results = libsumo.vehicle.getAllSubscriptionResults
         set_speed = libsumo.vehicle.setSpeed
         simulation_step = libsumo.simulationStep
@@ -320,7 +319,8 @@ class PlatoonRun:
         set_plexe_leader = peers.drive_leader
         try:
             for step in range(total):
-                t = get_time()
+                t = state_time(dt)
+                times.append(t)
                 results = get_results()
                 commands = session.step(results, t)
                 if commands is None:
@@ -345,7 +345,7 @@ class PlatoonRun:
                 steps_done = step + 1
                 colliding = get_collisions()
                 if colliding:
-                    now = get_time()
+                    now = state_time(dt)
                     collisions.extend(
                         {"time_s": now, "collider": c.collider, "victim": c.victim, "type": c.type}
                         for c in colliding
@@ -356,7 +356,7 @@ class PlatoonRun:
         except libsumo.TraCIException as exc:
             reason = f"SUMO raised at t = {libsumo.simulation.getTime():.2f} s: {exc}"
 
-        table = self._table(ids, session.record(), steps_done, dt)
+        table = self._table(ids, session.record(), np.asarray(times[:steps_done]))
         band = (controller.k1, controller.k2) if isinstance(controller, _core.Idc) else None
         summary = metrics.summarise(
             table,
@@ -485,30 +485,27 @@ class PlatoonRun:
         )
 
     def _table(
-        self, ids: list[str], rec: Mapping[str, np.ndarray], steps: int, dt: float
+        self, ids: list[str], rec: Mapping[str, np.ndarray], times: np.ndarray
     ) -> pd.DataFrame:
-        """The per-step table from the session's record (its first ``steps`` rows: a step whose
-        SUMO step raised is recorded but not taken)."""
+        """The per-step table from the session's record (its first ``len(times)`` rows: a step
+        whose SUMO step raised is recorded but not taken); ``times`` are SUMO's times of the
+        recorded states."""
+        steps = len(times)
         n = len(ids)
         step_idx = np.repeat(np.arange(steps), n)
         cols: dict[str, Any] = {
             "step": step_idx,
-            "time_s": step_idx * dt,
+            "time_s": np.repeat(times, len(ids)),
             "vehicle": np.tile(np.array(ids, dtype=object), steps),
             "index": np.tile(np.arange(n), steps),
         }
         for name in _VEHICLE_COLUMNS:
             cols[name] = rec[name][:steps].reshape(-1)
-        for name in ("snr_db", "arrival_rate", "n_vehicles"):
+        for name in _STEP_COLUMNS:
             cols[name] = np.repeat(rec[name][:steps], n)
         acc = cols["acceleration"]
         cols["speed_change"] = np.abs(acc) > metrics.SPEED_CHANGE_THRESHOLD_MPS2
         return pd.DataFrame(cols)[list(COLUMNS)]
-
-
-#: Columns of the session's record with one entry per vehicle and step: those of the table from
-#: the position to the fuel rate.
-_VEHICLE_COLUMNS = COLUMNS[COLUMNS.index("position_m") : COLUMNS.index("fuel_mg_per_s") + 1]
 
 
 def _flat(raw: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
