@@ -8,11 +8,14 @@
 
 pub mod control;
 pub mod error;
+pub mod model_file;
 pub mod montecarlo;
 pub mod network;
 pub mod nn;
+pub mod numerics;
 pub mod prec;
 pub mod predict;
+pub mod rng;
 pub mod surrogate;
 pub mod trace;
 

@@ -34,9 +34,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check, Error, Result};
+use crate::model_file::{InputDomain, ModelFile, Provenance};
 use crate::nn::{
-    Architecture, InputDomain, Mlp, ModelFile, Normalisation, OutputActivation, Provenance,
-    TrainConfig, TrainReport, TrainingSet,
+    Architecture, Mlp, Normalisation, OutputActivation, TrainConfig, TrainReport, TrainingSet,
 };
 use crate::trace::Trace;
 

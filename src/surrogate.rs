@@ -34,19 +34,19 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Mutex;
 
-use rand::{Rng, SeedableRng};
-use rand_xoshiro::Xoshiro256PlusPlus;
+use rand::Rng;
 use rayon::prelude::*;
 
 use crate::control::{BoundProvider, Conditions};
 use crate::error::{check, Error, Result};
+use crate::model_file::{InputDomain, ModelFile, Provenance};
 use crate::network::cellular::{CellularParams, CellularV2V};
 use crate::network::hybrid::Combine;
 use crate::network::{DelayModel, MmWaveChain, NetworkProfile};
 use crate::nn::{
-    Architecture, InputDomain, Mlp, ModelFile, Normalisation, OutputActivation, Provenance,
-    TrainConfig, TrainingSet, Workspace,
+    Architecture, Mlp, Normalisation, OutputActivation, TrainConfig, TrainingSet, Workspace,
 };
+use crate::rng::{child_seed, rng};
 
 /// The `kind` of a surrogate model file.
 pub const FILE_KIND: &str = "surrogate";
@@ -827,7 +827,7 @@ impl Surrogate {
         )?;
         check::at_least("epochs_per_stage", settings.epochs_per_stage, 1)?;
         let domain = Domain::default_for(kind)?;
-        let mut g = Xoshiro256PlusPlus::seed_from_u64(settings.seed);
+        let mut g = rng(settings.seed);
         let train_box = domain.padded(TRAIN_PADDING);
         let mut train_q = train_box.grid(settings.grid_per_axis);
         train_q.extend((0..settings.points).map(|_| train_box.sample(&mut g)));
@@ -892,7 +892,7 @@ impl Surrogate {
                     epochs,
                     batch_size: settings.batch_size,
                     learning_rate: lr,
-                    seed: settings.seed ^ ((stage as u64) << 32) ^ done as u64,
+                    seed: child_seed(settings.seed, ((stage as u64) << 32) ^ done as u64),
                     ..TrainConfig::default()
                 };
                 mlp.train(&set, &config)?;

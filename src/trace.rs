@@ -23,7 +23,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check, Error, Result};
-use crate::montecarlo::rng;
+use crate::rng::rng;
 
 /// The column names of a trace file, in order.
 pub const COLUMNS: [&str; 4] = ["time_s", "snr_db", "arrival_rate", "n_vehicles"];

@@ -2,9 +2,10 @@
 //! simulator on the DESIGN §5 grid, and the monotonicity invariants.
 
 use _core::montecarlo::cellular::simulate;
-use _core::montecarlo::{compare_tail, rng, tail_quantile};
+use _core::montecarlo::{compare_tail, tail_quantile};
 use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V, CollisionModel};
 use _core::network::DelayModel;
+use _core::rng::rng;
 use proptest::prelude::*;
 use rand::Rng as _;
 

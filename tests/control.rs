@@ -6,7 +6,7 @@ use _core::control::{
     safe_distance, Conditions, Controller, FixedBound, FnBound, Idc, IdcParams, NoForecast,
     PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
-use _core::montecarlo::rng;
+use _core::rng::rng;
 use proptest::prelude::*;
 use rand::Rng as _;
 

@@ -4,11 +4,9 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use _core::montecarlo::rng;
-use _core::nn::{
-    model_file_info, Architecture, InputDomain, Mlp, ModelFile, Normalisation, OutputActivation,
-    Provenance, TrainConfig, TrainingSet,
-};
+use _core::model_file::{model_file_info, InputDomain, ModelFile, Provenance};
+use _core::nn::{Architecture, Mlp, Normalisation, OutputActivation, TrainConfig, TrainingSet};
+use _core::rng::rng;
 use _core::Error;
 use rand::Rng as _;
 

@@ -4,9 +4,9 @@
 
 use std::path::PathBuf;
 
-use _core::montecarlo::rng;
-use _core::nn::ModelFile;
+use _core::model_file::ModelFile;
 use _core::predict::{ConditionPredictors, Direction, MarkovPredictor, PredictorConfig, Source};
+use _core::rng::rng;
 use _core::trace::{generate, Trace, TraceParams};
 use _core::Error;
 use rand::Rng as _;

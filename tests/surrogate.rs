@@ -4,10 +4,9 @@
 use std::path::PathBuf;
 
 use _core::control::{BoundProvider, Conditions};
+use _core::rng::{rng, Rng};
 use _core::surrogate::{exact_delay_bound, OutOfDomain, Query, Surrogate, SurrogateBound, KINDS};
 use _core::Error;
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn shipped(kind: &str) -> Surrogate {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -17,14 +16,14 @@ fn shipped(kind: &str) -> Surrogate {
 }
 
 /// A uniform point of the surrogate's domain, from the test's own seed.
-fn sample(s: &Surrogate, g: &mut Xoshiro256PlusPlus) -> Query {
+fn sample(s: &Surrogate, g: &mut Rng) -> Query {
     s.domain().sample(g)
 }
 
 #[test]
 fn shipped_surrogates_never_underestimate_on_fresh_points() {
     // A seed no training run used; 2,000 points per kind.
-    let mut g = Xoshiro256PlusPlus::seed_from_u64(0x5eed_7e57);
+    let mut g = rng(0x5eed_7e57);
     for kind in KINDS {
         let s = shipped(kind);
         let mut ratios = Vec::new();
@@ -51,7 +50,7 @@ fn shipped_surrogates_never_underestimate_on_fresh_points() {
 
 #[test]
 fn save_and_load_give_identical_outputs() {
-    let mut g = Xoshiro256PlusPlus::seed_from_u64(3);
+    let mut g = rng(3);
     let dir = std::env::temp_dir().join(format!("safegap-surrogate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for kind in KINDS {
@@ -147,7 +146,7 @@ fn surrogate_serves_as_bound_provider() {
 
 #[test]
 fn model_files_with_a_bad_slot_target_or_load_table_are_refused() {
-    use _core::nn::ModelFile;
+    use _core::model_file::ModelFile;
     let path = |kind: &str| {
         PathBuf::from(env!("CARGO_MANIFEST_DIR"))
             .join("python/safegap/data")

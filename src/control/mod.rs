@@ -15,6 +15,7 @@ pub mod idc;
 pub mod pointmass;
 pub mod safe_distance;
 pub mod scdc;
+mod sensor;
 pub mod session;
 pub mod vcdc;
 

@@ -26,7 +26,7 @@ use rand::Rng as _;
 
 use super::{Conditions, Controller, StepInput};
 use crate::error::{check, Error, Result};
-use crate::montecarlo::{rng, Rng};
+use crate::rng::{rng, Rng};
 
 /// Tolerance of the time comparisons of the session (event times, condition pieces), s:
 /// simulation times are sums of steps and carry rounding of that order.

@@ -22,7 +22,7 @@
 //!
 //! Low frequencies need 2h + k_v h² ≥ 2 τ_v; the constructor rejects gains with ‖Γ‖∞ > 1.
 
-use super::scdc::{SensorChain, SensorCommand};
+use super::sensor::{SensorChain, SensorCommand};
 use super::{string_stability_gain, Controller, Decision, StepInput};
 use crate::error::{check, Error, Result};
 use crate::prec::STRING_GAIN_TOL;

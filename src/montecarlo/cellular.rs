@@ -22,8 +22,8 @@ use rand::Rng as _;
 use rand_distr::Exp1;
 
 use crate::error::{check, Result};
-use crate::montecarlo::rng;
 use crate::network::cellular::{contention_windows, CellularParams};
+use crate::rng::rng;
 
 /// Largest number of delivered packets one call may ask for (memory guard: 8 bytes each).
 pub const MAX_PACKETS: usize = 500_000_000;
@@ -91,7 +91,7 @@ struct Simulator {
     slot_s: f64,
     /// Aggregate arrival rate per slot of the stations that receive arrivals.
     arrival_rate: f64,
-    rng: crate::montecarlo::Rng,
+    rng: crate::rng::Rng,
     counter: Vec<u32>,
     stage: Vec<usize>,
     hol_start: Vec<f64>,

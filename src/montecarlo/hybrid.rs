@@ -69,7 +69,13 @@ fn simulate_split(s: &SplitNetwork, slots: u64, seed: u64) -> Result<Vec<f64>> {
             let p = c.params();
             let expected = p.arrival_rate * p.n_vehicles as f64 * duration_s;
             let packets = (expected.round() as usize).clamp(1, cellular::MAX_PACKETS);
-            cellular::simulate(p, packets, seed ^ 0x9e37_79b9_7f4a_7c15, false)?.delays_s
+            cellular::simulate(
+                p,
+                packets,
+                crate::rng::child_seed(seed, 0x9e37_79b9_7f4a_7c15),
+                false,
+            )?
+            .delays_s
         }
         None => Vec::new(),
     };

@@ -16,9 +16,9 @@ use rand::Rng as _;
 use rand_distr::{Distribution, Poisson, StandardNormal};
 
 use crate::error::{check, Error, Result};
-use crate::montecarlo::{rng, Rng};
 use crate::network::mmwave::FadingCapacity;
 use crate::network::MmWaveChain;
+use crate::rng::{rng, Rng};
 
 /// Upper limit on simulated slots per call.
 pub const MAX_SLOTS: u64 = 1 << 32;

@@ -1,25 +1,15 @@
 //! Monte Carlo simulators of the same systems the delay models bound, and the soundness check
 //! that compares a bound with a simulated delay sample.
 //!
-//! Every simulator is seeded ([`Rng::seed_from_u64`]) and reproducible: the same parameters and
+//! Every simulator is seeded ([`crate::rng::rng`]) and reproducible: the same parameters and
 //! seed give the same sample on every platform.
 
 pub mod cellular;
 pub mod hybrid;
 pub mod mmwave;
 
-use rand::SeedableRng;
-
 use crate::network::DelayModel;
 use crate::Result;
-
-/// The random generator of every simulator: xoshiro256++ (fast, 256-bit state, reproducible).
-pub type Rng = rand_xoshiro::Xoshiro256PlusPlus;
-
-/// A generator seeded from `seed`.
-pub fn rng(seed: u64) -> Rng {
-    Rng::seed_from_u64(seed)
-}
 
 /// Minimum number of samples beyond `d` for a comparison of the bound with the empirical tail at
 /// `d` (DESIGN §5).
@@ -111,6 +101,7 @@ pub fn tail_quantile(samples: &[f64], epsilon: f64) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::network::kernel::check_delay;
+    use crate::rng::rng;
 
     struct Exp(f64);
     impl DelayModel for Exp {

@@ -22,6 +22,7 @@ use crate::error::{check, Error, Result};
 use crate::network::kernel::{
     check_delay, chernoff_delay_bound, chernoff_violation, stable_theta_limit, DelayModel,
 };
+use crate::numerics::log_sum_exp;
 use crate::prec::{MAX_ITER, ROOT_TOL};
 
 /// Valid range of `n_vehicles`.
@@ -772,14 +773,6 @@ fn ln_uniform_geometric(u: f64, cw: usize) -> f64 {
         return cw as f64 * u + (-(-c1 * u).exp()).ln_1p() - (-(-u).exp()).ln_1p() - c1.ln();
     }
     ((c1 * u).exp_m1() / u.exp_m1()).ln() - c1.ln()
-}
-
-fn log_sum_exp(terms: &[f64]) -> f64 {
-    let max = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if !max.is_finite() {
-        return max;
-    }
-    max + terms.iter().map(|t| (t - max).exp()).sum::<f64>().ln()
 }
 
 /// p_a as a function of p_c (Kumar et al.): Σ p_c^k / Σ μ_k p_c^k.

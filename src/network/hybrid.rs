@@ -294,7 +294,7 @@ impl DelayModel for SplitNetwork {
                 }
             }
         }
-        kernel::invert_decreasing(
+        crate::numerics::invert_decreasing(
             |d| self.violation_probability(d),
             epsilon,
             self.delay_scale_s(),

@@ -1,5 +1,7 @@
 //! Shared stochastic-network-calculus machinery: the [`DelayModel`] trait, the Chernoff θ
-//! optimiser, the stable-θ search, bound inversion and tail integration.
+//! optimiser, the stable-θ search and the tandem kernels. The generic numerics they use
+//! (golden section, bracketing inversion, tail integration, quadrature) are in
+//! [`crate::numerics`].
 //!
 //! Every model's bound has the Chernoff form
 //!
@@ -13,7 +15,11 @@
 //! form per θ: `ε(d) ≤ ε  ⇔  d ≥ inf_θ (ln k(θ) − ln ε)/θ` ([`chernoff_delay_bound`]).
 
 use crate::error::{check, Error, Result};
-use crate::prec::{DELAY_REL_TOL, MAX_ITER, THETA_EDGE, THETA_REL_TOL};
+use crate::numerics::{
+    integrate_tail, invert_decreasing, invert_decreasing_steps, log_sum_exp, minimize_unimodal,
+    minimize_unimodal_to, sum_tail_steps,
+};
+use crate::prec::{MAX_ITER, THETA_EDGE, THETA_REL_TOL};
 
 /// A stochastic delay bound for one tagged flow.
 ///
@@ -69,49 +75,6 @@ pub trait DelayModel: Send + Sync {
 /// [`Error::InvalidParameter`] naming `delay_s`.
 pub fn check_delay(delay_s: f64) -> Result<f64> {
     check::non_negative("delay_s", delay_s)
-}
-
-/// Golden-section minimisation of a unimodal `f` on `(lo, hi)`; returns `(x*, f(x*))`.
-///
-/// `f` may return `+∞` (outside the region where the bound is finite); the search treats it as a
-/// large value. Stops when the bracket is narrower than `THETA_REL_TOL·(hi − lo)`.
-pub fn minimize_unimodal(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
-    minimize_unimodal_to(f, lo, hi, THETA_REL_TOL)
-}
-
-/// [`minimize_unimodal`] stopping when the bracket is narrower than `rel_tol·(hi − lo)`: for
-/// objectives that need less precision (an integer delay, where every θ gives a valid bound).
-pub fn minimize_unimodal_to(f: impl Fn(f64) -> f64, lo: f64, hi: f64, rel_tol: f64) -> (f64, f64) {
-    const INV_PHI: f64 = 0.618_033_988_749_894_9;
-    let tol = rel_tol * (hi - lo);
-    let (mut a, mut b) = (lo, hi);
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..MAX_ITER {
-        if (b - a) <= tol {
-            break;
-        }
-        // NaN compares false: treat it like +∞ by keeping the other side.
-        if fc < fd || fd.is_nan() {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d);
-        }
-    }
-    if fc < fd {
-        (c, fc)
-    } else {
-        (d, fd)
-    }
 }
 
 /// The supremum θ_max of the stable θ interval (0, θ_max) on which `is_stable(θ)` holds, found by
@@ -186,148 +149,6 @@ pub fn chernoff_delay_bound(ln_k: impl Fn(f64) -> f64, theta_max: f64, epsilon: 
     d.max(0.0)
 }
 
-/// Smallest `d ≥ 0` with `f(d) ≤ target` for a non-increasing `f`, by exponential search from
-/// `scale` and bisection to relative tolerance `DELAY_REL_TOL`. Returns the upper end of the
-/// final bracket, so `f(result) ≤ target` always holds.
-///
-/// # Errors
-/// Propagates errors of `f`; [`Error::Numerical`] if `f` never falls to `target`.
-pub fn invert_decreasing(f: impl Fn(f64) -> Result<f64>, target: f64, scale: f64) -> Result<f64> {
-    if f(0.0)? <= target {
-        return Ok(0.0);
-    }
-    let scale = if scale.is_finite() && scale > 0.0 {
-        scale
-    } else {
-        1.0
-    };
-    let (mut lo, mut hi) = (0.0, scale);
-    let mut tries = 0;
-    while f(hi)? > target {
-        lo = hi;
-        hi *= 2.0;
-        tries += 1;
-        if tries > 200 {
-            return Err(Error::Numerical {
-                routine: "invert_decreasing",
-                detail: format!("bound stays above {target} up to d = {hi:e}"),
-            });
-        }
-    }
-    for _ in 0..MAX_ITER {
-        if hi - lo <= DELAY_REL_TOL * hi {
-            break;
-        }
-        let mid = 0.5 * (lo + hi);
-        if f(mid)? <= target {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    Ok(hi)
-}
-
-/// Smallest multiple `w·step` (w = 0, 1, 2, …) with `f(w·step) ≤ target` for a non-increasing
-/// step function `f`, by exponential search from `scale` and integer bisection.
-///
-/// # Errors
-/// As [`invert_decreasing`].
-pub fn invert_decreasing_steps(
-    f: impl Fn(f64) -> Result<f64>,
-    target: f64,
-    step: f64,
-    scale: f64,
-) -> Result<f64> {
-    let at = |w: u64| f(w as f64 * step);
-    if at(0)? <= target {
-        return Ok(0.0);
-    }
-    let mut lo: u64 = 0; // f(lo) > target
-    let mut hi: u64 = ((scale / step).ceil() as u64).max(1);
-    let mut tries = 0;
-    while at(hi)? > target {
-        lo = hi;
-        hi = hi.saturating_mul(2);
-        tries += 1;
-        if tries > 62 {
-            return Err(Error::Numerical {
-                routine: "invert_decreasing_steps",
-                detail: format!("bound stays above {target} up to {hi} steps"),
-            });
-        }
-    }
-    while hi - lo > 1 {
-        let mid = lo + (hi - lo) / 2;
-        if at(mid)? <= target {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    Ok(hi as f64 * step)
-}
-
-/// ∫₀^∞ min(1, f(d)) dd for a non-increasing `f` with an exponentially decaying tail: 16-point
-/// Gauss–Legendre on panels of width `scale` past the point where `f` drops below 1, doubling the
-/// panel width, until a panel adds less than 1e-10 of the total.
-///
-/// # Errors
-/// Propagates errors of `f`.
-pub fn integrate_tail(f: impl Fn(f64) -> Result<f64>, scale: f64) -> Result<f64> {
-    let g = |d: f64| f(d).map(|v| v.min(1.0));
-    // The region where the bound is ≥ 1 contributes its length exactly.
-    let d1 = invert_decreasing(&f, 1.0 - 1e-12, scale)?;
-    let mut total = d1;
-    let mut a = d1;
-    let mut width = if scale > 0.0 { scale } else { 1.0 };
-    for _ in 0..MAX_ITER {
-        let panel = gauss_legendre_16(&g, a, a + width)?;
-        total += panel;
-        a += width;
-        if panel <= 1e-10 * total {
-            return Ok(total);
-        }
-        if g(a)? < 0.5 {
-            width *= 2.0;
-        }
-    }
-    Err(Error::Numerical {
-        routine: "integrate_tail",
-        detail: "tail did not decay".into(),
-    })
-}
-
-/// Σ_{w≥0} min(1, f(w·step))·step: the mean of a delay that takes whole steps, bounded through
-/// E\[D\] = step · Σ_{w≥0} P(D > w·step). Stops when a block of terms adds < 1e-10 of the total.
-///
-/// # Errors
-/// Propagates errors of `f`.
-pub fn sum_tail_steps(f: impl Fn(f64) -> Result<f64>, step: f64) -> Result<f64> {
-    let mut total = 0.0;
-    let mut w: u64 = 0;
-    let mut block: u64 = 1;
-    for _ in 0..MAX_ITER {
-        let mut part = 0.0;
-        for i in w..w + block {
-            part += f(i as f64 * step)?.min(1.0);
-        }
-        total += part;
-        w += block;
-        if part <= 1e-10 * total.max(1e-300) || part == 0.0 {
-            return Ok(total * step);
-        }
-        // Sum terms at ≥ 1 one by one, then grow the block through the decaying tail.
-        if f(w as f64 * step)? < 0.5 {
-            block = (block * 2).min(1 << 16);
-        }
-    }
-    Err(Error::Numerical {
-        routine: "sum_tail_steps",
-        detail: "tail did not decay".into(),
-    })
-}
-
 /// The tail of the negative-binomial series, the delay kernel of `n + 1` identical hops:
 ///
 /// ```text
@@ -369,15 +190,6 @@ fn ln_binomial_upper_tail(tau: u64, n: usize, x: f64) -> f64 {
         .map(|i| ln_binomial(total, tau + i) + (tau + i) as f64 * lx + (n as u64 - i) as f64 * l1x)
         .collect();
     log_sum_exp(&terms)
-}
-
-/// `ln Σ exp(v_i)` without overflow; `−∞` for an empty slice or all `−∞`.
-pub fn log_sum_exp(values: &[f64]) -> f64 {
-    let m = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if m == f64::NEG_INFINITY {
-        return m;
-    }
-    m + values.iter().map(|v| (v - m).exp()).sum::<f64>().ln()
 }
 
 /// Yang et al.'s closed-form upper bound on [`ln_chain_tail`] (the paper's 𝒢):
@@ -714,84 +526,6 @@ pub fn tandem_delay_bound_steps(
     }
     Ok(best.get())
 }
-
-/// Nodes and weights of n-point Gauss–Hermite quadrature, ∫ e^{−t²} f(t) dt ≈ Σ w_i f(t_i),
-/// nodes in decreasing order. Computed by Newton's method on the orthonormal Hermite recurrence
-/// with the classical asymptotic starting guesses (Numerical Recipes `gauher`).
-///
-/// ```text
-/// h_0 = π^{−1/4},  h_1 = √2 t h_0,  h_{j+1} = √(2/(j+1)) t h_j − √(j/(j+1)) h_{j−1}
-/// w_i = 2 / h_n'(t_i)²,   h_n' = √(2n) h_{n−1}
-/// ```
-pub fn gauss_hermite(n: usize) -> (Vec<f64>, Vec<f64>) {
-    let pim4 = std::f64::consts::PI.powf(-0.25);
-    let mut x = vec![0.0; n];
-    let mut w = vec![0.0; n];
-    let m = n.div_ceil(2);
-    let nf = n as f64;
-    let mut z = 0.0;
-    for i in 0..m {
-        z = match i {
-            0 => (2.0 * nf + 1.0).sqrt() - 1.85575 * (2.0 * nf + 1.0).powf(-1.0 / 6.0),
-            1 => z - 1.14 * nf.powf(0.426) / z,
-            2 => 1.86 * z - 0.86 * x[0],
-            3 => 1.91 * z - 0.91 * x[1],
-            _ => 2.0 * z - x[i - 2],
-        };
-        let mut pp = 0.0;
-        for _ in 0..100 {
-            let mut p1 = pim4;
-            let mut p2 = 0.0;
-            for j in 0..n {
-                let p3 = p2;
-                p2 = p1;
-                let jf = j as f64;
-                p1 = z * (2.0 / (jf + 1.0)).sqrt() * p2 - (jf / (jf + 1.0)).sqrt() * p3;
-            }
-            pp = (2.0 * nf).sqrt() * p2;
-            let z1 = z;
-            z = z1 - p1 / pp;
-            if (z - z1).abs() <= 1e-15 * z.abs().max(1.0) {
-                break;
-            }
-        }
-        x[i] = z;
-        x[n - 1 - i] = -z;
-        w[i] = 2.0 / (pp * pp);
-        w[n - 1 - i] = w[i];
-    }
-    (x, w)
-}
-
-fn gauss_legendre_16(g: &impl Fn(f64) -> Result<f64>, a: f64, b: f64) -> Result<f64> {
-    const X: [f64; 8] = [
-        0.095_012_509_837_637_44,
-        0.281_603_550_779_258_9,
-        0.458_016_777_657_227_4,
-        0.617_876_244_402_643_8,
-        0.755_404_408_355_003,
-        0.865_631_202_387_831_7,
-        0.944_575_023_073_232_6,
-        0.989_400_934_991_649_9,
-    ];
-    const W: [f64; 8] = [
-        0.189_450_610_455_068_5,
-        0.182_603_415_044_923_6,
-        0.169_156_519_395_002_5,
-        0.149_595_988_816_576_7,
-        0.124_628_971_255_533_9,
-        0.095_158_511_682_492_8,
-        0.062_253_523_938_647_9,
-        0.027_152_459_411_754_1,
-    ];
-    let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
-    let mut s = 0.0;
-    for i in 0..8 {
-        s += W[i] * (g(m - h * X[i])? + g(m + h * X[i])?);
-    }
-    Ok(s * h)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -807,16 +541,6 @@ mod tests {
         fn delay_scale_s(&self) -> f64 {
             0.3
         }
-    }
-
-    #[test]
-    fn golden_section_finds_the_minimum_of_a_convex_function() {
-        let (x, fx) = minimize_unimodal(|x| (x - 0.3).powi(2) + 1.0, 0.0, 2.0);
-        assert_relative_eq!(x, 0.3, epsilon = 1e-6);
-        assert_relative_eq!(fx, 1.0, epsilon = 1e-12);
-        // Infinite near one edge, as bounds are near θ_max.
-        let (x, _) = minimize_unimodal(|x| if x > 0.9 { f64::INFINITY } else { -x }, 0.0, 1.0);
-        assert!(x <= 0.9 && x > 0.899);
     }
 
     #[test]
@@ -962,49 +686,6 @@ mod tests {
             assert_relative_eq!(scan.tail(), direct, max_relative = 1e-10);
             assert_eq!(scan.tau(), tau);
             scan.advance();
-        }
-    }
-
-    #[test]
-    fn gauss_hermite_integrates_polynomials_and_matches_golub_welsch() {
-        let (t, w) = gauss_hermite(64);
-        assert_relative_eq!(
-            w.iter().sum::<f64>(),
-            std::f64::consts::PI.sqrt(),
-            max_relative = 1e-13
-        );
-        // ∫ e^{−t²} t^{2k} dt = Γ(k + 1/2), exact for degree < 128.
-        for k in 0..20 {
-            let q: f64 = t.iter().zip(&w).map(|(t, w)| w * t.powi(2 * k)).sum();
-            let exact = statrs::function::gamma::gamma(k as f64 + 0.5);
-            assert_relative_eq!(q, exact, max_relative = 1e-10);
-        }
-        // Golub–Welsch: nodes are the eigenvalues of the Jacobi matrix with off-diagonal √(j/2).
-        let n = 64;
-        let jac = nalgebra::DMatrix::from_fn(n, n, |i, j| {
-            if i + 1 == j || j + 1 == i {
-                ((i.max(j)) as f64 / 2.0).sqrt()
-            } else {
-                0.0
-            }
-        });
-        let eig = nalgebra::SymmetricEigen::new(jac);
-        let mut nodes: Vec<(f64, f64)> = (0..n)
-            .map(|i| {
-                let v0 = eig.eigenvectors[(0, i)];
-                (eig.eigenvalues[i], std::f64::consts::PI.sqrt() * v0 * v0)
-            })
-            .collect();
-        nodes.sort_by(|a, b| b.0.total_cmp(&a.0));
-        for (i, (x, wi)) in nodes.iter().enumerate() {
-            assert!((x - t[i]).abs() < 1e-10, "node {i}: {x} vs {}", t[i]);
-            // Eigenvector components carry an absolute error near 1e-16, so the tiny extreme
-            // weights (down to 1e-34) are compared absolutely.
-            assert!(
-                (wi - w[i]).abs() <= 1e-6 * w[i] + 1e-14,
-                "weight {i}: {wi} vs {}",
-                w[i]
-            );
         }
     }
 

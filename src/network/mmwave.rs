@@ -27,8 +27,9 @@
 use std::sync::OnceLock;
 
 use crate::error::{check, Error, Result};
-use crate::network::kernel::{self, gauss_hermite, stable_theta_limit, TandemKernel};
+use crate::network::kernel::{self, stable_theta_limit, TandemKernel};
 use crate::network::DelayModel;
+use crate::numerics::gauss_hermite;
 
 /// Number of Gauss–Hermite nodes of the q̂ quadrature.
 pub const HERMITE_NODES: usize = 64;
@@ -542,7 +543,7 @@ impl DelayModel for MmWaveChain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::network::kernel::log_sum_exp;
+    use crate::numerics::{log_sum_exp, minimize_unimodal};
     use approx::assert_relative_eq;
 
     fn law(v: f64) -> FadingCapacity {
@@ -616,11 +617,8 @@ mod tests {
                     -t * c * w as f64 - (-e.exp()).ln_1p()
                 }
             };
-            let (_, v) = kernel::minimize_unimodal(
-                closed,
-                1e-9 / b,
-                chain.theta_max().unwrap() * (1.0 - 1e-9),
-            );
+            let (_, v) =
+                minimize_unimodal(closed, 1e-9 / b, chain.theta_max().unwrap() * (1.0 - 1e-9));
             assert_relative_eq!(
                 chain.violation_probability_slots(w).unwrap(),
                 v.exp().min(1.0),

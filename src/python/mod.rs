@@ -11,7 +11,7 @@ mod convert;
 mod errors;
 mod hybrid;
 mod mmwave;
-mod nn;
+mod model_file;
 mod predict;
 mod session;
 mod surrogate;
@@ -25,7 +25,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mmwave::register(m)?;
     hybrid::register(m)?;
     control::register(m)?;
-    nn::register(m)?;
+    model_file::register(m)?;
     predict::register(m)?;
     session::register(m)?;
     surrogate::register(m)?;

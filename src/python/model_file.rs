@@ -10,7 +10,7 @@ use super::convert::json_to_py;
 /// file, as a dict.
 #[pyfunction]
 fn model_file_info(py: Python<'_>, path: PathBuf) -> PyResult<Bound<'_, PyAny>> {
-    let info = py.detach(|| crate::nn::model_file_info(&path))?;
+    let info = py.detach(|| crate::model_file::model_file_info(&path))?;
     json_to_py(py, &info)
 }
 

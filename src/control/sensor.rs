@@ -1,0 +1,143 @@
+//! The sensing and actuation loop the sensor-only controllers (SCDC, VCDC) share: an onboard
+//! radar with seeded Gaussian noise, a first-order actuation lag, and the step that turns a
+//! control law's command into a [`Decision`].
+
+use rand_distr::{Distribution, Normal};
+
+use super::{Decision, StepClock, StepInput};
+use crate::error::{check, Error, Result};
+use crate::rng::{rng, Rng};
+
+/// An onboard radar: gap and relative speed with independent Gaussian noise.
+#[derive(Debug, Clone)]
+pub(crate) struct Radar {
+    seed: u64,
+    rng: Rng,
+    gap: Normal<f64>,
+    speed: Normal<f64>,
+}
+
+impl Radar {
+    pub(crate) fn new(sigma_gap_m: f64, sigma_speed_ms: f64, seed: u64) -> Result<Self> {
+        check::non_negative("sigma_gap_m", sigma_gap_m)?;
+        check::non_negative("sigma_speed_ms", sigma_speed_ms)?;
+        let normal = |s: f64, name: &str| {
+            Normal::new(0.0, s).map_err(|_| Error::invalid(name, s, "a finite number >= 0"))
+        };
+        Ok(Radar {
+            seed,
+            rng: rng(seed),
+            gap: normal(sigma_gap_m, "sigma_gap_m")?,
+            speed: normal(sigma_speed_ms, "sigma_speed_ms")?,
+        })
+    }
+
+    /// (measured gap, measured predecessor speed − own speed).
+    pub(crate) fn measure(&mut self, gap: f64, rel_speed: f64) -> (f64, f64) {
+        (
+            gap + self.gap.sample(&mut self.rng),
+            rel_speed + self.speed.sample(&mut self.rng),
+        )
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.rng = rng(self.seed);
+    }
+}
+
+/// The first-order actuation lag shared by the sensor-only controllers: the applied
+/// acceleration follows the command with time constant `lag_s` (sensor processing plus
+/// actuation, ≈ 0.2 s).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Actuators {
+    applied: Vec<f64>,
+}
+
+impl Actuators {
+    pub(crate) fn apply(
+        &mut self,
+        input: &StepInput<'_>,
+        i: usize,
+        command: f64,
+        lag_s: f64,
+    ) -> f64 {
+        if self.applied.len() != input.len() {
+            self.applied = input.accelerations.to_vec();
+        }
+        let gain = if lag_s > 0.0 {
+            (input.dt_s / lag_s).min(1.0)
+        } else {
+            1.0
+        };
+        self.applied[i] += (command - self.applied[i]) * gain;
+        self.applied[i]
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.applied.clear();
+    }
+}
+
+/// What a sensor-only control law decides for one follower from its radar measurement.
+pub(crate) struct SensorCommand {
+    /// Commanded acceleration, m/s², before the actuation lag.
+    pub(crate) accel: f64,
+    /// The desired spacing, m (recorded as the decision's safe distance).
+    pub(crate) desired_m: f64,
+    /// Whether the law brakes at its maximum because of a constraint.
+    pub(crate) constrained: bool,
+}
+
+/// The loop the sensor-only controllers (SCDC, VCDC) share: the step clock, one radar
+/// measurement per follower, the control law, the first-order actuation lag and the decision.
+#[derive(Debug, Clone)]
+pub(crate) struct SensorChain {
+    radar: Radar,
+    actuators: Actuators,
+    clock: StepClock,
+}
+
+impl SensorChain {
+    pub(crate) fn new(sigma_gap_m: f64, sigma_speed_ms: f64, seed: u64) -> Result<Self> {
+        Ok(SensorChain {
+            radar: Radar::new(sigma_gap_m, sigma_speed_ms, seed)?,
+            actuators: Actuators::default(),
+            clock: StepClock::default(),
+        })
+    }
+
+    /// One step: for every follower i, `law(v_i, measured gap, measured v_{i−1} − v_i)`, lagged
+    /// by `lag_s`, commanded within [0, `v_max`].
+    ///
+    /// # Errors
+    /// As [`StepClock::check`].
+    pub(crate) fn step(
+        &mut self,
+        input: &StepInput<'_>,
+        lag_s: f64,
+        v_max: f64,
+        mut law: impl FnMut(f64, f64, f64) -> SensorCommand,
+    ) -> Result<Decision> {
+        self.clock.check(input)?;
+        let mut out = Decision::with_leader(input);
+        for i in 1..input.len() {
+            let v = input.speeds[i];
+            let (gap, dv) = self
+                .radar
+                .measure(input.true_gap(i), input.speeds[i - 1] - v);
+            let c = law(v, gap, dv);
+            let a = self.actuators.apply(input, i, c.accel, lag_s);
+            out.command(i, v, a, input.dt_s, v_max);
+            out.gap[i] = gap;
+            out.safe_distance[i] = c.desired_m;
+            out.emergency_braking[i] = c.constrained;
+        }
+        Ok(out)
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.radar.reset();
+        self.actuators.reset();
+        self.clock = StepClock::default();
+    }
+}
