@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use _core::control::{BoundProvider, Conditions};
+use _core::control::{BoundProvider, Conditions, SurrogateBound};
 use _core::rng::{rng, Rng};
-use _core::surrogate::{exact_delay_bound, OutOfDomain, Query, Surrogate, SurrogateBound, KINDS};
+use _core::surrogate::{exact_delay_bound, OutOfDomain, Query, Surrogate, KINDS};
 use _core::Error;
 
 fn shipped(kind: &str) -> Surrogate {

@@ -10,6 +10,7 @@
 //! Units: metres, seconds, m/s, m/s² throughout. Positions are front-bumper positions along the
 //! route; the bumper-to-bumper gap of follower i is `x[i−1] − len[i−1] − x[i]`.
 
+pub mod bound;
 pub mod comm;
 pub mod idc;
 pub mod pointmass;
@@ -24,6 +25,10 @@ use std::sync::{Arc, Mutex};
 use crate::error::{check, Error, Result};
 pub use crate::network::Conditions;
 
+pub use bound::{
+    is_default_profile, BoundProvider, ExactBound, FixedBound, FnBound, SurrogateBound,
+    BOUND_CACHE_ENTRIES,
+};
 pub use comm::Channel;
 pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use pointmass::PointMassPlatoon;
@@ -222,117 +227,6 @@ impl<C: Controller + ?Sized> Controller for Arc<Mutex<C>> {
     }
 }
 
-/// Where IDC gets the delay bound D at a violation probability for given conditions. The exact
-/// model ([`ExactBound`]) and the neural surrogate implement it.
-pub trait BoundProvider: Send + Sync {
-    /// The delay bound in seconds at violation probability `epsilon` under conditions `c`.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] for ε outside (0, 1) or conditions outside the provider's
-    /// domain; [`Error::Unstable`] for a load without a finite bound.
-    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64>;
-}
-
-/// A delay bound that does not depend on the conditions: for tests and for studies with a
-/// prescribed bound.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FixedBound {
-    delay_s: f64,
-}
-
-impl FixedBound {
-    /// A bound of `delay_s` seconds at every ε and every condition.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] unless `delay_s` is finite and ≥ 0.
-    pub fn new(delay_s: f64) -> Result<Self> {
-        Ok(FixedBound {
-            delay_s: check::non_negative("delay_s", delay_s)?,
-        })
-    }
-}
-
-impl BoundProvider for FixedBound {
-    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
-        c.validate()?;
-        check::open_probability("violation_probability", epsilon)?;
-        Ok(self.delay_s)
-    }
-}
-
-/// A bound given as a function of the conditions (e.g. tabulated from a study, or a bound that
-/// jumps when the channel worsens). ε is validated, then ignored by the function.
-#[derive(Clone)]
-pub struct FnBound<F>(pub F);
-
-impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<F> {
-    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
-        c.validate()?;
-        check::open_probability("violation_probability", epsilon)?;
-        let d = (self.0)(c)?;
-        check::non_negative("delay_bound", d)
-    }
-}
-
-/// Number of recent queries [`ExactBound`] keeps: conditions repeat step after step and change
-/// among a few levels, so a handful of entries catches almost every query.
-pub const BOUND_CACHE_ENTRIES: usize = 16;
-
-/// The exact SNC bound of a network profile, with a small cache of recent queries.
-///
-/// The model is built for each new (conditions, ε) from a `Fn(&Conditions) -> Result<model>`
-/// factory (normally a network profile's `model`), and the bound is remembered; a query seen
-/// before costs a short linear scan.
-pub struct ExactBound {
-    build: Box<BuildModel>,
-    cache: Mutex<Vec<(Conditions, f64, f64)>>,
-}
-
-type BuildModel =
-    dyn Fn(&Conditions) -> Result<Box<dyn crate::network::DelayModel>> + Send + Sync + 'static;
-
-impl ExactBound {
-    /// An exact provider from a model factory.
-    pub fn new(
-        build: impl Fn(&Conditions) -> Result<Box<dyn crate::network::DelayModel>>
-            + Send
-            + Sync
-            + 'static,
-    ) -> Self {
-        ExactBound {
-            build: Box::new(build),
-            cache: Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)),
-        }
-    }
-}
-
-impl From<crate::network::NetworkProfile> for ExactBound {
-    /// The exact bound of a network profile.
-    fn from(profile: crate::network::NetworkProfile) -> Self {
-        ExactBound::new(move |c| profile.model(c))
-    }
-}
-
-impl BoundProvider for ExactBound {
-    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
-        c.validate()?;
-        check::open_probability("violation_probability", epsilon)?;
-        {
-            let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
-                return Ok(d);
-            }
-        }
-        let d = (self.build)(c)?.delay_bound(epsilon)?;
-        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        if cache.len() == BOUND_CACHE_ENTRIES {
-            cache.remove(0);
-        }
-        cache.push((*c, epsilon, d));
-        Ok(d)
-    }
-}
-
 /// Position and speed after `t` seconds at constant acceleration `a` from (`x`, `v`), with the
 /// speed held at zero once reached (a braking vehicle stops; it does not reverse).
 ///
@@ -448,34 +342,5 @@ mod tests {
         assert!((x - 10.0).abs() < 1e-12 && v == 0.0);
         let (x, v) = ballistic(1.0, 2.0, 1.0, 2.0);
         assert!((x - 7.0).abs() < 1e-12 && (v - 4.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn exact_bound_caches_and_validates() {
-        use std::sync::atomic::{AtomicUsize, Ordering};
-        use std::sync::Arc;
-        struct Exp;
-        impl crate::network::DelayModel for Exp {
-            fn violation_probability(&self, d: f64) -> Result<f64> {
-                Ok((-d).exp())
-            }
-            fn delay_scale_s(&self) -> f64 {
-                1.0
-            }
-        }
-        let calls = Arc::new(AtomicUsize::new(0));
-        let counter = Arc::clone(&calls);
-        let provider = ExactBound::new(move |_c| {
-            counter.fetch_add(1, Ordering::SeqCst);
-            Ok(Box::new(Exp))
-        });
-        let c = Conditions::new(20.0, 10.0, 6).unwrap();
-        let d1 = provider.delay_bound(&c, 0.01).unwrap();
-        let d2 = provider.delay_bound(&c, 0.01).unwrap();
-        assert_eq!(d1, d2);
-        assert!((d1 - 0.01f64.ln().abs()).abs() < 1e-5);
-        assert_eq!(calls.load(Ordering::SeqCst), 1);
-        assert!(provider.delay_bound(&c, 1.0).is_err());
-        assert!(FixedBound::new(-1.0).is_err());
     }
 }

@@ -281,7 +281,7 @@ fn bound_provider(
             let profile = network_profile(network)?;
             // The shipped models were trained on the default template of each kind; another
             // template would get a bound of a different network.
-            let share = crate::surrogate::is_default_profile(&profile).ok_or_else(|| {
+            let share = control::is_default_profile(&profile).ok_or_else(|| {
                 Error::invalid(
                     "network",
                     format!("a non-default {} template", profile.kind()),
@@ -290,7 +290,7 @@ fn bound_provider(
             })?;
             let path = crate::python::surrogate::default_path(py, profile.kind())?;
             let s = crate::surrogate::Surrogate::load(&path)?;
-            Ok(Arc::new(crate::surrogate::SurrogateBound::new(s, share)?))
+            Ok(Arc::new(control::SurrogateBound::new(s, share)?))
         }
         "fixed" => {
             let d = delay_bound_s.ok_or_else(|| {

@@ -1,0 +1,229 @@
+//! Where IDC's delay bound comes from: the [`BoundProvider`] trait and its implementations —
+//! a prescribed bound ([`FixedBound`], [`FnBound`]), the exact SNC model of a network profile
+//! ([`ExactBound`]) and the shipped neural surrogate ([`SurrogateBound`]).
+
+use std::sync::Mutex;
+
+use super::Conditions;
+use crate::error::{check, Result};
+use crate::network::cellular::CellularParams;
+use crate::network::hybrid::Combine;
+use crate::network::{DelayModel, MmWaveParams, NetworkProfile};
+use crate::surrogate::{Query, Surrogate};
+
+/// Where IDC gets the delay bound D at a violation probability for given conditions. The exact
+/// model ([`ExactBound`]) and the neural surrogate implement it.
+pub trait BoundProvider: Send + Sync {
+    /// The delay bound in seconds at violation probability `epsilon` under conditions `c`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) for ε outside (0, 1) or conditions outside the provider's
+    /// domain; [`Error::Unstable`](crate::Error::Unstable) for a load without a finite bound.
+    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64>;
+}
+
+/// A delay bound that does not depend on the conditions: for tests and for studies with a
+/// prescribed bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedBound {
+    delay_s: f64,
+}
+
+impl FixedBound {
+    /// A bound of `delay_s` seconds at every ε and every condition.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) unless `delay_s` is finite and ≥ 0.
+    pub fn new(delay_s: f64) -> Result<Self> {
+        Ok(FixedBound {
+            delay_s: check::non_negative("delay_s", delay_s)?,
+        })
+    }
+}
+
+impl BoundProvider for FixedBound {
+    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
+        c.validate()?;
+        check::open_probability("violation_probability", epsilon)?;
+        Ok(self.delay_s)
+    }
+}
+
+/// A bound given as a function of the conditions (e.g. tabulated from a study, or a bound that
+/// jumps when the channel worsens). ε is validated, then ignored by the function.
+#[derive(Clone)]
+pub struct FnBound<F>(pub F);
+
+impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<F> {
+    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
+        c.validate()?;
+        check::open_probability("violation_probability", epsilon)?;
+        let d = (self.0)(c)?;
+        check::non_negative("delay_bound", d)
+    }
+}
+
+/// Number of recent queries [`ExactBound`] keeps: conditions repeat step after step and change
+/// among a few levels, so a handful of entries catches almost every query.
+pub const BOUND_CACHE_ENTRIES: usize = 16;
+
+/// The exact SNC bound of a network profile, with a small cache of recent queries.
+///
+/// The model is built for each new (conditions, ε) from a `Fn(&Conditions) -> Result<model>`
+/// factory (normally a network profile's `model`), and the bound is remembered; a query seen
+/// before costs a short linear scan.
+pub struct ExactBound {
+    build: Box<BuildModel>,
+    cache: Mutex<Vec<(Conditions, f64, f64)>>,
+}
+
+type BuildModel = dyn Fn(&Conditions) -> Result<Box<dyn DelayModel>> + Send + Sync + 'static;
+
+impl ExactBound {
+    /// An exact provider from a model factory.
+    pub fn new(
+        build: impl Fn(&Conditions) -> Result<Box<dyn DelayModel>> + Send + Sync + 'static,
+    ) -> Self {
+        ExactBound {
+            build: Box::new(build),
+            cache: Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)),
+        }
+    }
+}
+
+impl From<NetworkProfile> for ExactBound {
+    /// The exact bound of a network profile.
+    fn from(profile: NetworkProfile) -> Self {
+        ExactBound::new(move |c| profile.model(c))
+    }
+}
+
+impl BoundProvider for ExactBound {
+    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
+        c.validate()?;
+        check::open_probability("violation_probability", epsilon)?;
+        {
+            let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
+                return Ok(d);
+            }
+        }
+        let d = (self.build)(c)?.delay_bound(epsilon)?;
+        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        if cache.len() == BOUND_CACHE_ENTRIES {
+            cache.remove(0);
+        }
+        cache.push((*c, epsilon, d));
+        Ok(d)
+    }
+}
+
+/// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share).
+pub struct SurrogateBound {
+    surrogate: Surrogate,
+    mmwave_share: f64,
+}
+
+impl SurrogateBound {
+    /// A provider from a surrogate; `mmwave_share` is the hybrid's φ (ignored by other kinds).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) unless φ ∈ [0, 1].
+    pub fn new(surrogate: Surrogate, mmwave_share: f64) -> Result<Self> {
+        check::in_closed("mmwave_share", mmwave_share, 0.0, 1.0)?;
+        Ok(SurrogateBound {
+            surrogate,
+            mmwave_share,
+        })
+    }
+}
+
+impl BoundProvider for SurrogateBound {
+    fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
+        c.validate()?;
+        let q = Query {
+            epsilon,
+            arrival_rate: c.arrival_rate,
+            n_vehicles: c.n_vehicles,
+            snr_db: Some(c.snr_db),
+            mmwave_share: Some(self.mmwave_share),
+        };
+        self.surrogate.delay_bound(self.surrogate.kind(), &q)
+    }
+}
+
+/// The hybrid share when a profile is the default of its kind up to the per-step fields
+/// (vehicles, load, SNR, which every step's conditions replace; hybrid: any share, split
+/// combination); `None` otherwise. Only these profiles are what a shipped surrogate models.
+pub fn is_default_profile(p: &NetworkProfile) -> Option<f64> {
+    fn cell(c: &CellularParams) -> CellularParams {
+        CellularParams {
+            n_vehicles: 2,
+            arrival_rate: 1.0,
+            ..c.clone()
+        }
+    }
+    fn mm(m: &MmWaveParams) -> MmWaveParams {
+        MmWaveParams {
+            n_vehicles: 2,
+            arrival_rate: 1.0,
+            snr_db: 0.0,
+            ..m.clone()
+        }
+    }
+    let default = NetworkProfile::from_kind(p.kind()).ok()?;
+    match (p, &default) {
+        (NetworkProfile::Cellular(a), NetworkProfile::Cellular(b)) => {
+            (cell(a) == cell(b)).then_some(0.5)
+        }
+        (NetworkProfile::MmWave(a), NetworkProfile::MmWave(b)) => (mm(a) == mm(b)).then_some(0.5),
+        (
+            NetworkProfile::Hybrid {
+                cellular,
+                mmwave,
+                mmwave_share,
+                combine: Combine::Split,
+            },
+            NetworkProfile::Hybrid {
+                cellular: c0,
+                mmwave: m0,
+                ..
+            },
+        ) => (cell(cellular) == cell(c0) && mm(mmwave) == mm(m0)).then_some(*mmwave_share),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exact_bound_caches_and_validates() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        use std::sync::Arc;
+        struct Exp;
+        impl DelayModel for Exp {
+            fn violation_probability(&self, d: f64) -> Result<f64> {
+                Ok((-d).exp())
+            }
+            fn delay_scale_s(&self) -> f64 {
+                1.0
+            }
+        }
+        let calls = Arc::new(AtomicUsize::new(0));
+        let counter = Arc::clone(&calls);
+        let provider = ExactBound::new(move |_c| {
+            counter.fetch_add(1, Ordering::SeqCst);
+            Ok(Box::new(Exp))
+        });
+        let c = Conditions::new(20.0, 10.0, 6).unwrap();
+        let d1 = provider.delay_bound(&c, 0.01).unwrap();
+        let d2 = provider.delay_bound(&c, 0.01).unwrap();
+        assert_eq!(d1, d2);
+        assert!((d1 - 0.01f64.ln().abs()).abs() < 1e-5);
+        assert_eq!(calls.load(Ordering::SeqCst), 1);
+        assert!(provider.delay_bound(&c, 1.0).is_err());
+        assert!(FixedBound::new(-1.0).is_err());
+    }
+}

@@ -1,0 +1,328 @@
+//! The query side of a surrogate: the [`Surrogate`] loaded from (or packed into) its model file,
+//! answering one query, a caller-held-workspace query or a parallel batch, with the exact
+//! fallback outside its domain.
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::{
+    exact_delay_bound, finish, share_of, Domain, Features, Query, FILE_KIND, KINDS, MAX_INPUTS,
+    SLOT_TARGET,
+};
+use crate::error::{Error, Result};
+use crate::model_file::ModelFile;
+use crate::nn::{Mlp, OutputActivation, Workspace};
+
+/// What to do with a query outside the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutOfDomain {
+    /// Compute the exact bound (the default).
+    Exact,
+    /// Return [`Error::InvalidParameter`].
+    Raise,
+}
+
+impl OutOfDomain {
+    /// From the Python spelling `"exact"` / `"fallback"` or `"raise"`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for another name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "exact" | "fallback" => Ok(OutOfDomain::Exact),
+            "raise" => Ok(OutOfDomain::Raise),
+            other => Err(Error::invalid(
+                "on_out_of_domain",
+                format!("{other:?}"),
+                "\"exact\" (fall back to the exact bound) or \"raise\"",
+            )),
+        }
+    }
+}
+
+/// The neural surrogate of one network kind.
+#[derive(Debug)]
+pub struct Surrogate {
+    kind: &'static str,
+    mlp: Mlp,
+    features: Features,
+    margin: f64,
+    domain: Domain,
+    /// Smallest arrival rate at which the data had an unstable point; queries at or above it go
+    /// to the exact model.
+    unstable_from_rate: Option<f64>,
+    /// The slot of a slotted model: answers are rounded up to whole slots.
+    resolution_s: Option<f64>,
+    on_out_of_domain: OutOfDomain,
+    file: ModelFile,
+    /// The workspace of [`Surrogate::delay_bound`], reused while no other thread holds it.
+    spare: Mutex<Option<Workspace>>,
+}
+
+impl Clone for Surrogate {
+    fn clone(&self) -> Self {
+        Surrogate {
+            kind: self.kind,
+            mlp: self.mlp.clone(),
+            features: self.features.clone(),
+            margin: self.margin,
+            domain: self.domain.clone(),
+            unstable_from_rate: self.unstable_from_rate,
+            resolution_s: self.resolution_s,
+            on_out_of_domain: self.on_out_of_domain,
+            file: self.file.clone(),
+            spare: Mutex::new(None),
+        }
+    }
+}
+
+impl Surrogate {
+    /// The surrogate in a validated model file.
+    ///
+    /// # Errors
+    /// [`Error::ModelFile`] for another kind, an unknown network, inputs that do not match the
+    /// network kind, or a bad state.
+    pub fn from_model_file(file: ModelFile, path: &str) -> Result<Self> {
+        if file.kind != FILE_KIND {
+            return Err(Error::model_file(
+                path,
+                format!("kind is {:?}, expected {FILE_KIND:?}", file.kind),
+            ));
+        }
+        let network = file.profile.get("network").and_then(|v| v.as_str());
+        let kind = network
+            .and_then(|n| KINDS.iter().copied().find(|k| *k == n))
+            .ok_or_else(|| {
+                Error::model_file(
+                    path,
+                    format!("profile.network is {network:?}, expected a network kind"),
+                )
+            })?;
+        if file.architecture.outputs != 1 || file.architecture.output != OutputActivation::Identity
+        {
+            return Err(Error::model_file(
+                path,
+                "a surrogate has one identity output",
+            ));
+        }
+        let names: Vec<&str> = file.domain.iter().map(|x| x.name.as_str()).collect();
+        let features = Features::from_file(kind, &names, &file.state, path)?;
+        let domain = Domain::from_file(kind, &file.domain);
+        let unstable_from_rate = match file.state.get("unstable_from_rate") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(v) => Some(v.as_f64().filter(|r| r.is_finite()).ok_or_else(|| {
+                Error::model_file(path, "state.unstable_from_rate is not a number or null")
+            })?),
+        };
+        let resolution_s = match file.state.get("resolution_s") {
+            None | Some(serde_json::Value::Null) => None,
+            Some(v) => Some(
+                v.as_f64()
+                    .filter(|r| r.is_finite() && *r > 0.0)
+                    .ok_or_else(|| {
+                        Error::model_file(
+                            path,
+                            "state.resolution_s is not a positive number or null",
+                        )
+                    })?,
+            ),
+        };
+        if resolution_s.is_some()
+            && file.state.get("slot_target").and_then(|v| v.as_str()) != Some(SLOT_TARGET)
+        {
+            return Err(Error::model_file(
+                path,
+                format!(
+                    "state.slot_target is not {SLOT_TARGET:?}: a slotted surrogate from an older \
+                     safegap (another output); retrain it with `safegap train-surrogate`"
+                ),
+            ));
+        }
+        Ok(Surrogate {
+            kind,
+            mlp: file.network(),
+            features,
+            margin: file.calibration_margin,
+            domain,
+            unstable_from_rate,
+            resolution_s,
+            on_out_of_domain: OutOfDomain::Exact,
+            file,
+            spare: Mutex::new(None),
+        })
+    }
+
+    /// Reads a surrogate model file.
+    ///
+    /// # Errors
+    /// [`Error::ModelFile`] for a missing, corrupt, truncated, wrong-version or wrong-kind file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let file = ModelFile::read(path)?;
+        Self::from_model_file(file, &path.display().to_string())
+    }
+
+    /// Writes the model file.
+    ///
+    /// # Errors
+    /// [`Error::ModelFile`] when it cannot be written.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        self.file.write(path)
+    }
+
+    /// The same surrogate with another out-of-domain policy.
+    pub fn with_out_of_domain(mut self, policy: OutOfDomain) -> Self {
+        self.on_out_of_domain = policy;
+        self
+    }
+
+    /// The network kind.
+    pub fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// The valid input box.
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// The calibration margin m (log units).
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    /// The out-of-domain policy.
+    pub fn on_out_of_domain(&self) -> OutOfDomain {
+        self.on_out_of_domain
+    }
+
+    /// The model file.
+    pub fn model_file(&self) -> &ModelFile {
+        &self.file
+    }
+
+    /// A workspace for [`Surrogate::delay_bound_with`].
+    pub fn workspace(&self) -> Workspace {
+        self.mlp.workspace()
+    }
+
+    /// The surrogate delay bound, s, with a caller-held workspace (no allocation in the domain).
+    ///
+    /// ```text
+    /// in the domain (and below the smallest unstable rate seen): D̂ = exp(MLP(x) + m),
+    ///     rounded up to whole slots r for a slotted model: D̂ = max(1, ⌈exp(MLP(x) + m)/r⌉)·r
+    /// otherwise: the exact bound (default) or InvalidParameter (OutOfDomain::Raise)
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an invalid query, a `kind` other than the model's, or a
+    /// query outside the domain under [`OutOfDomain::Raise`]; [`Error::Unstable`] from the exact
+    /// fallback.
+    pub fn delay_bound_with(&self, kind: &str, q: &Query, ws: &mut Workspace) -> Result<f64> {
+        if kind != self.kind {
+            return Err(Error::invalid(
+                "kind",
+                format!("{kind:?}"),
+                format!("{:?}, the network kind of this surrogate model", self.kind),
+            ));
+        }
+        q.validate(self.kind)?;
+        if !self.domain.contains(q) {
+            return match self.on_out_of_domain {
+                OutOfDomain::Exact => exact_delay_bound(self.kind, q),
+                OutOfDomain::Raise => Err(self.out_of_domain_error(q)),
+            };
+        }
+        if self.unstable_from_rate.is_some_and(|r| q.arrival_rate >= r) {
+            return exact_delay_bound(self.kind, q);
+        }
+        let mut x = [0.0; MAX_INPUTS];
+        let d = self.features.compute(q, &mut x);
+        let y = self.mlp.forward_into(&x[..d], ws)?[0];
+        Ok(finish(y, self.margin, self.resolution_s))
+    }
+
+    /// [`Surrogate::delay_bound_with`] with the surrogate's own workspace (kept between calls;
+    /// a fresh one when another thread is using it), so a single query does not allocate.
+    ///
+    /// # Errors
+    /// As [`Surrogate::delay_bound_with`].
+    pub fn delay_bound(&self, kind: &str, q: &Query) -> Result<f64> {
+        match self.spare.try_lock() {
+            Ok(mut guard) => {
+                let ws = guard.get_or_insert_with(|| self.workspace());
+                self.delay_bound_with(kind, q, ws)
+            }
+            Err(_) => self.delay_bound_with(kind, q, &mut self.workspace()),
+        }
+    }
+
+    /// Bounds for many queries, in parallel (rayon), one workspace per block.
+    ///
+    /// # Errors
+    /// The first error of any query, as [`Surrogate::delay_bound_with`].
+    pub fn delay_bound_batch(&self, kind: &str, queries: &[Query]) -> Result<Vec<f64>> {
+        let blocks: Vec<Vec<f64>> = queries
+            .par_chunks(1024)
+            .map(|chunk| {
+                let mut ws = self.workspace();
+                chunk
+                    .iter()
+                    .map(|q| self.delay_bound_with(kind, q, &mut ws))
+                    .collect::<Result<Vec<f64>>>()
+            })
+            .collect::<Result<_>>()?;
+        Ok(blocks.into_iter().flatten().collect())
+    }
+
+    /// The exact bound of the model's own profile for the same query.
+    ///
+    /// # Errors
+    /// As [`exact_delay_bound`]; a `kind` other than the model's.
+    pub fn exact_delay_bound(&self, kind: &str, q: &Query) -> Result<f64> {
+        if kind != self.kind {
+            return Err(Error::invalid(
+                "kind",
+                format!("{kind:?}"),
+                format!("{:?}, the network kind of this surrogate model", self.kind),
+            ));
+        }
+        exact_delay_bound(self.kind, q)
+    }
+
+    fn out_of_domain_error(&self, q: &Query) -> Error {
+        let d = &self.domain;
+        let (name, value, range) = if !(q.epsilon >= d.epsilon.0 && q.epsilon <= d.epsilon.1) {
+            ("epsilon", q.epsilon.to_string(), d.epsilon)
+        } else if !(q.arrival_rate >= d.arrival_rate.0 && q.arrival_rate <= d.arrival_rate.1) {
+            ("arrival_rate", q.arrival_rate.to_string(), d.arrival_rate)
+        } else if q.n_vehicles < d.n_vehicles.0 || q.n_vehicles > d.n_vehicles.1 {
+            (
+                "n_vehicles",
+                q.n_vehicles.to_string(),
+                (d.n_vehicles.0 as f64, d.n_vehicles.1 as f64),
+            )
+        } else if let Some(r) = d
+            .snr_db
+            .filter(|r| q.snr_db.is_none_or(|s| !(s >= r.0 && s <= r.1)))
+        {
+            ("snr_db", format!("{:?}", q.snr_db), r)
+        } else {
+            (
+                "mmwave_share",
+                share_of(q).to_string(),
+                d.mmwave_share.unwrap_or((0.0, 1.0)),
+            )
+        };
+        Error::invalid(
+            name,
+            value,
+            format!(
+                "a value in [{}, {}], the surrogate's domain (on_out_of_domain=\"raise\"; the \
+                 default falls back to the exact bound)",
+                range.0, range.1
+            ),
+        )
+    }
+}
