@@ -11,7 +11,7 @@ mod convert;
 mod errors;
 mod hybrid;
 mod mmwave;
-mod nn;
+mod model_file;
 mod predict;
 mod profile;
 mod session;
@@ -26,7 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mmwave::register(m)?;
     hybrid::register(m)?;
     control::register(m)?;
-    nn::register(m)?;
+    model_file::register(m)?;
     predict::register(m)?;
     profile::register(m)?;
     session::register(m)?;
