@@ -168,6 +168,7 @@ pub fn is_default_profile(p: &NetworkProfile) -> Option<f64> {
             n_vehicles: 2,
             arrival_rate: 1.0,
             snr_db: 0.0,
+            hops: Some(NetworkProfile::template_hops(m)),
             ..m.clone()
         }
     }

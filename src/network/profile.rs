@@ -125,6 +125,12 @@ impl NetworkProfile {
         p
     }
 
+    /// The hop count of the model an mmWave template builds: its own `hops`, or one hop (the
+    /// predecessor → follower link IDC's beacons cross) when it sets none.
+    pub fn template_hops(template: &MmWaveParams) -> usize {
+        template.hops.unwrap_or(1)
+    }
+
     /// The kind's name.
     pub fn kind(&self) -> &'static str {
         match self {
@@ -165,7 +171,7 @@ impl NetworkProfile {
                 n_vehicles: c.n_vehicles,
                 arrival_rate: c.arrival_rate,
                 snr_db: c.snr_db,
-                hops: template.hops.or(Some(1)),
+                hops: Some(Self::template_hops(template)),
                 ..template.clone()
             })
         };
