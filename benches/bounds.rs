@@ -11,13 +11,17 @@
 use std::hint::black_box;
 
 use _core::montecarlo::cellular::simulate;
-use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V};
+use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V, Contention};
 use _core::network::DelayModel;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 
 fn cellular(c: &mut Criterion) {
     let mut group = c.benchmark_group("cellular");
-    let params = CellularParams::default(); // n = 10, λ = 4 /s: the paper's setting
+    // n = 10, λ = 4 /s: the paper's setting, saturated as in the paper.
+    let params = CellularParams {
+        contention: Contention::Saturated,
+        ..CellularParams::default()
+    };
     let model = CellularV2V::new(params.clone()).unwrap();
     group.bench_function("new", |b| {
         b.iter(|| CellularV2V::new(black_box(params.clone())).unwrap())
@@ -27,6 +31,20 @@ fn cellular(c: &mut Criterion) {
     });
     group.bench_function("violation_probability", |b| {
         b.iter(|| model.violation_probability(black_box(0.5)).unwrap())
+    });
+    // The load-aware default (DESIGN §15): the joint fixed point solved in every query, then the
+    // union and martingale bounds; and its saturated counterpart, today's model.
+    let load_aware = CellularParams::default();
+    group.bench_function("load_aware_new_and_delay_bound", |b| {
+        b.iter(|| {
+            CellularV2V::new(black_box(load_aware.clone()))
+                .unwrap()
+                .delay_bound(black_box(1e-3))
+                .unwrap()
+        })
+    });
+    group.bench_function("load_aware_fixed_point", |b| {
+        b.iter(|| CellularV2V::new(black_box(load_aware.clone())).unwrap())
     });
     group.bench_function("delay_bound_hoeffding", |b| {
         b.iter(|| {

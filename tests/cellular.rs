@@ -1,9 +1,12 @@
-//! Cellular V2V model: fixed point, service-time moments, soundness of both bounds against the
-//! simulator on the DESIGN §5 grid, and the monotonicity invariants.
+//! Cellular V2V model under saturated contention (DESIGN §2, `Contention::Saturated`): fixed
+//! point, service-time moments, soundness of both bounds against the simulator on the DESIGN §5
+//! grid, and the monotonicity invariants. The load-aware default: `tests/cellular_load_aware.rs`.
 
 use _core::montecarlo::cellular::simulate;
 use _core::montecarlo::{compare_tail, rng, tail_quantile};
-use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V, CollisionModel};
+use _core::network::cellular::{
+    BoundMethod, CellularParams, CellularV2V, CollisionModel, Contention,
+};
 use _core::network::DelayModel;
 use proptest::prelude::*;
 use rand::Rng as _;
@@ -12,6 +15,7 @@ fn params(n: usize, lambda: f64) -> CellularParams {
     CellularParams {
         n_vehicles: n,
         arrival_rate: lambda,
+        contention: Contention::Saturated,
         ..CellularParams::default()
     }
 }

@@ -19,10 +19,12 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::error::{check, Error, Result};
+pub use crate::network::contention::Contention;
+use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
     check_delay, chernoff_delay_bound, chernoff_violation, stable_theta_limit, DelayModel,
 };
-use crate::prec::{MAX_ITER, ROOT_TOL};
+use crate::prec::{MAX_ITER, ROOT_TOL, THETA_EDGE};
 
 /// Valid range of `n_vehicles`.
 pub const N_VEHICLES_RANGE: (usize, usize) = (2, 100_000);
@@ -167,6 +169,8 @@ pub struct CellularParams {
     pub buffer: usize,
     /// How p_c follows from p_a.
     pub collision_model: CollisionModel,
+    /// How busy the other stations are: load-aware (default) or saturated (DESIGN §2, §15).
+    pub contention: Contention,
 }
 
 impl Default for CellularParams {
@@ -185,6 +189,7 @@ impl Default for CellularParams {
             collision_slots: 5.0,
             buffer: 100,
             collision_model: CollisionModel::Exact,
+            contention: Contention::LoadAware,
         }
     }
 }
@@ -243,7 +248,7 @@ impl fmt::Display for CellularParams {
             f,
             "CellularV2V(n_vehicles={}, arrival_rate={:?}, slot_s={:?}, cw_min={}, \
              max_doublings={}, last_stage={}, idle_slots={:?}, success_slots={:?}, \
-             collision_slots={:?}, buffer={}, collision_model='{}')",
+             collision_slots={:?}, buffer={}, collision_model='{}', contention='{}')",
             self.n_vehicles,
             self.arrival_rate,
             self.slot_s,
@@ -255,6 +260,7 @@ impl fmt::Display for CellularParams {
             self.collision_slots,
             self.buffer,
             self.collision_model.name(),
+            self.contention.name(),
         )
     }
 }
@@ -276,11 +282,15 @@ pub struct SlotMix {
 ///
 /// # Examples
 /// ```
-/// use _core::network::cellular::{CellularParams, CellularV2V};
+/// use _core::network::cellular::{CellularParams, CellularV2V, Contention};
 /// use _core::network::DelayModel;
-/// let model = CellularV2V::new(CellularParams::default()).unwrap();
+/// let saturated = CellularParams { contention: Contention::Saturated, ..CellularParams::default() };
+/// let model = CellularV2V::new(saturated).unwrap();
 /// let (p_c, p_a) = model.fixed_point();
 /// assert!((p_c - 0.698).abs() < 1e-3 && (p_a - 0.1246).abs() < 1e-4);
+/// // The default, load-aware: the others are busy with probability ρ_o < 1 and collide less.
+/// let load_aware = CellularV2V::new(CellularParams::default()).unwrap();
+/// assert!(load_aware.others_busy_probability() < 1.0 && load_aware.fixed_point().0 < p_c);
 /// let d = model.delay_bound(1e-3).unwrap();
 /// assert!(model.violation_probability(d).unwrap() <= 1e-3 * (1.0 + 1e-6));
 /// ```
@@ -289,6 +299,9 @@ pub struct CellularV2V {
     params: CellularParams,
     p_collision: f64,
     p_attempt: f64,
+    /// ρ_o (1 when saturated) and τ, the per-slot attempt probability of one other station.
+    others_busy: f64,
+    others_attempt: f64,
     mix: SlotMix,
     /// E[X], mean duration of one back-off decrement, slots.
     mean_decrement: f64,
@@ -299,7 +312,8 @@ pub struct CellularV2V {
 }
 
 impl CellularV2V {
-    /// Validates `params`, solves the fixed point and the service-time moments.
+    /// Validates `params`, solves the fixed point of its [`Contention`] model and the service-time
+    /// moments.
     ///
     /// A load with utilisation ρ ≥ 1 is accepted here (it can be simulated: the buffer is
     /// finite); the bounds and the P-K mean then return [`Error::Unstable`].
@@ -308,12 +322,47 @@ impl CellularV2V {
     /// [`Error::InvalidParameter`] for any invalid field (see [`CellularParams::validate`]).
     pub fn new(params: CellularParams) -> Result<Self> {
         params.validate()?;
-        let (p_c, p_a) = solve_fixed_point(&params)?;
-        Ok(Self::from_fixed_point(params, p_c, p_a))
+        match params.contention {
+            Contention::Saturated => {
+                let (p_c, p_a) = solve_fixed_point(&params)?;
+                Ok(Self::from_fixed_point(params, p_c, p_a))
+            }
+            Contention::LoadAware => {
+                let point = solve_load_aware(&params)?;
+                let mix = tagged_mix(&params, point.others_attempt);
+                Ok(Self::from_mix(params, point, mix))
+            }
+        }
     }
 
+    /// The plain decoupled load-aware form of DESIGN §15 (ρ_o = min(1, λE[δ]) unconditioned),
+    /// measured unsound at heavy load: for the comparison column of
+    /// `examples/cellular_tightness.rs` only; `params.contention` is ignored.
+    ///
+    /// # Errors
+    /// As [`CellularV2V::new`].
+    #[doc(hidden)]
+    pub fn new_decoupled(params: CellularParams) -> Result<Self> {
+        params.validate()?;
+        let point = crate::network::contention::solve_decoupled(&params)?;
+        let mix = tagged_mix(&params, point.others_attempt);
+        Ok(Self::from_mix(params, point, mix))
+    }
+
+    /// The saturated model (DESIGN §2): every other station attempts with p_a.
     fn from_fixed_point(params: CellularParams, p_c: f64, p_a: f64) -> Self {
         let mix = slot_mix(&params, p_a);
+        let point = LoadPoint {
+            p_collision: p_c,
+            p_attempt: p_a,
+            others_busy: 1.0,
+            others_attempt: p_a,
+        };
+        Self::from_mix(params, point, mix)
+    }
+
+    fn from_mix(params: CellularParams, point: LoadPoint, mix: SlotMix) -> Self {
+        let (p_c, p_a) = (point.p_collision, point.p_attempt);
         let (s, t_s, t_c) = (
             params.idle_slots,
             params.success_slots,
@@ -325,6 +374,8 @@ impl CellularV2V {
             params,
             p_collision: p_c,
             p_attempt: p_a,
+            others_busy: point.others_busy,
+            others_attempt: point.others_attempt,
             mix,
             mean_decrement,
             mean_service,
@@ -344,8 +395,9 @@ impl CellularV2V {
         model
     }
 
-    /// The same vehicles and protocol at another arrival rate (packets/s per vehicle); the fixed
-    /// point does not depend on λ and is reused.
+    /// The same vehicles and protocol at another arrival rate (packets/s per vehicle). The
+    /// saturated fixed point does not depend on λ and is reused; the load-aware one is solved
+    /// again (ρ_o follows λ).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless `arrival_rate` is finite and > 0.
@@ -355,11 +407,46 @@ impl CellularV2V {
             arrival_rate,
             ..self.params.clone()
         };
-        Ok(Self::from_fixed_point(
-            params,
-            self.p_collision,
-            self.p_attempt,
-        ))
+        match params.contention {
+            Contention::Saturated => Ok(Self::from_fixed_point(
+                params,
+                self.p_collision,
+                self.p_attempt,
+            )),
+            Contention::LoadAware => Self::new(params),
+        }
+    }
+
+    /// The same model at the arrival rate that gives the tagged station the utilisation
+    /// `utilisation` = λ·E\[δ\](λ) (E\[δ\] depends on λ under load-aware contention; ρ(λ) is
+    /// increasing and found by bisection on ln λ).
+    ///
+    /// ```text
+    /// λ such that λ · E[δ](λ) = ρ
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless 0 < `utilisation` < 1.
+    pub fn with_utilisation(&self, utilisation: f64) -> Result<Self> {
+        check::open_probability("utilisation", utilisation)?;
+        let at = |lam: f64| self.with_arrival_rate(lam);
+        // a ≤ δ ≤ b (slots) almost surely, so ρ(λ) ∈ [λ a slot_s, λ b slot_s]: a bracket in λ.
+        let slot = self.params.slot_s;
+        let (a, b) = self.service_range_slots();
+        let mut lo = (utilisation / (b * slot)).ln();
+        let mut hi = (utilisation / (a * slot)).ln();
+        for _ in 0..MAX_ITER {
+            let mid = 0.5 * (lo + hi);
+            if at(mid.exp())?.utilisation() < utilisation {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= ROOT_TOL {
+                break;
+            }
+        }
+        at(lo.exp())
     }
 
     /// The validated parameters.
@@ -367,23 +454,49 @@ impl CellularV2V {
         &self.params
     }
 
-    /// The fixed point `(p_c, p_a)`: conditional collision probability of an attempt and
-    /// attempt probability per back-off slot of a saturated station:
+    /// The fixed point `(p_c, p_a)`: conditional collision probability of the tagged station's
+    /// attempts and its attempt probability per back-off slot. Saturated (DESIGN §2):
     ///
     /// ```text
     /// p_a = Σ_{k=0}^{M} p_c^k / Σ_{k=0}^{M} μ_k p_c^k,   μ_k = 1 + CW_k/2
     /// p_c = 1 − (1 − p_a)^(n−1)        (exact)
     /// p_c = 1 − exp(−(n−1) p_a)        (poisson)
     /// ```
+    ///
+    /// Load-aware: p_c is the joint fixed point with ρ_o
+    /// ([`others_busy_probability`](Self::others_busy_probability)), each other station
+    /// attempting with τ = ρ_o p_a(p_co) ([`crate::network::contention`]):
+    ///
+    /// ```text
+    /// p_c = 1 − (1 − τ)^(n−1),   p_a = p_a(p_c)
+    /// ```
     pub fn fixed_point(&self) -> (f64, f64) {
         (self.p_collision, self.p_attempt)
     }
 
-    /// Probabilities of an idle / other-success / other-collision slot during the back-off:
+    /// ρ_o, the probability that a given other station is backlogged while the tagged one is:
+    /// 1 under saturated contention, the joint fixed point under load-aware contention:
     ///
     /// ```text
-    /// exact:   P_I = (1−p_a)^(n−1),   P_S = (n−1) p_a (1−p_a)^(n−2)
-    /// poisson: P_I = e^{−(n−1)p_a},   P_S = (n−1) p_a e^{−(n−1)p_a}
+    /// ρ_o = min(1, λ E[δ_o]),   δ_o: service of an other station that sees the tagged one
+    ///                           attempt with p_a and n − 2 others with τ = ρ_o p_a(p_co)
+    /// ```
+    pub fn others_busy_probability(&self) -> f64 {
+        self.others_busy
+    }
+
+    /// τ, the per-slot attempt probability of one other station (p_a when saturated, ρ_o·p_a(p_co)
+    /// when load-aware).
+    pub fn others_attempt_probability(&self) -> f64 {
+        self.others_attempt
+    }
+
+    /// Probabilities of an idle / other-success / other-collision slot during the back-off, with
+    /// τ the attempt probability of one other station (τ = p_a when saturated):
+    ///
+    /// ```text
+    /// exact:   P_I = (1−τ)^(n−1),   P_S = (n−1) τ (1−τ)^(n−2)
+    /// poisson: P_I = e^{−(n−1)τ},   P_S = (n−1) τ e^{−(n−1)τ}
     /// P_C = 1 − P_I − P_S
     /// ```
     pub fn slot_mix(&self) -> SlotMix {
@@ -415,8 +528,8 @@ impl CellularV2V {
         self.params.arrival_rate * self.service_time_mean_s()
     }
 
-    /// Expected successful transmissions of the tagged station per slot when it is saturated,
-    /// from the fixed point (renewal reward):
+    /// Expected successful transmissions of the tagged station per slot when it is backlogged
+    /// (the others as its [`Contention`] model says), from the fixed point (renewal reward):
     ///
     /// ```text
     /// p_succ = (1 − p_c^(M+1)) / E[δ]   (E[δ] in slots)
@@ -567,6 +680,32 @@ impl CellularV2V {
         ln_residual + ln_phi - (-ln_g.exp()).ln_1p()
     }
 
+    /// The θ-dependent factor of the martingale (Kingman) bound, ln k_m(θ), with
+    /// ε_m(d) = inf_{0<θ≤θ_max} e^{−θ d} k_m(θ) (d in slots, r_max = max(σ, t_s, t_c)):
+    ///
+    /// ```text
+    /// k_m(θ) = e^{θ r_max} φ_δ(θ)
+    /// ```
+    ///
+    /// From D ≤ δ + r_max + W with W = sup_m Σ (δ_i − T_i) independent of the packet's own δ, and
+    /// Doob's inequality for the supermartingale e^{θ S_m} (E[e^{θ(δ−T)}] = φ_δ λ'/(λ'+θ) ≤ 1):
+    /// P(W > x) ≤ e^{−θx}. Used by the load-aware model together with the union bound
+    /// ([`ln_bound_kernel`](Self::ln_bound_kernel)); +∞ outside (0, θ_max].
+    pub fn ln_martingale_kernel(&self, theta: f64) -> f64 {
+        match self.theta_max {
+            Some(t) if theta > 0.0 && theta <= t => {
+                theta * self.params.longest_slot() + self.ln_service_mgf(theta)
+            }
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// True when the bound is the smaller of the union and the martingale bound (load-aware);
+    /// the saturated model keeps DESIGN §2's union bound alone.
+    fn uses_martingale(&self) -> bool {
+        self.params.contention == Contention::LoadAware
+    }
+
     /// The edge θ_max (per slot) of the stable interval, where φ_δ(θ) λ'/(λ'+θ) = 1.
     ///
     /// # Errors
@@ -656,19 +795,26 @@ impl CellularV2V {
 }
 
 impl DelayModel for CellularV2V {
-    /// The MGF bound, d in seconds:
+    /// The MGF bound, d in seconds; saturated: the union (Chernoff) bound alone, load-aware: the
+    /// smaller of it and the martingale bound (both are upper bounds):
     ///
     /// ```text
     /// ε(d) = min(1, inf_{0<θ<θ_max} e^{−θ d/slot_s} k(θ))       (k: ln_bound_kernel)
+    /// ε(d) = min(ε(d), inf_{0<θ≤θ_max} e^{−θ d/slot_s} k_m(θ))  (load-aware; ln_martingale_kernel)
     /// ```
     fn violation_probability(&self, delay_s: f64) -> Result<f64> {
         check_delay(delay_s)?;
         let theta_max = self.theta_max()?;
         let d = delay_s / self.params.slot_s;
-        Ok(chernoff_violation(
-            |t| -t * d + self.ln_bound_kernel(t),
-            theta_max,
-        ))
+        let union = chernoff_violation(|t| -t * d + self.ln_bound_kernel(t), theta_max);
+        if !self.uses_martingale() {
+            return Ok(union);
+        }
+        let martingale = chernoff_violation(
+            |t| -t * d + self.ln_martingale_kernel(t),
+            theta_max / (1.0 - THETA_EDGE),
+        );
+        Ok(union.min(martingale))
     }
 
     /// max(E\[δ\], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
@@ -683,7 +829,16 @@ impl DelayModel for CellularV2V {
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
         let theta_max = self.theta_max()?;
-        let d = chernoff_delay_bound(|t| self.ln_bound_kernel(t), theta_max, epsilon);
+        let mut d = chernoff_delay_bound(|t| self.ln_bound_kernel(t), theta_max, epsilon);
+        if self.uses_martingale() {
+            // min of two valid bounds: the smaller of their inverses.
+            let m = chernoff_delay_bound(
+                |t| self.ln_martingale_kernel(t),
+                theta_max / (1.0 - THETA_EDGE),
+                epsilon,
+            );
+            d = d.min(m);
+        }
         Ok(d * self.params.slot_s)
     }
 }
@@ -783,7 +938,7 @@ fn log_sum_exp(terms: &[f64]) -> f64 {
 }
 
 /// p_a as a function of p_c (Kumar et al.): Σ p_c^k / Σ μ_k p_c^k.
-fn attempt_probability(params: &CellularParams, p_c: f64) -> f64 {
+pub(crate) fn attempt_probability(params: &CellularParams, p_c: f64) -> f64 {
     let (mut num, mut den, mut pk) = (0.0, 0.0, 1.0);
     for k in 0..=params.last_stage {
         num += pk;
@@ -855,7 +1010,7 @@ fn slot_mix(params: &CellularParams, p_a: f64) -> SlotMix {
 /// ```text
 /// E[B_k] = (CW_k/2) E[X],   Var B_k = (CW_k/2) Var X + CW_k(CW_k+2)/12 · E[X]²
 /// ```
-fn service_moments(params: &CellularParams, p_c: f64, mix: &SlotMix) -> (f64, f64) {
+pub(crate) fn service_moments(params: &CellularParams, p_c: f64, mix: &SlotMix) -> (f64, f64) {
     let (s, t_s, t_c) = (
         params.idle_slots,
         params.success_slots,
@@ -900,6 +1055,7 @@ mod tests {
         CellularV2V::new(CellularParams {
             n_vehicles: n,
             arrival_rate: lambda,
+            contention: Contention::Saturated,
             ..CellularParams::default()
         })
         .unwrap()

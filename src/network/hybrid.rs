@@ -351,6 +351,8 @@ impl HybridNetwork {
             Combine::Split => {
                 let phi = mmwave_share;
                 let cell = if phi < 1.0 {
+                    // Load-aware contention solves its fixed point again at (1−φ)λ: every
+                    // vehicle splits the same way, so the others' busy probability follows.
                     let c = cellular.with_arrival_rate((1.0 - phi) * lc)?;
                     // Fail early, like the mmWave constructor, rather than at the first query.
                     c.theta_max()?;

@@ -7,6 +7,7 @@
 //! inversion, tail integration) live once, in [`kernel`].
 
 pub mod cellular;
+pub mod contention;
 pub mod hybrid;
 pub mod kernel;
 pub mod mmwave;

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use crate::error::{check, Error, Result};
 use crate::montecarlo::cellular::{simulate, MAX_PACKETS};
 use crate::network::cellular::{
-    check_count, BoundMethod, CellularParams, CellularV2V, CollisionModel,
+    check_count, BoundMethod, CellularParams, CellularV2V, CollisionModel, Contention,
 };
 use crate::network::DelayModel;
 
@@ -29,7 +29,7 @@ impl PyCellularV2V {
     #[pyo3(signature = (
         *, n_vehicles, arrival_rate, slot_s = 1e-3, cw_min = 4, max_doublings = 3,
         last_stage = 5, idle_slots = 1.0, success_slots = 10.0, collision_slots = 5.0,
-        buffer = 100, collision_model = "exact"
+        buffer = 100, collision_model = "exact", contention = "load-aware"
     ))]
     #[expect(
         clippy::too_many_arguments,
@@ -47,6 +47,7 @@ impl PyCellularV2V {
         collision_slots: f64,
         buffer: i64,
         collision_model: &str,
+        contention: &str,
     ) -> PyResult<Self> {
         let params = CellularParams {
             n_vehicles: check_count("n_vehicles", n_vehicles)?,
@@ -60,6 +61,7 @@ impl PyCellularV2V {
             collision_slots,
             buffer: check_count("buffer", buffer)?,
             collision_model: collision_model.parse::<CollisionModel>()?,
+            contention: contention.parse::<Contention>()?,
         };
         Ok(PyCellularV2V {
             inner: CellularV2V::new(params)?,
@@ -73,9 +75,23 @@ impl PyCellularV2V {
         })
     }
 
-    /// `(p_collision, p_attempt)` of the back-off fixed point.
+    /// `(p_collision, p_attempt)` of the back-off fixed point (load-aware: the joint point with
+    /// `others_busy_probability`).
     fn fixed_point(&self) -> (f64, f64) {
         self.inner.fixed_point()
+    }
+
+    /// ρ_o: probability that another station is backlogged while this one is (1 when saturated).
+    #[getter]
+    fn others_busy_probability(&self) -> f64 {
+        self.inner.others_busy_probability()
+    }
+
+    /// The same model at the arrival rate giving utilisation λ·E[δ] = `utilisation`.
+    fn with_utilisation(&self, utilisation: f64) -> PyResult<Self> {
+        Ok(PyCellularV2V {
+            inner: self.inner.with_utilisation(utilisation)?,
+        })
     }
 
     #[getter]
@@ -226,6 +242,11 @@ impl PyCellularV2V {
     #[getter]
     fn collision_model(&self) -> &'static str {
         self.inner.params().collision_model.name()
+    }
+
+    #[getter]
+    fn contention(&self) -> &'static str {
+        self.inner.params().contention.name()
     }
 
     fn __repr__(&self) -> String {
