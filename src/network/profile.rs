@@ -5,7 +5,7 @@
 //! holds everything else about a network kind and turns conditions into the exact
 //! [`DelayModel`] for them.
 
-use super::cellular::{CellularParams, CellularV2V};
+use super::cellular::{CellularParams, CellularV2V, Contention};
 use super::hybrid::{Combine, HybridNetwork};
 use super::mmwave::{MmWaveChain, MmWaveParams};
 use super::DelayModel;
@@ -95,17 +95,25 @@ pub enum NetworkProfile {
 }
 
 impl NetworkProfile {
-    /// The default profile of a network kind: `"cellular"` (the paper's table), `"mmwave"`
-    /// (one hop, the model's documented radio defaults) or `"hybrid"` (both, equal split).
+    /// The default profile of a network kind: `"cellular"` (the paper's table, saturated
+    /// contention until the surrogates are retrained), `"mmwave"` (one hop, the model's
+    /// documented radio defaults) or `"hybrid"` (both, equal split).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for any other name.
     pub fn from_kind(kind: &str) -> Result<Self> {
+        // The shipped surrogates are trained on saturated contention; until they are retrained
+        // for the load-aware default (issue 15), the profiles that IDC and the surrogates use
+        // stay saturated, so the two providers model the same channel.
+        let cellular = CellularParams {
+            contention: Contention::Saturated,
+            ..CellularParams::default()
+        };
         match kind {
-            "cellular" => Ok(NetworkProfile::Cellular(CellularParams::default())),
+            "cellular" => Ok(NetworkProfile::Cellular(cellular)),
             "mmwave" => Ok(NetworkProfile::MmWave(Self::one_hop_mmwave())),
             "hybrid" => Ok(NetworkProfile::Hybrid {
-                cellular: CellularParams::default(),
+                cellular,
                 mmwave: Self::one_hop_mmwave(),
                 mmwave_share: 0.5,
                 combine: Combine::Split,
