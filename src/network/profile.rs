@@ -96,17 +96,19 @@ pub enum NetworkProfile {
 }
 
 impl NetworkProfile {
-    /// The default profile of a network kind: `"cellular"` (the paper's table), `"mmwave"`
-    /// (one hop, the model's documented radio defaults) or `"hybrid"` (both, equal split).
+    /// The default profile of a network kind: `"cellular"` (the paper's table), `"mmwave"` (one
+    /// hop, the model's
+    /// documented radio defaults) or `"hybrid"` (both, equal split).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for any other name.
     pub fn from_kind(kind: &str) -> Result<Self> {
+        let cellular = CellularParams::default();
         match kind {
-            "cellular" => Ok(NetworkProfile::Cellular(CellularParams::default())),
+            "cellular" => Ok(NetworkProfile::Cellular(cellular)),
             "mmwave" => Ok(NetworkProfile::MmWave(Self::one_hop_mmwave())),
             "hybrid" => Ok(NetworkProfile::Hybrid {
-                cellular: CellularParams::default(),
+                cellular,
                 mmwave: Self::one_hop_mmwave(),
                 mmwave_share: 0.5,
                 combine: Combine::Split,
