@@ -8,6 +8,12 @@
 //!
 //! Only the follower of a vehicle listens to it (a predecessor-following topology): beacons and
 //! emergency messages of vehicle `j` are for vehicle `j + 1`.
+//!
+//! A delay of `f64::INFINITY` is a lost message: it is dropped when sent. Memory per link stays bounded: a beacon in flight that is older than the
+//! delivered latest can never be used and is dropped at the next delivery, and at most
+//! [`MAX_IN_FLIGHT`] messages of each kind wait on a link (a message sent while that many wait
+//! is lost, as in a full transmit queue; losing a message never weakens IDC's message-age
+//! guard, which assumes nothing about delivery).
 
 /// A vehicle's broadcast state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +44,10 @@ pub struct Channel {
     links: Vec<Link>,
 }
 
+/// Most messages of one kind (beacons, emergency messages) in flight on one link: 4096 steps,
+/// 41 s of beacons at 0.01 s steps, 410 s at 0.1 s.
+pub const MAX_IN_FLIGHT: usize = 4096;
+
 /// Slack on delivery times so that `t + δ` computed in floating point is not missed by one step.
 const TIME_SLACK_S: f64 = 1e-9;
 
@@ -54,38 +64,47 @@ impl Channel {
         self.links.len() + 1
     }
 
-    /// Vehicle `sender` broadcasts `beacon` (sent at `beacon.sent_s`), delivered after `delay_s`.
-    /// The last vehicle's beacons have no listener and are dropped.
+    /// Vehicle `sender` broadcasts `beacon` (sent at `beacon.sent_s`), delivered after `delay_s`
+    /// (`f64::INFINITY`: lost, never delivered). The last vehicle's beacons have no listener and
+    /// are dropped, and so is a beacon older than the delivered latest or one sent while
+    /// [`MAX_IN_FLIGHT`] wait.
     pub fn send_beacon(&mut self, sender: usize, beacon: Beacon, delay_s: f64) {
-        if let Some(link) = self.links.get_mut(sender) {
-            link.beacons_in_flight
-                .push((beacon.sent_s + delay_s, beacon));
+        let at = beacon.sent_s + delay_s;
+        let Some(link) = self.links.get_mut(sender) else {
+            return;
+        };
+        let stale = link.latest_beacon.is_some_and(|l| beacon.sent_s < l.sent_s);
+        if at.is_finite() && !stale && link.beacons_in_flight.len() < MAX_IN_FLIGHT {
+            link.beacons_in_flight.push((at, beacon));
         }
     }
 
     /// Vehicle `sender` broadcasts an emergency-brake message at `now_s`, delivered after
-    /// `delay_s`.
+    /// `delay_s` (`f64::INFINITY`: lost). Dropped, like a beacon, while [`MAX_IN_FLIGHT`] wait.
     pub fn send_emergency(&mut self, sender: usize, now_s: f64, delay_s: f64) {
+        let at = now_s + delay_s;
         if let Some(link) = self.links.get_mut(sender) {
-            link.emergencies_in_flight.push((now_s + delay_s, now_s));
+            if at.is_finite() && link.emergencies_in_flight.len() < MAX_IN_FLIGHT {
+                link.emergencies_in_flight.push((at, now_s));
+            }
         }
     }
 
-    /// Delivers every message due by `now_s`.
+    /// Delivers every message due by `now_s`, and drops the beacons in flight that are older
+    /// than the latest delivered one (they could never be used).
     pub fn deliver(&mut self, now_s: f64) {
         let due = now_s + TIME_SLACK_S * now_s.abs().max(1.0);
         for link in &mut self.links {
-            let latest = &mut link.latest_beacon;
-            link.beacons_in_flight.retain(|(at, b)| {
-                if *at <= due {
-                    if latest.is_none_or(|l| b.sent_s >= l.sent_s) {
-                        *latest = Some(*b);
-                    }
-                    false
-                } else {
-                    true
+            let mut latest = link.latest_beacon;
+            for (at, b) in &link.beacons_in_flight {
+                if *at <= due && latest.is_none_or(|l| b.sent_s >= l.sent_s) {
+                    latest = Some(*b);
                 }
-            });
+            }
+            link.latest_beacon = latest;
+            let newest_sent = latest.map_or(f64::NEG_INFINITY, |l| l.sent_s);
+            link.beacons_in_flight
+                .retain(|(at, b)| *at > due && b.sent_s >= newest_sent);
             let before = link.emergencies_in_flight.len();
             link.emergencies_in_flight.retain(|(at, _)| *at > due);
             if link.emergencies_in_flight.len() < before {
@@ -156,6 +175,49 @@ mod tests {
         // The last vehicle's beacons have no listener.
         ch.send_beacon(1, beacon(0.3, 0.0), 0.0);
         assert_eq!(ch.latest_beacon(2), None);
+    }
+
+    #[test]
+    fn lost_messages_are_never_delivered_and_do_not_pile_up() {
+        let mut ch = Channel::new(2);
+        for k in 0..10_000 {
+            let t = k as f64 * 0.01;
+            ch.send_beacon(0, beacon(t, t), f64::INFINITY);
+            ch.send_emergency(0, t, f64::INFINITY);
+            ch.deliver(t);
+        }
+        assert_eq!(ch.latest_beacon(1), None);
+        assert_eq!(ch.last_emergency_seen(1), None);
+        assert!(ch.links[0].beacons_in_flight.is_empty());
+        assert!(ch.links[0].emergencies_in_flight.is_empty());
+    }
+
+    #[test]
+    fn beacons_overtaken_by_a_newer_delivery_are_dropped_and_the_queue_is_bounded() {
+        let mut ch = Channel::new(2);
+        // Sent at 0 with 10 s of delay, overtaken by the beacon sent at 0.1 with none.
+        ch.send_beacon(0, beacon(0.0, 1.0), 10.0);
+        ch.send_beacon(0, beacon(0.1, 2.0), 0.0);
+        ch.deliver(0.1);
+        assert_eq!(ch.latest_beacon(1).unwrap().position, 2.0);
+        assert!(ch.links[0].beacons_in_flight.is_empty());
+        ch.deliver(10.0);
+        assert_eq!(ch.latest_beacon(1).unwrap().position, 2.0);
+        // Every beacon a day late: the queue stops at MAX_IN_FLIGHT, and what waits arrives.
+        for k in 0..2 * MAX_IN_FLIGHT {
+            let t = 1.0 + k as f64 * 0.01;
+            ch.send_beacon(0, beacon(t, t), 86_400.0);
+            ch.deliver(t);
+        }
+        assert_eq!(ch.links[0].beacons_in_flight.len(), MAX_IN_FLIGHT);
+        ch.deliver(1.0 + 86_400.0);
+        assert_eq!(ch.latest_beacon(1).unwrap().sent_s, 1.0);
+        assert_eq!(ch.links[0].beacons_in_flight.len(), MAX_IN_FLIGHT - 1);
+        // So does an emergency message's queue.
+        for k in 0..2 * MAX_IN_FLIGHT {
+            ch.send_emergency(0, k as f64, 1e6);
+        }
+        assert_eq!(ch.links[0].emergencies_in_flight.len(), MAX_IN_FLIGHT);
     }
 
     #[test]
