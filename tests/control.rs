@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use _core::control::{
-    safe_distance, Conditions, Controller, FixedBound, FnBound, Idc, IdcParams, NoForecast,
+    safe_distance, Conditions, Controller, FixedBound, FnBound, Guard, Idc, IdcParams, NoForecast,
     PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use _core::montecarlo::rng;
@@ -165,8 +165,9 @@ proptest! {
     }
 }
 
-/// With delays far above the bound IDC trusts, a hard brake of the leader causes a collision:
-/// the guarantee is exactly as strong as the bound.
+/// With delays far above the bound, a hard brake of the leader causes a collision under the
+/// trust-window guard (it trusts every delay to be ≤ D); the default message-age guard, which
+/// trusts no delay, keeps the margin.
 #[test]
 fn idc_collides_when_delays_exceed_the_bound() {
     let params = IdcParams::default();
@@ -191,9 +192,13 @@ fn idc_collides_when_delays_exceed_the_bound() {
     );
 
     // Every message takes 1.5 s, thirty times the bound: the follower learns of the brake late.
+    let trusting = IdcParams {
+        guard: Guard::TrustWindow,
+        ..params
+    };
     let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
     let out = run_idc(
-        &mut idc(params, bound_s),
+        &mut idc(trusting, bound_s),
         &mut platoon,
         &profile,
         (1.5, 1.5),
@@ -205,6 +210,16 @@ fn idc_collides_when_delays_exceed_the_bound() {
         "expected a collision, min gap {}",
         out.min_gap
     );
+    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
+    let out = run_idc(
+        &mut idc(params, bound_s),
+        &mut platoon,
+        &profile,
+        (1.5, 1.5),
+        true,
+        1,
+    );
+    assert!(out.min_gap >= params.guard_margin_m, "{}", out.min_gap);
 }
 
 /// An emergency message makes the follower brake at its maximum in the first step after the

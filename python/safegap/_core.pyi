@@ -212,6 +212,8 @@ class Decision:
     def delay_bound(self) -> _FloatArray: ...
     @property
     def emergency_braking(self) -> _BoolArray: ...
+    @property
+    def guard_active(self) -> _BoolArray: ...
     def __len__(self) -> int: ...
 
 @disjoint_base
@@ -238,7 +240,11 @@ class Controller:
 
 @final
 class Idc(Controller):
-    """The Intelligent Distance Control (paper's Algorithm 2 with a delay-trusting guard)."""
+    """The Intelligent Distance Control (paper's Algorithm 2 with a safety guard).
+
+    ``guard``: "message-age" (no contact under any delays), "trust-window" (the guard of
+    before, sound only within the bound) or "none" (the paper's algorithm as published).
+    """
 
     def __new__(
         cls,
@@ -260,6 +266,7 @@ class Idc(Controller):
         delay_bound_s: float | None = None,
         predictor: ConditionPredictors | None = None,
         prediction_threshold: float = 0.05,
+        guard: str = "message-age",
     ) -> Idc: ...
     @property
     def violation_probability(self) -> float: ...
@@ -277,6 +284,8 @@ class Idc(Controller):
     def v_max(self) -> float: ...
     @property
     def horizon_s(self) -> float: ...
+    @property
+    def guard(self) -> str: ...
 
 @final
 class Scdc(Controller):

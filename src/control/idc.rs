@@ -1,16 +1,18 @@
-//! The Intelligent Distance Control (IDC) of the paper's Algorithm 2, with a safety guard that
-//! makes its no-collision claim hold exactly when message delays stay within the bound.
+//! The Intelligent Distance Control (IDC) of the paper's Algorithm 2, with a safety guard whose
+//! no-contact guarantee assumes nothing about message delays.
 //!
-//! Each step, for every follower i (leader first, DESIGN §8):
+//! Each step, for every follower i (leader first, DESIGN §8, §16):
 //!
 //! 1. Perception. The follower knows its own state and its predecessor's latest delivered beacon
 //!    (sent τ seconds ago), dead-reckoned forward: x̂ = x_b + v_b τ + a τ²/2 with a = min(a_b, 0)
 //!    and the speed held at 0 once reached. Decelerations are extrapolated, accelerations are not
 //!    (a vehicle can stop accelerating at any moment). d̂ = x̂ − len_p − x_f is the perceived gap.
 //!    On the first step after a reset the current states count as delivered (the platoon was
-//!    formed with states exchanged).
+//!    formed with states exchanged). The perception feeds the band only, never the guard.
 //! 2. Delay bound. D = the bound at the violation probability p for the worst of the current
-//!    conditions and the forecast's worst conditions over `horizon_s`.
+//!    conditions and the forecast's worst conditions over `horizon_s`. D sets the distance the
+//!    band plans with; p is the share of beacons later than D, hence of steps in which the guard
+//!    may have to act.
 //! 3. Safe distance. S = safe_distance(v_f, v̂_p, D + 2·dt, b, b, s0): the reaction time is the
 //!    delay plus one step for the discrete delivery (a message is seen at the first step after
 //!    its delay) and one step because a decision holds for a whole step.
@@ -21,19 +23,47 @@
 //!    projection measured no better (docs/model.md).
 //! 5. Emergency. A follower that has seen an emergency-brake message from its predecessor within
 //!    the last `emergency_hold_s` brakes at `max_brake`, and relays the message to its follower.
-//! 6. Guard. The command is kept only if, after holding it for one step and then braking at
-//!    `max_brake`, the follower stays ≥ `guard_margin_m` behind a predecessor that has braked at
-//!    `max_brake` since its beacon — trusting the bound: braking that started more than D + dt
-//!    ago would already show in a beacon (every beacon's delay ≤ D). Otherwise the next weaker
-//!    of (0, A_d) that passes is used, else `max_brake` with the emergency flag (and a relay).
+//! 6. Guard ([`Guard`]). The command is kept only if, after holding it for one step and then
+//!    braking at `max_brake`, the follower stays ≥ `guard_margin_m` behind the predecessor's
+//!    worst case. Otherwise the next weaker of (0, A_d) that passes is used, else `max_brake`
+//!    with the emergency flag (and a relay); [`Decision::guard_active`] reports the override.
 //!    Braking is by commanded speeds, so the last braking step stops at v/dt < b: the check
-//!    subtracts the b·dt²/8 this can add to the stopping distance.
+//!    subtracts the b·dt²/8 this can add to the stopping distance. The worst case
+//!    ([`Guard::MessageAge`], the default) is the latest delivered beacon braking at `max_brake`
+//!    for its whole age τ = now − sent (the worst is braking right after sending):
 //!
-//! The guard makes the no-collision property an induction: if the check holds at one step it
-//! holds at the next (braking at the maximum continues the checked manoeuvre, and newer beacons
-//! only move the predecessor's worst case forward), for any predecessor that brakes at most at
-//! `max_brake`. The induction uses "every beacon delay ≤ D" and nothing else about the network:
-//! with longer delays the dead-reckoned past is wrong and collisions become possible.
+//!    ```text
+//!    (x̌_p, v̌_p) = ballistic(x_b, v_b, −b, τ)     (speed floored at 0)
+//!    ```
+//!
+//! # The guarantee
+//!
+//! Assumed: every vehicle can brake at `max_brake` = b and no predecessor ever decelerates harder
+//! than b (the leader included); the states at formation (the first step after a reset) are
+//! known to every follower; the commands are executed as speeds, one per step, with the
+//! ballistic update (SUMO's, and [`super::PointMassPlatoon`]'s). Not assumed: anything about the
+//! network — messages may be late by any amount, lost, reordered, or absent for any outage; D
+//! may be wrong.
+//!
+//! Given: follower i at formation keeps a gap g0 ≥ 0 to its predecessor's max-braking
+//! trajectory when it brakes at b itself (at equal speeds: g0 = the formation gap).
+//! Then its bumper-to-bumper gap never falls below min(g0, m + b·dt²/8) − b·dt²/8, m =
+//! `guard_margin_m`: at least m − b·dt²/8, and at least m when the formation passes the
+//! guard's own check. No contact as long as m > b·dt²/8 (0.0075 m at 0.1 s steps for b = 6).
+//!
+//! Why. Any trajectory that decelerates at most at b from the beacon state (x_b, v_b) stays at
+//! or ahead of ballistic(x_b, v_b, −b, ·) at every later time, in position and in speed. So the
+//! worst case is a lower bound of the predecessor now and of its whole future braking at b,
+//! whatever happened since the beacon was sent. The check therefore holds an induction: if it
+//! passed at one step, braking at the maximum at the next continues the checked manoeuvre, and a
+//! newer beacon only moves the worst case forward (its state is at or above the old lower
+//! bound). The only slack is the stop step of speed commands (≤ b·dt²/8, once per stop).
+//!
+//! [`Guard::TrustWindow`], the guard of before, assumed instead that braking which started more
+//! than D + dt ago would show in a beacon (every delay ≤ D): the beacon is dead-reckoned up to
+//! then. It is kept to show that assumption failing (an outage drives it into the predecessor,
+//! `tests/idc_safety.rs`). [`Guard::None`] is the paper's Algorithm 2 as published (band and
+//! emergency messages only), the baseline for what the guard adds.
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -158,6 +188,65 @@ impl ConditionForecast for PredictorForecast {
     }
 }
 
+/// IDC's safety guard: whose worst case of the predecessor the command is checked against
+/// (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Guard {
+    /// The latest delivered beacon braking at `max_brake` for its whole age: no assumption on
+    /// delays (`"message-age"`, the default).
+    #[default]
+    MessageAge,
+    /// The latest beacon dead-reckoned up to D + dt ago, then braking at `max_brake`: sound only
+    /// while every delay is ≤ D (`"trust-window"`, the guard of before; for comparison).
+    TrustWindow,
+    /// No guard: the paper's Algorithm 2 as published, band mapping and emergency messages only
+    /// (`"none"`, the `idc-paper` controller).
+    None,
+}
+
+impl Guard {
+    /// Every guard, in the order of [`Guard::NAMES`].
+    pub const ALL: [Guard; 3] = [Guard::MessageAge, Guard::TrustWindow, Guard::None];
+    /// The guards' names, as [`FromStr`](std::str::FromStr) accepts them.
+    pub const NAMES: [&'static str; 3] = ["message-age", "trust-window", "none"];
+
+    /// The name: `"message-age"`, `"trust-window"` or `"none"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Guard::MessageAge => Self::NAMES[0],
+            Guard::TrustWindow => Self::NAMES[1],
+            Guard::None => Self::NAMES[2],
+        }
+    }
+}
+
+impl std::fmt::Display for Guard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Guard {
+    type Err = Error;
+
+    /// A guard from its name.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `guard` and the valid names for any other string.
+    fn from_str(s: &str) -> Result<Self> {
+        Guard::ALL
+            .into_iter()
+            .find(|g| g.name() == s)
+            .ok_or_else(|| {
+                Error::invalid(
+                    "guard",
+                    format!("{s:?}"),
+                    "\"message-age\", \"trust-window\" or \"none\"",
+                )
+            })
+    }
+}
+
 /// Steps of condition history IDC keeps for its forecaster.
 pub const HISTORY_STEPS: usize = 4096;
 
@@ -189,12 +278,14 @@ pub struct IdcParams {
     /// Map the gap projected to zero relative speed (true) or the gap itself (false, the paper's
     /// form and the default).
     pub project_relative_speed: bool,
+    /// The safety guard (default [`Guard::MessageAge`]: no contact under any delays).
+    pub guard: Guard,
 }
 
 impl Default for IdcParams {
     /// p = 0.01, k1 = 1, k2 = 1.1, A_a = 1 m/s², A_d = −2 m/s² (comfortable), b = 6 m/s² (dry road
     /// emergency braking), v_max = 36 m/s, T_n = 2 s, s0 = 2 m, emergency hold 0.5 s, guard margin
-    /// 0.5 m, the paper's mapping (no projection).
+    /// 0.5 m, the paper's mapping (no projection), the message-age guard.
     fn default() -> Self {
         IdcParams {
             violation_probability: 0.01,
@@ -209,6 +300,7 @@ impl Default for IdcParams {
             emergency_hold_s: 0.5,
             guard_margin_m: 0.5,
             project_relative_speed: false,
+            guard: Guard::MessageAge,
         }
     }
 }
@@ -308,9 +400,17 @@ fn dead_reckon(b: &Beacon, now: f64) -> (f64, f64) {
     ballistic(b.position, b.speed, b.acceleration.min(0.0), tau)
 }
 
-/// The predecessor's worst-case present state if it may have braked at `brake` for the last
-/// `trusted_s` seconds and behaved as dead-reckoned before that.
-fn worst_case_predecessor(b: &Beacon, now: f64, trusted_s: f64, brake: f64) -> (f64, f64) {
+/// The predecessor's worst-case present state with nothing assumed about delays: it braked at
+/// `brake` from the moment beacon `b` was sent, ballistic(x_b, v_b, −brake, now − sent).
+fn worst_case_since_sent(b: &Beacon, now: f64, brake: f64) -> (f64, f64) {
+    let tau = (now - b.sent_s).max(0.0);
+    ballistic(b.position, b.speed, -brake, tau)
+}
+
+/// The trust-window guard's worst case: the predecessor may have braked at `brake` for the last
+/// `trusted_s` seconds and behaved as dead-reckoned before that (sound only if every beacon
+/// arrives within `trusted_s`).
+fn worst_case_trusting(b: &Beacon, now: f64, trusted_s: f64, brake: f64) -> (f64, f64) {
     let tau = (now - b.sent_s).max(0.0);
     let known = (tau - trusted_s).max(0.0);
     let (x1, v1) = ballistic(b.position, b.speed, b.acceleration.min(0.0), known);
@@ -465,19 +565,33 @@ impl Controller for Idc {
                 } else {
                     p.decel
                 };
-                let worst_p = worst_case_predecessor(&beacon, now, trusted, b);
-                for cand in [band, 0.0, p.decel] {
-                    if cand > band {
-                        continue;
-                    }
-                    // The acceleration actually applied after the speed clip.
-                    let applied = ((v_f + cand * dt).clamp(0.0, p.v_max) - v_f) / dt;
-                    let min_gap = min_gap_braking(worst_p, b, len_p, (x_f, v_f), applied, dt, b)
-                        - stop_step_allowance;
-                    if min_gap >= p.guard_margin_m {
-                        accel = cand;
+                let worst_p = match p.guard {
+                    Guard::MessageAge => Some(worst_case_since_sent(&beacon, now, b)),
+                    Guard::TrustWindow => Some(worst_case_trusting(&beacon, now, trusted, b)),
+                    Guard::None => None,
+                };
+                match worst_p {
+                    None => {
+                        accel = band;
                         braking = false;
-                        break;
+                    }
+                    Some(worst_p) => {
+                        for cand in [band, 0.0, p.decel] {
+                            if cand > band {
+                                continue;
+                            }
+                            // The acceleration actually applied after the speed clip.
+                            let applied = ((v_f + cand * dt).clamp(0.0, p.v_max) - v_f) / dt;
+                            let min_gap =
+                                min_gap_braking(worst_p, b, len_p, (x_f, v_f), applied, dt, b)
+                                    - stop_step_allowance;
+                            if min_gap >= p.guard_margin_m {
+                                accel = cand;
+                                braking = false;
+                                break;
+                            }
+                        }
+                        out.guard_active[i] = braking || accel != band;
                     }
                 }
             }
@@ -540,6 +654,10 @@ mod tests {
             IdcParams { accel: 0.0, ..ok },
             IdcParams { decel: 0.0, ..ok },
             IdcParams { decel: -7.0, ..ok },
+            IdcParams {
+                guard_margin_m: -0.1,
+                ..ok
+            },
             IdcParams {
                 violation_probability: 1.0,
                 ..ok

@@ -24,7 +24,7 @@ use crate::error::{check, Error, Result};
 pub use crate::network::Conditions;
 
 pub use comm::Channel;
-pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast, PredictorForecast};
+pub use idc::{ConditionForecast, Guard, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::safe_distance;
 pub use scdc::{Scdc, ScdcParams};
@@ -53,12 +53,15 @@ pub struct StepInput<'a> {
     /// The current network conditions.
     pub conditions: Conditions,
     /// Delay of the state beacon each vehicle broadcasts this step, s, ≥ 0 (drawn by the caller
-    /// from the Monte Carlo simulator). Empty means all zero.
+    /// from the Monte Carlo simulator), or `f64::INFINITY` for a lost beacon: it is never
+    /// delivered (a loss channel, an outage). Any finite delay is delivered, however late. Empty
+    /// means all zero.
     pub beacon_delays_s: &'a [f64],
     /// Whether each vehicle broadcasts an emergency-brake message this step. Empty means none.
     pub emergency: &'a [bool],
-    /// Delay of the emergency message each vehicle would broadcast this step, s, ≥ 0; also the
-    /// delay of a message a controller relays for that vehicle. Empty means all zero.
+    /// Delay of the emergency message each vehicle would broadcast this step, s, ≥ 0, or
+    /// `f64::INFINITY` for a lost message; also the delay of a message a controller relays for
+    /// that vehicle. Empty means all zero.
     pub emergency_delays_s: &'a [f64],
 }
 
@@ -92,8 +95,8 @@ impl StepInput<'_> {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field: a slice of the wrong length,
-    /// a non-finite position, a negative speed, a non-positive vehicle length or step, a negative
-    /// delay, or invalid conditions.
+    /// a non-finite position, a negative speed, a non-positive vehicle length or step, a NaN or
+    /// negative delay (+inf is a lost message and valid), or invalid conditions.
     pub fn validate(&self) -> Result<()> {
         let n = self.positions.len();
         check::at_least("positions (number of vehicles)", n, 1)?;
@@ -121,10 +124,10 @@ impl StepInput<'_> {
             check::positive("lengths", self.lengths[i])?;
         }
         for &d in self.beacon_delays_s {
-            check::non_negative("beacon_delays_s", d)?;
+            check_delay("beacon_delays_s", d)?;
         }
         for &d in self.emergency_delays_s {
-            check::non_negative("emergency_delays_s", d)?;
+            check_delay("emergency_delays_s", d)?;
         }
         check::finite("time_s", self.time_s)?;
         check::positive("dt_s", self.dt_s)?;
@@ -134,6 +137,19 @@ impl StepInput<'_> {
     /// The true bumper-to-bumper gap of follower `i ≥ 1` to its predecessor.
     pub fn true_gap(&self, i: usize) -> f64 {
         self.positions[i - 1] - self.lengths[i - 1] - self.positions[i]
+    }
+}
+
+/// A message delay: ≥ 0 s, or +inf for a lost message (NaN and negative values are errors).
+fn check_delay(name: &str, delay_s: f64) -> Result<()> {
+    if delay_s >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            name,
+            delay_s,
+            "a delay >= 0 s, or +inf for a lost message",
+        ))
     }
 }
 
@@ -154,6 +170,11 @@ pub struct Decision {
     /// True where the vehicle brakes at its maximum because of an emergency (message received,
     /// or a safety override).
     pub emergency_braking: Vec<bool>,
+    /// IDC: true where the safety guard overrode the band's command this step (a weaker command
+    /// or braking at the maximum); false for the leader, for braking on a received emergency
+    /// message, with the guard off and for the sensor-only controllers. Its rate per
+    /// vehicle-hour is how often the network was later than the bound D planned with.
+    pub guard_active: Vec<bool>,
 }
 
 impl Decision {
@@ -167,6 +188,7 @@ impl Decision {
             safe_distance: vec![f64::NAN; n],
             delay_bound: vec![f64::NAN; n],
             emergency_braking: vec![false; n],
+            guard_active: vec![false; n],
         };
         d.speed[0] = input.speeds[0];
         d.acceleration[0] = input.accelerations[0];

@@ -685,6 +685,7 @@ mod tests {
                 safe_distance: (0..n).map(|i| i as f64).collect(),
                 delay_bound: (0..n).map(|i| 10.0 * i as f64).collect(),
                 emergency_braking: (0..n).map(|i| i % 2 == 1).collect(),
+                guard_active: vec![false; n],
             })
         }
         fn reset(&mut self) {

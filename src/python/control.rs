@@ -9,8 +9,8 @@ use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::control::{
-    self, BoundProvider, ConditionForecast, Conditions, ExactBound, FixedBound, Idc, IdcParams,
-    NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    self, BoundProvider, ConditionForecast, Conditions, ExactBound, FixedBound, Guard, Idc,
+    IdcParams, NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::NetworkProfile;
@@ -108,6 +108,10 @@ impl PyDecision {
     #[getter]
     fn emergency_braking<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         PyArray1::from_slice(py, &self.inner.emergency_braking)
+    }
+    #[getter]
+    fn guard_active<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, &self.inner.guard_active)
     }
     fn __len__(&self) -> usize {
         self.inner.speed.len()
@@ -315,12 +319,14 @@ fn bound_provider(
     }
 }
 
-/// The Intelligent Distance Control (paper's Algorithm 2) with a delay-trusting safety guard.
+/// The Intelligent Distance Control (paper's Algorithm 2) with a safety guard.
 ///
 /// `bound="surrogate"` (the default) uses the shipped neural surrogate of `network`'s kind
 /// ("cellular", "mmwave" or "hybrid"; exact fallback outside its domain); `bound="exact"` the
-/// exact SNC model of `network`; `bound="fixed"` a prescribed `delay_bound_s`. No collision while every message delay stays within
-/// the bound (docs/model.md).
+/// exact SNC model of `network`; `bound="fixed"` a prescribed `delay_bound_s`. The bound sets the
+/// distance IDC plans with. `guard="message-age"` (the default): no contact under any message
+/// delays, losses or outages (docs/model.md); `"trust-window"`: the guard of before, sound only
+/// while every delay is within the bound; `"none"`: the paper's algorithm as published.
 #[pyclass(module = "safegap._core", name = "Idc", extends = PyController, frozen)]
 pub struct PyIdc {
     params: IdcParams,
@@ -333,7 +339,7 @@ impl PyIdc {
         decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
         emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = false,
         bound = "surrogate", network = None, delay_bound_s = None, predictor = None,
-        prediction_threshold = 0.05))]
+        prediction_threshold = 0.05, guard = "message-age"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -354,7 +360,9 @@ impl PyIdc {
         delay_bound_s: Option<f64>,
         predictor: Option<&Bound<'_, PyAny>>,
         prediction_threshold: f64,
+        guard: &str,
     ) -> PyResult<PyClassInitializer<Self>> {
+        let guard: Guard = guard.parse()?;
         let params = IdcParams {
             violation_probability,
             k1,
@@ -368,6 +376,7 @@ impl PyIdc {
             emergency_hold_s,
             guard_margin_m,
             project_relative_speed,
+            guard,
         };
         params.validate()?;
         let forecast: Box<dyn ConditionForecast> = match predictor {
@@ -424,6 +433,10 @@ impl PyIdc {
     #[getter]
     fn horizon_s(&self) -> f64 {
         self.params.horizon_s
+    }
+    #[getter]
+    fn guard(&self) -> &'static str {
+        self.params.guard.name()
     }
 }
 
