@@ -34,7 +34,7 @@ bench:
 # The main job: the paper's evaluation reproduced in SUMO (quick version, ≈ 10 s on 2 cores once installed):
 # delay figures, stability, prediction, distances, urgent brake, capacity, safety, report.md.
 demo: $(STAMP)
-	$(PYTHON) -m safegap.cli reproduce --quick --out results
+	$(PYTHON) -m safegap reproduce --quick --out results
 
 clean:
 	rm -rf .make target

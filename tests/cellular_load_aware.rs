@@ -17,6 +17,7 @@ fn params(n: usize, lambda: f64) -> CellularParams {
     CellularParams {
         n_vehicles: n,
         arrival_rate: lambda,
+        contention: Contention::LoadAware,
         ..CellularParams::default()
     }
 }
@@ -30,8 +31,9 @@ fn contention_names_round_trip_and_bad_names_are_named() {
     for c in [Contention::LoadAware, Contention::Saturated] {
         assert_eq!(c.name().parse::<Contention>(), Ok(c));
     }
-    assert_eq!(Contention::default(), Contention::LoadAware);
-    assert_eq!(CellularParams::default().contention, Contention::LoadAware);
+    // Saturated stays the default while the load-aware bound is beaten at some grid points.
+    assert_eq!(Contention::default(), Contention::Saturated);
+    assert_eq!(CellularParams::default().contention, Contention::Saturated);
     match "busy".parse::<Contention>() {
         Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "contention"),
         other => panic!("expected an error naming contention, got {other:?}"),

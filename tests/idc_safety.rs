@@ -10,7 +10,7 @@ use _core::control::{
     safe_distance, Conditions, Controller, FixedBound, Guard, Idc, IdcParams, NoForecast,
     PointMassPlatoon, StepInput,
 };
-use _core::montecarlo::rng;
+use _core::rng::rng;
 use proptest::prelude::*;
 use rand::Rng;
 

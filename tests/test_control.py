@@ -217,12 +217,16 @@ def test_sensor_controllers_are_string_stable_and_reproducible() -> None:
     assert np.any(first[1:] != 22.0)
 
 
-def test_idc_collides_only_when_delays_exceed_the_bound() -> None:
+def test_message_age_guard_keeps_the_margin_where_the_trust_window_collides() -> None:
+    # Delays of 1.5 s, 30x the bound IDC plans with: the old trust-window guard (which assumed
+    # every beacon within D) drives into the braking predecessor; the default guard, which
+    # takes the worst case since each beacon's send time, keeps its margin.
     v, bound = 25.0, 0.05
     gap = safe_distance(v, v, bound + 2 * DT, b_follower=6.0, b_predecessor=6.0)
+    margin = 0.5
 
-    def run(delay: float) -> float:
-        ctrl = Idc(bound="fixed", delay_bound_s=bound)
+    def run(delay: float, guard: str = "message-age") -> float:
+        ctrl = Idc(bound="fixed", delay_bound_s=bound, guard=guard, guard_margin_m=margin)
         platoon = PointMassPlatoon(2, v, np.array([gap]), LENGTH)
         min_gap = np.inf
         for k in range(80):
@@ -240,8 +244,12 @@ def test_idc_collides_only_when_delays_exceed_the_bound() -> None:
             min_gap = min(min_gap, float(platoon.gaps().min()))
         return min_gap
 
-    assert run(bound) >= 0.5
-    assert run(1.5) < 0.0
+    allowance = 6.0 * DT * DT / 8.0
+    assert run(bound) >= margin - allowance
+    assert run(1.5) >= margin - allowance
+    assert run(bound, "trust-window") >= margin - allowance
+    assert run(1.5, "trust-window") < 0.0
+    assert run(1.5, "none") < 0.0
 
 
 def test_network_objects_serve_as_profile_templates() -> None:

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from safegap import Surrogate
+from safegap import Surrogate, registry
 from safegap.sumo import COLUMNS, PlatoonRun
 
-CONTROLLERS = ["idc", "idc-no-prediction", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg"]
+CONTROLLERS = list(registry.CONTROLLERS)
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -26,7 +26,7 @@ def test_every_controller_runs_straight(controller: str) -> None:
     assert list(result.table.columns) == list(COLUMNS)
     assert len(result.table) == 200 * 6
     assert s["min_gap_m"] > 1.0
-    if controller in ("idc", "idc-no-prediction", "scdc", "vcdc"):
+    if controller in registry.CORE_CONTROLLERS:
         followers = result.table[result.table["index"] > 0]
         assert np.isfinite(followers["safe_distance"]).all()
         assert np.isfinite(followers["commanded_speed_mps"]).all()
@@ -89,7 +89,7 @@ def test_safegap_run_writes_table_summary_and_config(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "safegap.cli",
+            "safegap",
             "run",
             "straight",
             "--controller",

@@ -37,11 +37,13 @@ def test_loop_applies_every_command_and_records_sumo_physics(controller: str) ->
     np.testing.assert_allclose(_grid(t, "gap", 6)[:, 1:], x[:, :-1] - 5.0 - x[:, 1:], atol=1e-9)
     np.testing.assert_allclose(_grid(t, "closing_speed_mps", 6)[:, 1:], v[:, 1:] - v[:, :-1])
     assert np.isnan(_grid(t, "gap", 6)[:, 0]).all()
-    # The leader holds its 7.5 m/s profile; the load rises at SUMO time 5 s (table step 49).
+    # The leader holds its 7.5 m/s profile; the load rises at SUMO time 5 s (table step 50,
+    # the state SUMO stamps 5.0 s: one clock).
     assert (cmd[:, 0] == 7.5).all()
     rate = _grid(t, "arrival_rate", 6)[:, 0]
-    assert (rate[:49] == 1.8).all()
-    assert (rate[49:] == 3.25).all()
+    assert (t["time_s"].to_numpy().reshape(-1, 6)[50] == 5.0).all()
+    assert (rate[:50] == 1.8).all()
+    assert (rate[50:] == 3.25).all()
 
 
 def test_urgent_brake_leader_rule_and_emergency_reaction() -> None:
@@ -49,14 +51,14 @@ def test_urgent_brake_leader_rule_and_emergency_reaction() -> None:
         result = run.run()
     t = result.table
     v, cmd = _grid(t, "speed_mps", 6), _grid(t, "commanded_speed_mps", 6)
-    # SUMO time of step k is (k + 1) dt: the brake at 15 s starts at step 149.
-    assert (cmd[:149, 0] == 15.0).all()
-    np.testing.assert_allclose(cmd[149:, 0], np.maximum(0.0, v[149:, 0] - 6.0 * DT), atol=1e-12)
+    # The state of step k is SUMO's time k dt (one clock): the brake at 15 s starts at step 150.
+    assert (cmd[:150, 0] == 15.0).all()
+    np.testing.assert_allclose(cmd[150:, 0], np.maximum(0.0, v[150:, 0] - 6.0 * DT), atol=1e-12)
     assert v[-1, 0] == 0.0
     # The emergency message is relayed down the platoon, one follower after the other, and
     # reaches the last within a second (sensor-only chains take seconds).
     braking = _grid(t, "emergency_braking", 6)
-    assert not braking[:149].any()
+    assert not braking[:150].any()
     first = [int(np.argmax(braking[:, i])) for i in range(1, 6)]
     assert braking[:, 1:].any(axis=0).all()
     assert first == sorted(set(first))

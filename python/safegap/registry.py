@@ -51,6 +51,13 @@ _SPECS = (
         "idc",
         "Intelligent Distance Control on the current conditions only",
     ),
+    ControllerSpec(
+        "idc-paper",
+        "IDC as published",
+        "safegap",
+        "idc",
+        "the paper's Algorithm 2 as published: band mapping and emergency messages, no guard",
+    ),
     ControllerSpec("scdc", "SCDC", "safegap", "scdc", "sensor-only string-constrained control"),
     ControllerSpec("vcdc", "VCDC", "safegap", "vcdc", "sensor-only velocity-constrained control"),
     ControllerSpec(

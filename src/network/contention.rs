@@ -1,7 +1,7 @@
 //! How busy the other stations of the cellular channel are (DESIGN §15): the contention model of
 //! [`CellularV2V`](crate::network::cellular::CellularV2V).
 //!
-//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (the default)
+//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in until sound on the whole grid)
 //! lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
 //! with the collision probability, and takes ρ_o *given that the tagged station is backlogged*
 //! (the conditioning that makes the decoupled model conservative; docs/model.md, "Load-aware
@@ -31,10 +31,12 @@ use crate::prec::{MAX_ITER, ROOT_TOL};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Contention {
     /// Each other station is backlogged with the probability ρ_o of the load-aware fixed point,
-    /// conditioned on the tagged station being backlogged (DESIGN §15; default).
-    #[default]
+    /// conditioned on the tagged station being backlogged (DESIGN §15; opt-in until it is sound
+    /// on the whole grid, docs/model.md).
     LoadAware,
-    /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model.
+    /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model
+    /// (default).
+    #[default]
     Saturated,
 }
 
@@ -190,7 +192,7 @@ pub fn solve_load_aware(params: &CellularParams) -> Result<LoadPoint> {
     solve(params, conditioned_at)
 }
 
-/// The plain decoupled load-aware fixed point of DESIGN §15 (τ = ρ_o p_a, ρ_o = min(1, λE[δ]),
+/// The plain decoupled load-aware fixed point of DESIGN §15 (τ = ρ_o p_a, ρ_o = min(1, λE\[δ\]),
 /// no conditioning). Measured unsound at heavy load (DESIGN §15's table); kept for comparison
 /// (`examples/cellular_tightness.rs`), not used by any bound.
 ///

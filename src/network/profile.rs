@@ -150,7 +150,7 @@ impl NetworkProfile {
         Ok(match self.build(c)? {
             NetworkModel::Cellular(m) => Box::new(m),
             NetworkModel::MmWave(m) => Box::new(m),
-            NetworkModel::Hybrid(m) => Box::new(m),
+            NetworkModel::Hybrid(m) => m,
         })
     }
 
@@ -185,12 +185,12 @@ impl NetworkProfile {
                 mmwave: tm,
                 mmwave_share,
                 combine,
-            } => NetworkModel::Hybrid(HybridNetwork::new(
+            } => NetworkModel::Hybrid(Box::new(HybridNetwork::new(
                 &cellular(tc)?,
                 &mmwave(tm)?,
                 *mmwave_share,
                 *combine,
-            )?),
+            )?)),
         })
     }
 }
@@ -203,7 +203,7 @@ pub enum NetworkModel {
     /// Multi-hop mmWave chain.
     MmWave(MmWaveChain),
     /// Both together.
-    Hybrid(HybridNetwork),
+    Hybrid(Box<HybridNetwork>),
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ fn network_model(
         ) => Py::new(
             py,
             PyHybrid {
-                inner,
+                inner: *inner,
                 share: *mmwave_share,
                 combine: *combine,
             },

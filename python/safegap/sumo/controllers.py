@@ -1,7 +1,8 @@
 """Controllers by name, built from a scenario's parameters.
 
 ``idc`` and ``idc-no-prediction`` are the Intelligent Distance Control with and without the
-Markov-chain parameter predictor; ``scdc`` and ``vcdc`` the sensor-only baselines. Each is built
+Markov-chain parameter predictor, ``idc-paper`` the paper's Algorithm 2 as published (no safety
+guard: ``guard = "none"``); ``scdc`` and ``vcdc`` the sensor-only baselines. Each is built
 with the platoon's physical limits and the scenario's ``[controllers.<name>]`` table, whose keys
 are the controller's keyword arguments (``[controllers.idc]`` serves both IDC variants).
 
@@ -31,7 +32,7 @@ def make_controller(name: str, scenario: Scenario, *, seed: int = 0) -> Any:
     params = scenario.controller_params(name)
     limits = {"accel": p.max_accel_mps2, "max_brake": p.max_brake_mps2, "v_max": p.v_max_mps}
     try:
-        if name in ("idc", "idc-no-prediction"):
+        if name in ("idc", "idc-no-prediction", "idc-paper"):
             return _idc(name, scenario, params, limits, seed)
         if name == "scdc":
             return _core.Scdc(**{**limits, "seed": seed, **params})
@@ -56,10 +57,12 @@ def _idc(
         **params,
     }
     prediction = dict(kwargs.pop("prediction", {}))
-    if name == "idc":
-        kwargs["predictor"] = fit_predictor(scenario, seed=seed, **prediction)
-    else:
+    if name == "idc-paper":
+        kwargs.setdefault("guard", "none")
+    if name == "idc-no-prediction":
         kwargs["predictor"] = None
+    else:
+        kwargs["predictor"] = fit_predictor(scenario, seed=seed, **prediction)
     if "bound" in kwargs:
         return _core.Idc(**kwargs)
     # The default bound is the shipped surrogate (exact fallback outside its domain); it models

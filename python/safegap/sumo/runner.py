@@ -184,6 +184,9 @@ class PlatoonRun:
             repr(sc.step_length_s),
             "--collision.action",
             "warn",
+            # A collision is contact (gap <= 0), not a gap below the vType's minGap.
+            "--collision.mingap-factor",
+            "0",
             "--collision.check-junctions",
             "true",
             "--no-step-log",
@@ -452,11 +455,14 @@ class PlatoonRun:
         pools: list[np.ndarray] | None = None
         piece_pools: list[int | None] | None = None
         if controller is not None and sc.communication.delays != "none":
-            epsilon = float(
-                controller.violation_probability
-                if isinstance(controller, _core.Idc)
-                else _core.Idc.defaults()["violation_probability"]
-            )
+            # IDC's own p; for the other controllers the p IDC would plan with here (the
+            # scenario's, else the core's default), so every controller meets the same pools.
+            idc = controller
+            if not isinstance(idc, _core.Idc):
+                params = sc.controller_params("idc")
+                p = {k: v for k, v in params.items() if k == "violation_probability"}
+                idc = _core.Idc(bound="fixed", delay_bound_s=0.0, **p)
+            epsilon = float(idc.violation_probability)
             visited = source.pieces(first_time_s + dt * np.arange(total)).tolist()
             pools, piece_pools = DelayPools(sc, seed=self.seed, epsilon=epsilon).for_pieces(
                 source.values, visited
