@@ -75,6 +75,11 @@ impl Direction {
     }
 }
 
+/// The default probability threshold of the worst-case forecasts
+/// ([`MarkovPredictor::worst_case`], [`ConditionPredictors::worst_conditions`], IDC's
+/// `PredictorForecast`): the most severe level whose probability of being reached exceeds it.
+pub const DEFAULT_THRESHOLD: f64 = 0.05;
+
 /// A predictor's discretisation, smoothing and network settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -44,13 +44,13 @@ class CellularV2V:
         n_vehicles: int,
         arrival_rate: float,
         slot_s: float = 1e-3,
-        cw_min: int = 4,
-        max_doublings: int = 3,
-        last_stage: int = 5,
+        cw_min: int | None = None,
+        max_doublings: int | None = None,
+        last_stage: int | None = None,
         idle_slots: float = 1.0,
         success_slots: float = 10.0,
         collision_slots: float = 5.0,
-        buffer: int = 100,
+        buffer: int | None = None,
         collision_model: Literal["exact", "poisson"] = "exact",
     ) -> CellularV2V: ...
     def with_arrival_rate(self, arrival_rate: float) -> CellularV2V: ...
@@ -140,7 +140,7 @@ class MmWaveChain:
     def delay_bound(self, epsilon: float) -> float: ...
     @property
     def mean_delay_bound_s(self) -> float: ...
-    def simulate(self, *, slots: int, seed: int = 0) -> npt.NDArray[np.float64]: ...
+    def simulate(self, *, slots: int, seed: int | None = None) -> npt.NDArray[np.float64]: ...
     def qhat(self, theta: float) -> float: ...
     @property
     def hops(self) -> int: ...
@@ -174,7 +174,7 @@ class Hybrid:
     def delay_bound(self, epsilon: float) -> float: ...
     @property
     def mean_delay_bound_s(self) -> float: ...
-    def simulate(self, *, slots: int, seed: int = 0) -> npt.NDArray[np.float64]: ...
+    def simulate(self, *, slots: int, seed: int | None = None) -> npt.NDArray[np.float64]: ...
     @property
     def combine(self) -> str: ...
     @property
@@ -238,29 +238,36 @@ class Controller:
 
 @final
 class Idc(Controller):
-    """The Intelligent Distance Control (paper's Algorithm 2 with a delay-trusting guard)."""
+    """The Intelligent Distance Control (paper's Algorithm 2 with a delay-trusting guard).
+
+    ``bound="auto"`` (the default): the shipped surrogate when ``network`` is a kind name or a
+    default-parameter object, else the exact model; also ``"surrogate"``, ``"exact"``,
+    ``"fixed"`` (with ``delay_bound_s``). An omitted keyword takes ``Idc.defaults()[name]``.
+    """
 
     def __new__(
         cls,
         *,
-        violation_probability: float = 0.01,
-        k1: float = 1.0,
-        k2: float = 1.1,
-        accel: float = 1.0,
-        decel: float = ...,  # -2.0 (pyo3 does not render negative defaults)
-        max_brake: float = 6.0,
-        v_max: float = 36.0,
-        horizon_s: float = 2.0,
-        standstill_m: float = 2.0,
-        emergency_hold_s: float = 0.5,
-        guard_margin_m: float = 0.5,
-        project_relative_speed: bool = False,
-        bound: str = "surrogate",
+        violation_probability: float | None = None,
+        k1: float | None = None,
+        k2: float | None = None,
+        accel: float | None = None,
+        decel: float | None = None,
+        max_brake: float | None = None,
+        v_max: float | None = None,
+        horizon_s: float | None = None,
+        standstill_m: float | None = None,
+        emergency_hold_s: float | None = None,
+        guard_margin_m: float | None = None,
+        project_relative_speed: bool | None = None,
+        bound: str | None = None,
         network: str | CellularV2V | MmWaveChain | Hybrid | None = None,
         delay_bound_s: float | None = None,
         predictor: ConditionPredictors | None = None,
-        prediction_threshold: float = 0.05,
+        prediction_threshold: float | None = None,
     ) -> Idc: ...
+    @staticmethod
+    def defaults() -> dict[str, float | bool | str]: ...
     @property
     def violation_probability(self) -> float: ...
     @property
@@ -289,19 +296,21 @@ class Scdc(Controller):
     def __new__(
         cls,
         *,
-        headway_s: float = 1.0,
-        standstill_m: float = 2.0,
-        kp: float = 0.2,
-        kd: float = 1.0,
-        max_spacing_error_m: float = 5.0,
-        accel: float = 1.0,
-        max_brake: float = 6.0,
-        v_max: float = 36.0,
-        lag_s: float = 0.2,
-        sigma_gap_m: float = 0.1,
-        sigma_speed_ms: float = 0.1,
-        seed: int = 0,
+        headway_s: float | None = None,
+        standstill_m: float | None = None,
+        kp: float | None = None,
+        kd: float | None = None,
+        max_spacing_error_m: float | None = None,
+        accel: float | None = None,
+        max_brake: float | None = None,
+        v_max: float | None = None,
+        lag_s: float | None = None,
+        sigma_gap_m: float | None = None,
+        sigma_speed_ms: float | None = None,
+        seed: int | None = None,
     ) -> Scdc: ...
+    @staticmethod
+    def defaults() -> dict[str, float | int]: ...
     @property
     def string_stability_gain(self) -> float: ...
     @property
@@ -320,18 +329,20 @@ class Vcdc(Controller):
     def __new__(
         cls,
         *,
-        headway_s: float = 1.0,
-        standstill_m: float = 2.0,
-        kv: float = 0.5,
-        tracking_s: float = 0.5,
-        accel: float = 1.0,
-        max_brake: float = 6.0,
-        v_max: float = 36.0,
-        lag_s: float = 0.2,
-        sigma_gap_m: float = 0.1,
-        sigma_speed_ms: float = 0.1,
-        seed: int = 0,
+        headway_s: float | None = None,
+        standstill_m: float | None = None,
+        kv: float | None = None,
+        tracking_s: float | None = None,
+        accel: float | None = None,
+        max_brake: float | None = None,
+        v_max: float | None = None,
+        lag_s: float | None = None,
+        sigma_gap_m: float | None = None,
+        sigma_speed_ms: float | None = None,
+        seed: int | None = None,
     ) -> Vcdc: ...
+    @staticmethod
+    def defaults() -> dict[str, float | int]: ...
     @property
     def string_stability_gain(self) -> float: ...
     @property
@@ -395,7 +406,7 @@ class PlatoonSession:
         controller: Controller | None = None,
         delay_pools: Sequence[_FloatArray | Sequence[float]] | None = None,
         piece_pools: Sequence[int | None] | None = None,
-        seed: int = 0,
+        seed: int | None = None,
     ) -> PlatoonSession: ...
     def step(
         self, results: dict[str, dict[int, Any]], time_s: float
@@ -425,7 +436,7 @@ def model_file_info(path: str | PathLike[str]) -> dict[str, Any]: ...
 # trace.rs
 def default_trace_params() -> dict[str, Any]: ...
 def generate_trace(
-    n_steps: int, *, seed: int = 0, params: dict[str, Any] | None = None
+    n_steps: int, *, seed: int | None = None, params: dict[str, Any] | None = None
 ) -> dict[str, Any]: ...
 def check_trace_columns(
     time_s: _Floats, snr_db: _Floats, arrival_rate: _Floats, n_vehicles: _Floats
@@ -439,15 +450,17 @@ class MarkovPredictor:
         *,
         low: float,
         high: float,
-        order: int = 2,
-        levels: int = 8,
-        zeta: float = ...,  # -0.5 (pyo3 renders negative defaults as ...)
-        hidden: Sequence[int] = ...,
-        seed: int = 0,
-        epochs: int = 400,
-        batch_size: int = 16,
-        learning_rate: float = 3e-3,
+        order: int | None = None,
+        levels: int | None = None,
+        zeta: float | None = None,
+        hidden: Sequence[int] | None = None,
+        seed: int | None = None,
+        epochs: int | None = None,
+        batch_size: int | None = None,
+        learning_rate: float | None = None,
     ) -> MarkovPredictor: ...
+    @staticmethod
+    def defaults() -> dict[str, float | int | list[int]]: ...
     def fit(self, values: _Floats) -> None: ...
     def observe(self, value: float) -> None: ...
     def train_network(self) -> None: ...
@@ -475,7 +488,7 @@ class MarkovPredictor:
         history_values: _Floats,
         *,
         horizon_steps: int,
-        threshold: float = 0.05,
+        threshold: float | None = None,
         direction: _Direction = "high_is_worse",
     ) -> float: ...
     def evaluate(self, values: _Floats, *, source: _Source = "predictor") -> dict[str, float]: ...
@@ -517,13 +530,15 @@ class ConditionPredictors:
         snr_db: tuple[float, float] = ...,  # (5.0, 30.0) dB
         arrival_rate: tuple[float, float] = ...,  # (0.0, 80.0) packets/s
         n_vehicles: tuple[float, float] = ...,  # (0.0, 24.0)
-        order: int = 2,
-        levels: int = 8,
-        zeta: float = ...,  # -0.5
-        hidden: Sequence[int] = ...,
-        seed: int = 0,
-        epochs: int = 400,
+        order: int | None = None,
+        levels: int | None = None,
+        zeta: float | None = None,
+        hidden: Sequence[int] | None = None,
+        seed: int | None = None,
+        epochs: int | None = None,
     ) -> ConditionPredictors: ...
+    @staticmethod
+    def defaults() -> dict[str, float | int | list[int]]: ...
     def fit(self, *, snr_db: _Floats, arrival_rate: _Floats, n_vehicles: _Floats) -> None: ...
     def observe(self, snr_db: float, arrival_rate: float, n_vehicles: float) -> None: ...
     def worst_conditions(
@@ -533,10 +548,10 @@ class ConditionPredictors:
         n_vehicles: _Floats,
         *,
         horizon_steps: int,
-        threshold: float = 0.05,
+        threshold: float | None = None,
     ) -> tuple[float, float, int]: ...
     def worst_conditions_recent(
-        self, *, horizon_steps: int, threshold: float = 0.05
+        self, *, horizon_steps: int, threshold: float | None = None
     ) -> tuple[float, float, int]: ...
 
 # surrogate.rs
@@ -603,8 +618,8 @@ def train_surrogate(
     kind: str,
     out: str | PathLike[str],
     *,
-    points: int = 20000,
-    seed: int = 0,
+    points: int | None = None,
+    seed: int | None = None,
     command: str = "",
     progress: _TrainProgress | None = None,
 ) -> dict[str, float]: ...

@@ -2,10 +2,10 @@
 //! a prescribed bound ([`FixedBound`], [`FnBound`]), the exact SNC model of a network profile
 //! ([`ExactBound`]) and the shipped neural surrogate ([`SurrogateBound`]).
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use super::Conditions;
-use crate::error::{check, Result};
+use crate::error::{check, Error, Result};
 use crate::network::cellular::CellularParams;
 use crate::network::hybrid::Combine;
 use crate::network::{DelayModel, MmWaveParams, NetworkProfile};
@@ -17,8 +17,8 @@ pub trait BoundProvider: Send + Sync {
     /// The delay bound in seconds at violation probability `epsilon` under conditions `c`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) for ε outside (0, 1) or conditions outside the provider's
-    /// domain; [`Error::Unstable`](crate::Error::Unstable) for a load without a finite bound.
+    /// [`Error::InvalidParameter`] for ε outside (0, 1) or conditions outside the provider's
+    /// domain; [`Error::Unstable`] for a load without a finite bound.
     fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64>;
 }
 
@@ -33,7 +33,7 @@ impl FixedBound {
     /// A bound of `delay_s` seconds at every ε and every condition.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) unless `delay_s` is finite and ≥ 0.
+    /// [`Error::InvalidParameter`] unless `delay_s` is finite and ≥ 0.
     pub fn new(delay_s: f64) -> Result<Self> {
         Ok(FixedBound {
             delay_s: check::non_negative("delay_s", delay_s)?,
@@ -128,7 +128,7 @@ impl SurrogateBound {
     /// A provider from a surrogate; `mmwave_share` is the hybrid's φ (ignored by other kinds).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) unless φ ∈ [0, 1].
+    /// [`Error::InvalidParameter`] unless φ ∈ [0, 1].
     pub fn new(surrogate: Surrogate, mmwave_share: f64) -> Result<Self> {
         check::in_closed("mmwave_share", mmwave_share, 0.0, 1.0)?;
         Ok(SurrogateBound {
@@ -194,6 +194,107 @@ pub fn is_default_profile(p: &NetworkProfile) -> Option<f64> {
     }
 }
 
+/// How IDC's bound provider is chosen (the binding's `bound=` argument); the default is
+/// [`BoundChoice::Auto`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum BoundChoice {
+    /// The shipped surrogate when the network profile is the default of its kind
+    /// ([`is_default_profile`]), else the exact model: the surrogate only where it models the
+    /// network asked for.
+    #[default]
+    Auto,
+    /// The shipped surrogate; a profile other than the default of its kind is an error.
+    Surrogate,
+    /// The exact SNC model of the profile.
+    Exact,
+    /// A prescribed delay bound, s ([`FixedBound`]).
+    Fixed(f64),
+}
+
+/// The names [`BoundChoice::from_name`] accepts, for messages and the binding.
+pub const BOUND_CHOICES: [&str; 4] = ["auto", "surrogate", "exact", "fixed"];
+
+impl BoundChoice {
+    /// From its name (`"auto"`, `"surrogate"`, `"exact"`, `"fixed"`); `"fixed"` takes
+    /// `delay_bound_s`, which the others ignore.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for another name (`bound`), or `"fixed"` without a delay
+    /// (`delay_bound_s`).
+    pub fn from_name(name: &str, delay_bound_s: Option<f64>) -> Result<Self> {
+        match name {
+            "auto" => Ok(BoundChoice::Auto),
+            "surrogate" => Ok(BoundChoice::Surrogate),
+            "exact" => Ok(BoundChoice::Exact),
+            "fixed" => delay_bound_s.map(BoundChoice::Fixed).ok_or_else(|| {
+                Error::invalid(
+                    "delay_bound_s",
+                    "None",
+                    "a delay in seconds >= 0 with bound=\"fixed\"",
+                )
+            }),
+            other => Err(Error::invalid(
+                "bound",
+                format!("{other:?}"),
+                "\"auto\", \"surrogate\", \"exact\" or \"fixed\"",
+            )),
+        }
+    }
+
+    /// The name of the choice.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundChoice::Auto => "auto",
+            BoundChoice::Surrogate => "surrogate",
+            BoundChoice::Exact => "exact",
+            BoundChoice::Fixed(_) => "fixed",
+        }
+    }
+
+    /// What the choice means for `profile`: [`BoundChoice::Auto`] becomes `Surrogate` for the
+    /// default profile of its kind and `Exact` otherwise; the others stay.
+    pub fn resolve(self, profile: &NetworkProfile) -> BoundChoice {
+        match self {
+            BoundChoice::Auto if is_default_profile(profile).is_some() => BoundChoice::Surrogate,
+            BoundChoice::Auto => BoundChoice::Exact,
+            other => other,
+        }
+    }
+
+    /// The provider for `profile`. `load_surrogate(kind)` reads the shipped surrogate of a
+    /// network kind; it is called only when the (resolved) choice is the surrogate.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for [`BoundChoice::Surrogate`] with a profile that is not
+    /// the default of its kind (`network`) or a negative fixed delay; the errors of
+    /// `load_surrogate`.
+    pub fn provider(
+        self,
+        profile: NetworkProfile,
+        load_surrogate: impl FnOnce(&str) -> Result<Surrogate>,
+    ) -> Result<Arc<dyn BoundProvider>> {
+        match self.resolve(&profile) {
+            BoundChoice::Surrogate => {
+                // The shipped models were trained on the default template of each kind; another
+                // template would get a bound of a different network.
+                let share = is_default_profile(&profile).ok_or_else(|| {
+                    Error::invalid(
+                        "network",
+                        format!("a non-default {} template", profile.kind()),
+                        "a network kind name (or a default-parameter object) with \
+                         bound=\"surrogate\": the shipped surrogates model the default \
+                         profiles; use bound=\"auto\" or \"exact\" for custom parameters",
+                    )
+                })?;
+                let surrogate = load_surrogate(profile.kind())?;
+                Ok(Arc::new(SurrogateBound::new(surrogate, share)?))
+            }
+            BoundChoice::Fixed(d) => Ok(Arc::new(FixedBound::new(d)?)),
+            BoundChoice::Exact | BoundChoice::Auto => Ok(Arc::new(ExactBound::from(profile))),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,5 +326,45 @@ mod tests {
         assert_eq!(calls.load(Ordering::SeqCst), 1);
         assert!(provider.delay_bound(&c, 1.0).is_err());
         assert!(FixedBound::new(-1.0).is_err());
+    }
+
+    #[test]
+    fn auto_takes_the_surrogate_only_for_a_default_profile() {
+        let default = NetworkProfile::from_kind("cellular").unwrap();
+        let mut custom = default.clone();
+        if let NetworkProfile::Cellular(p) = &mut custom {
+            p.cw_min = 8;
+        }
+        assert_eq!(BoundChoice::Auto.resolve(&default), BoundChoice::Surrogate);
+        assert_eq!(BoundChoice::Auto.resolve(&custom), BoundChoice::Exact);
+        assert_eq!(BoundChoice::Exact.resolve(&default), BoundChoice::Exact);
+        // A custom profile never asks for the surrogate file under `auto`, and is an error
+        // naming `network` under `surrogate`.
+        let no_file = |_: &str| -> Result<Surrogate> { panic!("the surrogate was loaded") };
+        assert!(BoundChoice::Auto.provider(custom.clone(), no_file).is_ok());
+        match BoundChoice::Surrogate.provider(custom, no_file) {
+            Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "network"),
+            other => panic!("expected InvalidParameter(network), got {:?}", other.err()),
+        }
+        // The default profile under `auto` does load it.
+        let missing = |kind: &str| -> Result<Surrogate> { Err(Error::model_file(kind, "absent")) };
+        assert!(matches!(
+            BoundChoice::Auto.provider(default, missing),
+            Err(Error::ModelFile { .. })
+        ));
+    }
+
+    #[test]
+    fn bound_names_parse_and_fixed_needs_a_delay() {
+        for name in BOUND_CHOICES {
+            let c = BoundChoice::from_name(name, Some(0.1)).unwrap();
+            assert_eq!(c.name(), name);
+        }
+        assert_eq!(
+            BoundChoice::from_name("fixed", Some(0.2)).unwrap(),
+            BoundChoice::Fixed(0.2)
+        );
+        assert!(BoundChoice::from_name("fixed", None).is_err());
+        assert!(BoundChoice::from_name("guess", None).is_err());
     }
 }

@@ -26,8 +26,8 @@ use crate::error::{check, Error, Result};
 pub use crate::network::Conditions;
 
 pub use bound::{
-    is_default_profile, BoundProvider, ExactBound, FixedBound, FnBound, SurrogateBound,
-    BOUND_CACHE_ENTRIES,
+    is_default_profile, BoundChoice, BoundProvider, ExactBound, FixedBound, FnBound,
+    SurrogateBound, BOUND_CACHE_ENTRIES, BOUND_CHOICES,
 };
 pub use comm::Channel;
 pub use idc::{ConditionForecast, Idc, IdcParams, NoForecast, PredictorForecast};

@@ -4,14 +4,14 @@
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 
-use crate::error::{check, Error, Result};
+use crate::error::{check, Result};
 use crate::montecarlo::cellular::{simulate, MAX_PACKETS};
 use crate::network::cellular::{
     check_count, BoundMethod, CellularParams, CellularV2V, CollisionModel,
 };
 use crate::network::DelayModel;
 
-use super::convert::{count, map_scalar_or_array};
+use super::convert::{self, checked_i64, count, map_scalar_or_array};
 
 /// Random access with exponential back-off: delay bounds (MGF or Hoeffding) and a simulator.
 #[pyclass(name = "CellularV2V", module = "safegap._core", frozen)]
@@ -27,38 +27,51 @@ fn method(name: &str) -> Result<BoundMethod> {
 impl PyCellularV2V {
     #[new]
     #[pyo3(signature = (
-        *, n_vehicles, arrival_rate, slot_s = 1e-3, cw_min = 4, max_doublings = 3,
-        last_stage = 5, idle_slots = 1.0, success_slots = 10.0, collision_slots = 5.0,
-        buffer = 100, collision_model = "exact"
+        *, n_vehicles, arrival_rate, slot_s = 1e-3, cw_min = None, max_doublings = None,
+        last_stage = None, idle_slots = 1.0, success_slots = 10.0, collision_slots = 5.0,
+        buffer = None, collision_model = "exact"
     ))]
     #[expect(
         clippy::too_many_arguments,
         reason = "mirrors the keyword-only Python signature"
     )]
     fn new(
-        n_vehicles: i64,
+        n_vehicles: &Bound<'_, PyAny>,
         arrival_rate: f64,
         slot_s: f64,
-        cw_min: i64,
-        max_doublings: i64,
-        last_stage: i64,
+        cw_min: Option<&Bound<'_, PyAny>>,
+        max_doublings: Option<&Bound<'_, PyAny>>,
+        last_stage: Option<&Bound<'_, PyAny>>,
         idle_slots: f64,
         success_slots: f64,
         collision_slots: f64,
-        buffer: i64,
+        buffer: Option<&Bound<'_, PyAny>>,
         collision_model: &str,
     ) -> PyResult<Self> {
+        let d = CellularParams::default();
         let params = CellularParams {
-            n_vehicles: check_count("n_vehicles", n_vehicles)?,
+            n_vehicles: checked_i64("n_vehicles", n_vehicles, check_count)?,
             arrival_rate,
             slot_s,
-            cw_min: check_count("cw_min", cw_min)?,
-            max_doublings: check_count("max_doublings", max_doublings)?,
-            last_stage: check_count("last_stage", last_stage)?,
+            cw_min: cw_min
+                .map(|v| checked_i64("cw_min", v, check_count))
+                .transpose()?
+                .unwrap_or(d.cw_min),
+            max_doublings: max_doublings
+                .map(|v| checked_i64("max_doublings", v, check_count))
+                .transpose()?
+                .unwrap_or(d.max_doublings),
+            last_stage: last_stage
+                .map(|v| checked_i64("last_stage", v, check_count))
+                .transpose()?
+                .unwrap_or(d.last_stage),
             idle_slots,
             success_slots,
             collision_slots,
-            buffer: check_count("buffer", buffer)?,
+            buffer: buffer
+                .map(|v| checked_i64("buffer", v, check_count))
+                .transpose()?
+                .unwrap_or(d.buffer),
             collision_model: collision_model.parse::<CollisionModel>()?,
         };
         Ok(PyCellularV2V {
@@ -151,7 +164,7 @@ impl PyCellularV2V {
     fn simulate<'py>(
         &self,
         py: Python<'py>,
-        packets: i64,
+        packets: &Bound<'py, PyAny>,
         seed: &Bound<'py, PyAny>,
         saturated: bool,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -161,13 +174,7 @@ impl PyCellularV2V {
             &format!("an integer in [1, {MAX_PACKETS}]"),
         )?;
         check::int_in("packets", packets, 1, MAX_PACKETS)?;
-        let seed: u64 = seed.extract().map_err(|_| {
-            Error::invalid(
-                "seed",
-                seed.repr().map(|r| r.to_string()).unwrap_or_default(),
-                "an integer in [0, 2**64 - 1]",
-            )
-        })?;
+        let seed = convert::seed(seed)?;
         let params = self.inner.params().clone();
         let sample = py.detach(|| simulate(&params, packets, seed, saturated))?;
         Ok(sample.delays_s.into_pyarray(py))

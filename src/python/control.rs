@@ -7,17 +7,22 @@ use numpy::ndarray::{ArrayD, Zip};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArray1};
 use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::control::{
-    self, BoundProvider, ConditionForecast, Conditions, ExactBound, FixedBound, Idc, IdcParams,
-    NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    self, BoundChoice, BoundProvider, ConditionForecast, Conditions, Idc, IdcParams, NoForecast,
+    PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::NetworkProfile;
+use crate::predict::DEFAULT_THRESHOLD;
 use crate::python::cellular::PyCellularV2V;
+use crate::python::convert;
 use crate::python::hybrid::PyHybrid;
 use crate::python::mmwave::PyMmWaveChain;
 use crate::python::predict::PyConditionPredictors;
+use crate::python::surrogate::data_dir;
+use crate::surrogate::{shipped_file_name, Surrogate};
 use crate::Error;
 
 /// `safe_distance(v_follower, v_predecessor, delay_s, *, b_follower, b_predecessor,
@@ -136,8 +141,16 @@ fn opt_vec(a: Option<PyReadonlyArray1<'_, f64>>) -> Vec<f64> {
     a.map(|a| to_vec(&a)).unwrap_or_default()
 }
 
-fn conditions(snr_db: f64, arrival_rate: f64, n_vehicles: usize) -> crate::Result<Conditions> {
-    Conditions::new(snr_db, arrival_rate, n_vehicles)
+fn conditions(
+    snr_db: f64,
+    arrival_rate: f64,
+    n_vehicles: &Bound<'_, PyAny>,
+) -> crate::Result<Conditions> {
+    Conditions::new(
+        snr_db,
+        arrival_rate,
+        convert::to_usize("n_vehicles", n_vehicles)?,
+    )
 }
 
 /// The base class of every controller: `step` and `reset` live here once.
@@ -201,7 +214,7 @@ impl PyController {
         dt_s: f64,
         snr_db: f64,
         arrival_rate: f64,
-        n_vehicles: usize,
+        n_vehicles: &Bound<'_, PyAny>,
         beacon_delays_s: Option<PyReadonlyArray1<'_, f64>>,
         emergency: Option<PyReadonlyArray1<'_, bool>>,
         emergency_delays_s: Option<PyReadonlyArray1<'_, f64>>,
@@ -269,57 +282,37 @@ fn network_profile(network: Option<&Bound<'_, PyAny>>) -> PyResult<NetworkProfil
     .into())
 }
 
-/// Builds the bound provider IDC uses from the Python `bound=` / `network=` arguments.
+/// Builds the bound provider IDC uses from the Python `bound=` / `network=` arguments; the
+/// choice (`auto`: the surrogate only for a default profile) is the core's
+/// [`BoundChoice::provider`]. The shipped surrogate is read from `safegap/data/`.
 fn bound_provider(
     py: Python<'_>,
-    bound: &str,
+    bound: Option<&str>,
     network: Option<&Bound<'_, PyAny>>,
     delay_bound_s: Option<f64>,
 ) -> PyResult<Arc<dyn BoundProvider>> {
-    match bound {
-        "surrogate" => {
-            let profile = network_profile(network)?;
-            // The shipped models were trained on the default template of each kind; another
-            // template would get a bound of a different network.
-            let share = control::is_default_profile(&profile).ok_or_else(|| {
-                Error::invalid(
-                    "network",
-                    format!("a non-default {} template", profile.kind()),
-                    "a network kind name (or a default-parameter object) with                      bound=\"surrogate\": the shipped surrogates model the default profiles;                      use bound=\"exact\" for custom parameters",
-                )
-            })?;
-            let path = crate::python::surrogate::default_path(py, profile.kind())?;
-            let s = crate::surrogate::Surrogate::load(&path)?;
-            Ok(Arc::new(control::SurrogateBound::new(s, share)?))
-        }
-        "fixed" => {
-            let d = delay_bound_s.ok_or_else(|| {
-                Error::invalid(
-                    "delay_bound_s",
-                    "None",
-                    "a delay in seconds >= 0 with bound=\"fixed\"",
-                )
-            })?;
-            Ok(Arc::new(FixedBound::new(d)?))
-        }
-        "exact" => {
-            let profile = network_profile(network)?;
-            Ok(Arc::new(ExactBound::from(profile)))
-        }
-        other => Err(Error::invalid(
-            "bound",
-            format!("{other:?}"),
-            "\"exact\", \"fixed\" or \"surrogate\"",
-        )
-        .into()),
-    }
+    let choice = match bound {
+        None => BoundChoice::default(),
+        Some(name) => BoundChoice::from_name(name, delay_bound_s)?,
+    };
+    let profile = network_profile(network)?;
+    let dir = match choice.resolve(&profile) {
+        BoundChoice::Surrogate => data_dir(py)?,
+        _ => Default::default(),
+    };
+    Ok(choice.provider(profile, |kind| {
+        Surrogate::load(&dir.join(shipped_file_name(kind)?))
+    })?)
 }
 
 /// The Intelligent Distance Control (paper's Algorithm 2) with a delay-trusting safety guard.
 ///
-/// `bound="surrogate"` (the default) uses the shipped neural surrogate of `network`'s kind
-/// ("cellular", "mmwave" or "hybrid"; exact fallback outside its domain); `bound="exact"` the
-/// exact SNC model of `network`; `bound="fixed"` a prescribed `delay_bound_s`. No collision while every message delay stays within
+/// `bound="auto"` (the default) uses the shipped neural surrogate of `network`'s kind when
+/// `network` is a kind name or a default-parameter object, and the exact model otherwise;
+/// `bound="surrogate"` insists on the surrogate ("cellular", "mmwave" or "hybrid"; exact
+/// fallback outside its domain); `bound="exact"` the exact SNC model of `network`;
+/// `bound="fixed"` a prescribed `delay_bound_s`. Omitted parameters take
+/// `Idc.defaults()`. No collision while every message delay stays within
 /// the bound (docs/model.md).
 #[pyclass(module = "safegap._core", name = "Idc", extends = PyController, frozen)]
 pub struct PyIdc {
@@ -329,46 +322,48 @@ pub struct PyIdc {
 #[pymethods]
 impl PyIdc {
     #[new]
-    #[pyo3(signature = (*, violation_probability = 0.01, k1 = 1.0, k2 = 1.1, accel = 1.0,
-        decel = -2.0, max_brake = 6.0, v_max = 36.0, horizon_s = 2.0, standstill_m = 2.0,
-        emergency_hold_s = 0.5, guard_margin_m = 0.5, project_relative_speed = false,
-        bound = "surrogate", network = None, delay_bound_s = None, predictor = None,
-        prediction_threshold = 0.05))]
+    #[pyo3(signature = (*, violation_probability = None, k1 = None, k2 = None, accel = None,
+        decel = None, max_brake = None, v_max = None, horizon_s = None, standstill_m = None,
+        emergency_hold_s = None, guard_margin_m = None, project_relative_speed = None,
+        bound = None, network = None, delay_bound_s = None, predictor = None,
+        prediction_threshold = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        violation_probability: f64,
-        k1: f64,
-        k2: f64,
-        accel: f64,
-        decel: f64,
-        max_brake: f64,
-        v_max: f64,
-        horizon_s: f64,
-        standstill_m: f64,
-        emergency_hold_s: f64,
-        guard_margin_m: f64,
-        project_relative_speed: bool,
-        bound: &str,
+        violation_probability: Option<f64>,
+        k1: Option<f64>,
+        k2: Option<f64>,
+        accel: Option<f64>,
+        decel: Option<f64>,
+        max_brake: Option<f64>,
+        v_max: Option<f64>,
+        horizon_s: Option<f64>,
+        standstill_m: Option<f64>,
+        emergency_hold_s: Option<f64>,
+        guard_margin_m: Option<f64>,
+        project_relative_speed: Option<bool>,
+        bound: Option<&str>,
         network: Option<&Bound<'_, PyAny>>,
         delay_bound_s: Option<f64>,
         predictor: Option<&Bound<'_, PyAny>>,
-        prediction_threshold: f64,
+        prediction_threshold: Option<f64>,
     ) -> PyResult<PyClassInitializer<Self>> {
+        let d = IdcParams::default();
         let params = IdcParams {
-            violation_probability,
-            k1,
-            k2,
-            accel,
-            decel,
-            max_brake,
-            v_max,
-            horizon_s,
-            standstill_m,
-            emergency_hold_s,
-            guard_margin_m,
-            project_relative_speed,
+            violation_probability: violation_probability.unwrap_or(d.violation_probability),
+            k1: k1.unwrap_or(d.k1),
+            k2: k2.unwrap_or(d.k2),
+            accel: accel.unwrap_or(d.accel),
+            decel: decel.unwrap_or(d.decel),
+            max_brake: max_brake.unwrap_or(d.max_brake),
+            v_max: v_max.unwrap_or(d.v_max),
+            horizon_s: horizon_s.unwrap_or(d.horizon_s),
+            standstill_m: standstill_m.unwrap_or(d.standstill_m),
+            emergency_hold_s: emergency_hold_s.unwrap_or(d.emergency_hold_s),
+            guard_margin_m: guard_margin_m.unwrap_or(d.guard_margin_m),
+            project_relative_speed: project_relative_speed.unwrap_or(d.project_relative_speed),
         };
+        let prediction_threshold = prediction_threshold.unwrap_or(DEFAULT_THRESHOLD);
         params.validate()?;
         let forecast: Box<dyn ConditionForecast> = match predictor {
             None => Box::new(NoForecast),
@@ -391,6 +386,29 @@ impl PyIdc {
         let idc = Idc::new(params, provider, forecast)?;
         Ok(PyClassInitializer::from(PyController::new(Box::new(idc)))
             .add_subclass(PyIdc { params }))
+    }
+
+    /// The value every omitted keyword takes (the core's `IdcParams::default()`, the default
+    /// bound choice and the predictor's threshold).
+    #[staticmethod]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = IdcParams::default();
+        let out = PyDict::new(py);
+        out.set_item("violation_probability", d.violation_probability)?;
+        out.set_item("k1", d.k1)?;
+        out.set_item("k2", d.k2)?;
+        out.set_item("accel", d.accel)?;
+        out.set_item("decel", d.decel)?;
+        out.set_item("max_brake", d.max_brake)?;
+        out.set_item("v_max", d.v_max)?;
+        out.set_item("horizon_s", d.horizon_s)?;
+        out.set_item("standstill_m", d.standstill_m)?;
+        out.set_item("emergency_hold_s", d.emergency_hold_s)?;
+        out.set_item("guard_margin_m", d.guard_margin_m)?;
+        out.set_item("project_relative_speed", d.project_relative_speed)?;
+        out.set_item("bound", BoundChoice::default().name())?;
+        out.set_item("prediction_threshold", DEFAULT_THRESHOLD)?;
+        Ok(out)
     }
 
     #[getter]
@@ -441,41 +459,62 @@ pub struct PyScdc {
 #[pymethods]
 impl PyScdc {
     #[new]
-    #[pyo3(signature = (*, headway_s = 1.0, standstill_m = 2.0, kp = 0.2, kd = 1.0,
-        max_spacing_error_m = 5.0, accel = 1.0, max_brake = 6.0, v_max = 36.0, lag_s = 0.2,
-        sigma_gap_m = 0.1, sigma_speed_ms = 0.1, seed = 0))]
+    #[pyo3(signature = (*, headway_s = None, standstill_m = None, kp = None, kd = None,
+        max_spacing_error_m = None, accel = None, max_brake = None, v_max = None, lag_s = None,
+        sigma_gap_m = None, sigma_speed_ms = None, seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        headway_s: f64,
-        standstill_m: f64,
-        kp: f64,
-        kd: f64,
-        max_spacing_error_m: f64,
-        accel: f64,
-        max_brake: f64,
-        v_max: f64,
-        lag_s: f64,
-        sigma_gap_m: f64,
-        sigma_speed_ms: f64,
-        seed: u64,
+        headway_s: Option<f64>,
+        standstill_m: Option<f64>,
+        kp: Option<f64>,
+        kd: Option<f64>,
+        max_spacing_error_m: Option<f64>,
+        accel: Option<f64>,
+        max_brake: Option<f64>,
+        v_max: Option<f64>,
+        lag_s: Option<f64>,
+        sigma_gap_m: Option<f64>,
+        sigma_speed_ms: Option<f64>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyClassInitializer<Self>> {
+        let d = ScdcParams::default();
         let params = ScdcParams {
-            headway_s,
-            standstill_m,
-            kp,
-            kd,
-            max_spacing_error_m,
-            accel,
-            max_brake,
-            v_max,
-            lag_s,
-            sigma_gap_m,
-            sigma_speed_ms,
-            seed,
+            headway_s: headway_s.unwrap_or(d.headway_s),
+            standstill_m: standstill_m.unwrap_or(d.standstill_m),
+            kp: kp.unwrap_or(d.kp),
+            kd: kd.unwrap_or(d.kd),
+            max_spacing_error_m: max_spacing_error_m.unwrap_or(d.max_spacing_error_m),
+            accel: accel.unwrap_or(d.accel),
+            max_brake: max_brake.unwrap_or(d.max_brake),
+            v_max: v_max.unwrap_or(d.v_max),
+            lag_s: lag_s.unwrap_or(d.lag_s),
+            sigma_gap_m: sigma_gap_m.unwrap_or(d.sigma_gap_m),
+            sigma_speed_ms: sigma_speed_ms.unwrap_or(d.sigma_speed_ms),
+            seed: seed.map(convert::seed).transpose()?.unwrap_or(d.seed),
         };
         let ctrl = Scdc::new(params)?;
         Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
             .add_subclass(PyScdc { params }))
+    }
+
+    /// The value every omitted keyword takes (the core's `ScdcParams::default()`).
+    #[staticmethod]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = ScdcParams::default();
+        let out = PyDict::new(py);
+        out.set_item("headway_s", d.headway_s)?;
+        out.set_item("standstill_m", d.standstill_m)?;
+        out.set_item("kp", d.kp)?;
+        out.set_item("kd", d.kd)?;
+        out.set_item("max_spacing_error_m", d.max_spacing_error_m)?;
+        out.set_item("accel", d.accel)?;
+        out.set_item("max_brake", d.max_brake)?;
+        out.set_item("v_max", d.v_max)?;
+        out.set_item("lag_s", d.lag_s)?;
+        out.set_item("sigma_gap_m", d.sigma_gap_m)?;
+        out.set_item("sigma_speed_ms", d.sigma_speed_ms)?;
+        out.set_item("seed", d.seed)?;
+        Ok(out)
     }
 
     /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
@@ -507,39 +546,59 @@ pub struct PyVcdc {
 #[pymethods]
 impl PyVcdc {
     #[new]
-    #[pyo3(signature = (*, headway_s = 1.0, standstill_m = 2.0, kv = 0.5, tracking_s = 0.5,
-        accel = 1.0, max_brake = 6.0, v_max = 36.0, lag_s = 0.2, sigma_gap_m = 0.1,
-        sigma_speed_ms = 0.1, seed = 0))]
+    #[pyo3(signature = (*, headway_s = None, standstill_m = None, kv = None, tracking_s = None,
+        accel = None, max_brake = None, v_max = None, lag_s = None, sigma_gap_m = None,
+        sigma_speed_ms = None, seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        headway_s: f64,
-        standstill_m: f64,
-        kv: f64,
-        tracking_s: f64,
-        accel: f64,
-        max_brake: f64,
-        v_max: f64,
-        lag_s: f64,
-        sigma_gap_m: f64,
-        sigma_speed_ms: f64,
-        seed: u64,
+        headway_s: Option<f64>,
+        standstill_m: Option<f64>,
+        kv: Option<f64>,
+        tracking_s: Option<f64>,
+        accel: Option<f64>,
+        max_brake: Option<f64>,
+        v_max: Option<f64>,
+        lag_s: Option<f64>,
+        sigma_gap_m: Option<f64>,
+        sigma_speed_ms: Option<f64>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<PyClassInitializer<Self>> {
+        let d = VcdcParams::default();
         let params = VcdcParams {
-            headway_s,
-            standstill_m,
-            kv,
-            tracking_s,
-            accel,
-            max_brake,
-            v_max,
-            lag_s,
-            sigma_gap_m,
-            sigma_speed_ms,
-            seed,
+            headway_s: headway_s.unwrap_or(d.headway_s),
+            standstill_m: standstill_m.unwrap_or(d.standstill_m),
+            kv: kv.unwrap_or(d.kv),
+            tracking_s: tracking_s.unwrap_or(d.tracking_s),
+            accel: accel.unwrap_or(d.accel),
+            max_brake: max_brake.unwrap_or(d.max_brake),
+            v_max: v_max.unwrap_or(d.v_max),
+            lag_s: lag_s.unwrap_or(d.lag_s),
+            sigma_gap_m: sigma_gap_m.unwrap_or(d.sigma_gap_m),
+            sigma_speed_ms: sigma_speed_ms.unwrap_or(d.sigma_speed_ms),
+            seed: seed.map(convert::seed).transpose()?.unwrap_or(d.seed),
         };
         let ctrl = Vcdc::new(params)?;
         Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
             .add_subclass(PyVcdc { params }))
+    }
+
+    /// The value every omitted keyword takes (the core's `VcdcParams::default()`).
+    #[staticmethod]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        let d = VcdcParams::default();
+        let out = PyDict::new(py);
+        out.set_item("headway_s", d.headway_s)?;
+        out.set_item("standstill_m", d.standstill_m)?;
+        out.set_item("kv", d.kv)?;
+        out.set_item("tracking_s", d.tracking_s)?;
+        out.set_item("accel", d.accel)?;
+        out.set_item("max_brake", d.max_brake)?;
+        out.set_item("v_max", d.v_max)?;
+        out.set_item("lag_s", d.lag_s)?;
+        out.set_item("sigma_gap_m", d.sigma_gap_m)?;
+        out.set_item("sigma_speed_ms", d.sigma_speed_ms)?;
+        out.set_item("seed", d.seed)?;
+        Ok(out)
     }
 
     /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
@@ -568,11 +627,12 @@ impl PyPointMassPlatoon {
     #[new]
     #[pyo3(signature = (n_vehicles, speed, gaps, length_m = 4.5))]
     fn new(
-        n_vehicles: usize,
+        n_vehicles: &Bound<'_, PyAny>,
         speed: f64,
         gaps: PyReadonlyArray1<'_, f64>,
         length_m: f64,
     ) -> PyResult<Self> {
+        let n_vehicles = convert::to_usize("n_vehicles", n_vehicles)?;
         Ok(PyPointMassPlatoon {
             inner: control::PointMassPlatoon::new(n_vehicles, speed, &to_vec(&gaps), length_m)?,
         })
@@ -624,7 +684,7 @@ impl PyPointMassPlatoon {
         dt_s: f64,
         snr_db: f64,
         arrival_rate: f64,
-        n_vehicles: usize,
+        n_vehicles: &Bound<'_, PyAny>,
         beacon_delays_s: Option<PyReadonlyArray1<'_, f64>>,
         emergency: Option<PyReadonlyArray1<'_, bool>>,
         emergency_delays_s: Option<PyReadonlyArray1<'_, f64>>,

@@ -36,15 +36,79 @@ pub fn f64_vec(value: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     value.extract::<Vec<f64>>()
 }
 
-/// A Python integer argument as a count, or [`crate::Error::InvalidParameter`] naming it with
-/// the `expected` range (so a negative count gets the same error as any other bad value).
-pub fn count(name: &str, value: i64, expected: &str) -> crate::Result<usize> {
-    usize::try_from(value).map_err(|_| crate::Error::invalid(name, value, expected))
+/// A Python integer argument as `T` in `[lo, hi]`, or [`crate::Error::InvalidParameter`] naming
+/// `name`, the value received and the range. Every way to miss — a negative count, an integer
+/// too large for `T` (even for 128 bits), a float or another type — gets that one error, never
+/// an `OverflowError` or a `TypeError`.
+pub fn int_in<T>(name: &str, value: &Bound<'_, PyAny>, lo: T, hi: T) -> crate::Result<T>
+where
+    T: TryFrom<i128> + PartialOrd + Copy + std::fmt::Display,
+{
+    value
+        .extract::<i128>()
+        .ok()
+        .and_then(|v| T::try_from(v).ok())
+        .filter(|v| *v >= lo && *v <= hi)
+        .ok_or_else(|| {
+            crate::Error::invalid(name, repr(value), format!("an integer in [{lo}, {hi}]"))
+        })
 }
 
-/// A non-negative Python integer as `usize` (see [`count`]).
-pub fn to_usize(name: &str, value: i64) -> crate::Result<usize> {
-    count(name, value, "an integer >= 0 in range")
+/// A Python integer as a count (`usize`), or [`crate::Error::InvalidParameter`] naming it with
+/// the `expected` range in words (see [`int_in`] for what is caught).
+pub fn count(name: &str, value: &Bound<'_, PyAny>, expected: &str) -> crate::Result<usize> {
+    int_in(name, value, 0, usize::MAX)
+        .map_err(|_| crate::Error::invalid(name, repr(value), expected))
+}
+
+/// A non-negative Python integer as `usize` (see [`int_in`]).
+pub fn to_usize(name: &str, value: &Bound<'_, PyAny>) -> crate::Result<usize> {
+    int_in(name, value, 0, usize::MAX)
+}
+
+/// A list of non-negative Python integers as `usize`s (see [`int_in`]).
+pub fn usize_vec(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    let items: Vec<Bound<'_, PyAny>> = value.extract()?;
+    Ok(items
+        .iter()
+        .map(|v| to_usize(name, v))
+        .collect::<crate::Result<_>>()?)
+}
+
+/// A seed: any integer in [0, 2**64 − 1] (see [`int_in`]).
+pub fn seed(value: &Bound<'_, PyAny>) -> crate::Result<u64> {
+    int_in("seed", value, 0, u64::MAX)
+}
+
+/// A Python integer as `i64` for a core check that names its own range (`check(name, v)`); a
+/// value beyond `i64` gets that check's message for `i64::MAX` with the value received.
+pub fn checked_i64<T>(
+    name: &str,
+    value: &Bound<'_, PyAny>,
+    check: impl Fn(&str, i64) -> crate::Result<T>,
+) -> crate::Result<T> {
+    match value
+        .extract::<i128>()
+        .ok()
+        .and_then(|v| i64::try_from(v).ok())
+    {
+        Some(v) => check(name, v),
+        None => match check(name, i64::MAX) {
+            Err(crate::Error::InvalidParameter { name, expected, .. }) => {
+                Err(crate::Error::invalid(name, repr(value), expected))
+            }
+            _ => Err(crate::Error::invalid(
+                name,
+                repr(value),
+                "an integer in range",
+            )),
+        },
+    }
+}
+
+/// `repr(value)`, for error messages.
+pub fn repr(value: &Bound<'_, PyAny>) -> String {
+    value.repr().map(|r| r.to_string()).unwrap_or_default()
 }
 
 /// A JSON value as the equivalent Python object (dict, list, str, float, int, bool, None).

@@ -8,7 +8,7 @@ use crate::montecarlo;
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::DelayModel;
 use crate::python::cellular::PyCellularV2V;
-use crate::python::convert::{count, map_scalar_or_array};
+use crate::python::convert::{self, count, map_scalar_or_array};
 use crate::python::mmwave::PyMmWaveChain;
 
 /// The hybrid cellular + mmWave network (see the Rust `HybridNetwork`).
@@ -64,14 +64,15 @@ impl PyHybrid {
     }
 
     /// Simulated delays (s): `slots` mmWave slots (split) or common steps (parallel).
-    #[pyo3(signature = (*, slots, seed = 0))]
+    #[pyo3(signature = (*, slots, seed = None))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
-        slots: i64,
-        seed: u64,
+        slots: &Bound<'py, PyAny>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
+        let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
         let sample = py.detach(|| montecarlo::hybrid::simulate(&self.inner, slots, seed))?;
         Ok(sample.into_pyarray(py))
     }

@@ -7,7 +7,7 @@ use crate::error::Error;
 use crate::montecarlo;
 use crate::network::mmwave::{ChainKernel, HopCombination};
 use crate::network::{DelayModel, MmWaveChain, MmWaveParams};
-use crate::python::convert::{count, map_scalar_or_array};
+use crate::python::convert::{self, count, map_scalar_or_array};
 
 /// The multi-hop full-duplex mmWave chain bound (see the Rust `MmWaveChain`).
 #[pyclass(frozen, name = "MmWaveChain", module = "safegap._core")]
@@ -26,7 +26,7 @@ impl PyMmWaveChain {
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        n_vehicles: i64,
+        n_vehicles: &Bound<'_, PyAny>,
         arrival_rate: f64,
         packet_bits: f64,
         slot_s: f64,
@@ -37,7 +37,7 @@ impl PyMmWaveChain {
         path_loss_exponent: f64,
         shadowing_db: f64,
         self_interference: f64,
-        hops: Option<i64>,
+        hops: Option<&Bound<'_, PyAny>>,
         cross_traffic: bool,
         kernel: &str,
         heterogeneous: Option<&str>,
@@ -105,14 +105,15 @@ impl PyMmWaveChain {
     }
 
     /// Simulated virtual delays (s) at every slot boundary of `slots` slots.
-    #[pyo3(signature = (*, slots, seed = 0))]
+    #[pyo3(signature = (*, slots, seed = None))]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
-        slots: i64,
-        seed: u64,
+        slots: &Bound<'py, PyAny>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
+        let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
         let sample = py.detach(|| montecarlo::mmwave::simulate(&self.inner, slots, seed))?;
         Ok(sample.into_pyarray(py))
     }

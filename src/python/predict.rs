@@ -6,9 +6,10 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{f64_vec, to_usize};
+use super::convert::{f64_vec, seed, to_usize, usize_vec};
 use crate::predict::{
     ConditionPredictors, Conditions, Direction, MarkovPredictor, PredictorConfig, Source,
+    DEFAULT_THRESHOLD,
 };
 use crate::Error;
 
@@ -19,11 +20,56 @@ pub struct PyMarkovPredictor {
     inner: MarkovPredictor,
 }
 
-fn levels_arg(history_levels: Vec<i64>) -> crate::Result<Vec<usize>> {
-    history_levels
-        .into_iter()
-        .map(|l| to_usize("history_levels", l))
-        .collect()
+fn levels_arg(history_levels: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    usize_vec("history_levels", history_levels)
+}
+
+/// The settings both predictor classes take, over the core's defaults (`PredictorConfig::new`).
+#[allow(clippy::too_many_arguments)]
+fn config_over_defaults(
+    low: f64,
+    high: f64,
+    order: Option<&Bound<'_, PyAny>>,
+    levels: Option<&Bound<'_, PyAny>>,
+    zeta: Option<f64>,
+    hidden: Option<&Bound<'_, PyAny>>,
+    seed_arg: Option<&Bound<'_, PyAny>>,
+    epochs: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PredictorConfig> {
+    let mut c = PredictorConfig::new(low, high);
+    if let Some(v) = order {
+        c.order = to_usize("order", v)?;
+    }
+    if let Some(v) = levels {
+        c.levels = to_usize("levels", v)?;
+    }
+    c.zeta = zeta.unwrap_or(c.zeta);
+    if let Some(v) = hidden {
+        c.hidden = usize_vec("hidden", v)?;
+    }
+    if let Some(v) = seed_arg {
+        c.seed = seed(v)?;
+    }
+    if let Some(v) = epochs {
+        c.train.epochs = to_usize("epochs", v)?;
+    }
+    Ok(c)
+}
+
+/// The core's predictor defaults as a dict (`PredictorConfig::new`, [`DEFAULT_THRESHOLD`]).
+fn predictor_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let c = PredictorConfig::new(0.0, 1.0);
+    let out = PyDict::new(py);
+    out.set_item("order", c.order)?;
+    out.set_item("levels", c.levels)?;
+    out.set_item("zeta", c.zeta)?;
+    out.set_item("hidden", c.hidden)?;
+    out.set_item("seed", c.seed)?;
+    out.set_item("epochs", c.train.epochs)?;
+    out.set_item("batch_size", c.train.batch_size)?;
+    out.set_item("learning_rate", c.train.learning_rate)?;
+    out.set_item("threshold", DEFAULT_THRESHOLD)?;
+    Ok(out)
 }
 
 fn array<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -52,37 +98,38 @@ fn source(name: &str) -> crate::Result<Source> {
 impl PyMarkovPredictor {
     #[new]
     #[pyo3(signature = (
-        *, low, high, order = 2, levels = 8, zeta = -0.5, hidden = vec![32, 32, 32], seed = 0,
-        epochs = 400, batch_size = 16, learning_rate = 3e-3
+        *, low, high, order = None, levels = None, zeta = None, hidden = None, seed = None,
+        epochs = None, batch_size = None, learning_rate = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         low: f64,
         high: f64,
-        order: i64,
-        levels: i64,
-        zeta: f64,
-        hidden: Vec<i64>,
-        seed: u64,
-        epochs: i64,
-        batch_size: i64,
-        learning_rate: f64,
+        order: Option<&Bound<'_, PyAny>>,
+        levels: Option<&Bound<'_, PyAny>>,
+        zeta: Option<f64>,
+        hidden: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+        epochs: Option<&Bound<'_, PyAny>>,
+        batch_size: Option<&Bound<'_, PyAny>>,
+        learning_rate: Option<f64>,
     ) -> PyResult<Self> {
-        let mut config = PredictorConfig::new(low, high);
-        config.order = to_usize("order", order)?;
-        config.levels = to_usize("levels", levels)?;
-        config.zeta = zeta;
-        config.hidden = hidden
-            .into_iter()
-            .map(|h| to_usize("hidden", h))
-            .collect::<crate::Result<_>>()?;
-        config.seed = seed;
-        config.train.epochs = to_usize("epochs", epochs)?;
-        config.train.batch_size = to_usize("batch_size", batch_size)?;
-        config.train.learning_rate = learning_rate;
+        let mut config =
+            config_over_defaults(low, high, order, levels, zeta, hidden, seed, epochs)?;
+        if let Some(v) = batch_size {
+            config.train.batch_size = to_usize("batch_size", v)?;
+        }
+        config.train.learning_rate = learning_rate.unwrap_or(config.train.learning_rate);
         Ok(PyMarkovPredictor {
             inner: MarkovPredictor::new(config)?,
         })
+    }
+
+    /// The value every omitted keyword takes (the core's defaults), and the default
+    /// `threshold` of `worst_case`.
+    #[staticmethod]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        predictor_defaults(py)
     }
 
     /// Counts the transitions of `values` (replacing earlier counts) and trains the network.
@@ -109,28 +156,28 @@ impl PyMarkovPredictor {
         Ok(self.inner.level_of(value)?)
     }
 
-    fn level_value(&self, level: i64) -> PyResult<f64> {
+    fn level_value(&self, level: &Bound<'_, PyAny>) -> PyResult<f64> {
         Ok(self.inner.level_value(to_usize("level", level)?)?)
     }
 
     #[pyo3(signature = (level, *, direction = "high_is_worse"))]
-    fn level_worst_value(&self, level: i64, direction: &str) -> PyResult<f64> {
+    fn level_worst_value(&self, level: &Bound<'_, PyAny>, direction: &str) -> PyResult<f64> {
         let d = Direction::parse(direction)?;
         Ok(self.inner.level_worst_value(to_usize("level", level)?, d)?)
     }
 
-    fn history_count(&self, history_levels: Vec<i64>) -> PyResult<u64> {
+    fn history_count(&self, history_levels: &Bound<'_, PyAny>) -> PyResult<u64> {
         Ok(self.inner.history_count(&levels_arg(history_levels)?)?)
     }
 
-    fn confidence(&self, history_levels: Vec<i64>) -> PyResult<f64> {
+    fn confidence(&self, history_levels: &Bound<'_, PyAny>) -> PyResult<f64> {
         Ok(self.inner.confidence(&levels_arg(history_levels)?)?)
     }
 
     fn frequency_row<'py>(
         &self,
         py: Python<'py>,
-        history_levels: Vec<i64>,
+        history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
         let row = self.inner.frequency_row(&levels_arg(history_levels)?)?;
         Ok(row.map(|r| array(py, r)))
@@ -139,7 +186,7 @@ impl PyMarkovPredictor {
     fn smoothed_row<'py>(
         &self,
         py: Python<'py>,
-        history_levels: Vec<i64>,
+        history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
         let row = self.inner.smoothed_row(&levels_arg(history_levels)?)?;
         Ok(row.map(|r| array(py, r)))
@@ -148,7 +195,7 @@ impl PyMarkovPredictor {
     fn neural_row<'py>(
         &self,
         py: Python<'py>,
-        history_levels: Vec<i64>,
+        history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(array(
             py,
@@ -159,7 +206,7 @@ impl PyMarkovPredictor {
     fn transition_row<'py>(
         &self,
         py: Python<'py>,
-        history_levels: Vec<i64>,
+        history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(array(
             py,
@@ -180,8 +227,8 @@ impl PyMarkovPredictor {
     fn horizon_exceedance<'py>(
         &self,
         py: Python<'py>,
-        history_levels: Vec<i64>,
-        horizon_steps: i64,
+        history_levels: &Bound<'_, PyAny>,
+        horizon_steps: &Bound<'_, PyAny>,
         direction: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let h = levels_arg(history_levels)?;
@@ -192,15 +239,16 @@ impl PyMarkovPredictor {
         Ok(array(py, e))
     }
 
-    #[pyo3(signature = (history_values, *, horizon_steps, threshold = 0.05, direction = "high_is_worse"))]
+    #[pyo3(signature = (history_values, *, horizon_steps, threshold = None, direction = "high_is_worse"))]
     fn worst_case(
         &self,
         py: Python<'_>,
         history_values: &Bound<'_, PyAny>,
-        horizon_steps: i64,
-        threshold: f64,
+        horizon_steps: &Bound<'_, PyAny>,
+        threshold: Option<f64>,
         direction: &str,
     ) -> PyResult<f64> {
+        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let h = f64_vec(history_values)?;
         let horizon = to_usize("horizon_steps", horizon_steps)?;
         let d = Direction::parse(direction)?;
@@ -350,37 +398,35 @@ fn range_config(
 impl PyConditionPredictors {
     #[new]
     #[pyo3(signature = (
-        *, snr_db = (5.0, 30.0), arrival_rate = (0.0, 80.0), n_vehicles = (0.0, 24.0), order = 2,
-        levels = 8, zeta = -0.5, hidden = vec![32, 32, 32], seed = 0, epochs = 400
+        *, snr_db = (5.0, 30.0), arrival_rate = (0.0, 80.0), n_vehicles = (0.0, 24.0),
+        order = None, levels = None, zeta = None, hidden = None, seed = None, epochs = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         snr_db: (f64, f64),
         arrival_rate: (f64, f64),
         n_vehicles: (f64, f64),
-        order: i64,
-        levels: i64,
-        zeta: f64,
-        hidden: Vec<i64>,
-        seed: u64,
-        epochs: i64,
+        order: Option<&Bound<'_, PyAny>>,
+        levels: Option<&Bound<'_, PyAny>>,
+        zeta: Option<f64>,
+        hidden: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+        epochs: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let mut base = PredictorConfig::new(0.0, 1.0);
-        base.order = to_usize("order", order)?;
-        base.levels = to_usize("levels", levels)?;
-        base.zeta = zeta;
-        base.hidden = hidden
-            .into_iter()
-            .map(|h| to_usize("hidden", h))
-            .collect::<crate::Result<_>>()?;
-        base.seed = seed;
-        base.train.epochs = to_usize("epochs", epochs)?;
+        let base = config_over_defaults(0.0, 1.0, order, levels, zeta, hidden, seed, epochs)?;
         let inner = ConditionPredictors::new(
             range_config("snr_db", snr_db, &base)?,
             range_config("arrival_rate", arrival_rate, &base)?,
             range_config("n_vehicles", n_vehicles, &base)?,
         )?;
         Ok(PyConditionPredictors { inner })
+    }
+
+    /// The value every omitted keyword takes (the core's defaults), and the default
+    /// `threshold` of `worst_conditions`.
+    #[staticmethod]
+    fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+        predictor_defaults(py)
     }
 
     /// Fits each predictor to its series (replacing earlier counts) and trains the networks.
@@ -413,16 +459,17 @@ impl PyConditionPredictors {
 
     /// (snr_db, arrival_rate, n_vehicles): the worst conditions within the horizon given the
     /// recent values of each condition.
-    #[pyo3(signature = (snr_db, arrival_rate, n_vehicles, *, horizon_steps, threshold = 0.05))]
+    #[pyo3(signature = (snr_db, arrival_rate, n_vehicles, *, horizon_steps, threshold = None))]
     fn worst_conditions(
         &self,
         py: Python<'_>,
         snr_db: &Bound<'_, PyAny>,
         arrival_rate: &Bound<'_, PyAny>,
         n_vehicles: &Bound<'_, PyAny>,
-        horizon_steps: i64,
-        threshold: f64,
+        horizon_steps: &Bound<'_, PyAny>,
+        threshold: Option<f64>,
     ) -> PyResult<(f64, f64, u64)> {
+        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let (s, r, n) = (
             f64_vec(snr_db)?,
             f64_vec(arrival_rate)?,
@@ -435,12 +482,13 @@ impl PyConditionPredictors {
     }
 
     /// As `worst_conditions`, from the histories recorded by `fit` / `observe`.
-    #[pyo3(signature = (*, horizon_steps, threshold = 0.05))]
+    #[pyo3(signature = (*, horizon_steps, threshold = None))]
     fn worst_conditions_recent(
         &self,
-        horizon_steps: i64,
-        threshold: f64,
+        horizon_steps: &Bound<'_, PyAny>,
+        threshold: Option<f64>,
     ) -> PyResult<(f64, f64, u64)> {
+        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let horizon = to_usize("horizon_steps", horizon_steps)?;
         let c = self.inner.worst_conditions_recent(horizon, threshold)?;
         Ok((c.snr_db, c.arrival_rate, c.n_vehicles as u64))

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
 use super::control::PyController;
-use super::convert::{count, f64_vec};
+use super::convert::{self, count, f64_vec};
 use crate::control::{
     BrakeEvent, ConditionSeries, Conditions, DelayPools, PlatoonSession, PlatoonState,
     SessionSetup, SpeedProfile,
@@ -47,24 +47,24 @@ impl PyPlatoonSession {
     #[new]
     #[pyo3(signature = (*, vehicles, variables, lengths, dt_s, capacity_steps, leader_profile,
         brake_events, condition_times, snr_db, arrival_rate, n_vehicles, controller = None,
-        delay_pools = None, piece_pools = None, seed = 0))]
+        delay_pools = None, piece_pools = None, seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         vehicles: Vec<Bound<'_, PyString>>,
         variables: [Bound<'_, PyAny>; 4],
         lengths: &Bound<'_, PyAny>,
         dt_s: f64,
-        capacity_steps: i64,
+        capacity_steps: &Bound<'_, PyAny>,
         leader_profile: Vec<(f64, f64)>,
         brake_events: Vec<(f64, f64, bool)>,
         condition_times: &Bound<'_, PyAny>,
         snr_db: &Bound<'_, PyAny>,
         arrival_rate: &Bound<'_, PyAny>,
-        n_vehicles: Vec<i64>,
+        n_vehicles: Vec<Bound<'_, PyAny>>,
         controller: Option<PyRef<'_, PyController>>,
         delay_pools: Option<Vec<Bound<'_, PyAny>>>,
-        piece_pools: Option<Vec<Option<i64>>>,
-        seed: u64,
+        piece_pools: Option<Vec<Option<Bound<'_, PyAny>>>>,
+        seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let lengths = f64_vec(lengths)?;
         if vehicles.len() != lengths.len() {
@@ -99,7 +99,7 @@ impl PyPlatoonSession {
         }
         let conditions = (0..times.len())
             .map(|k| {
-                let n = count("n_vehicles", n_vehicles[k], "an integer >= 1")?;
+                let n = count("n_vehicles", &n_vehicles[k], "an integer >= 1")?;
                 Conditions::new(snr[k], rate[k], n)
             })
             .collect::<crate::Result<Vec<_>>>()?;
@@ -110,10 +110,11 @@ impl PyPlatoonSession {
                 let pieces = pieces
                     .into_iter()
                     .map(|p| {
-                        p.map(|p| count("piece_pools", p, "a pool index >= 0 or None"))
+                        p.map(|p| count("piece_pools", &p, "a pool index >= 0 or None"))
                             .transpose()
                     })
                     .collect::<crate::Result<Vec<_>>>()?;
+                let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
                 Some(DelayPools::new(pools, pieces, seed)?)
             }
             (pools, _) => {

@@ -8,34 +8,29 @@ use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{json_to_py, to_usize};
-use crate::surrogate::{OutOfDomain, Progress, Query, Surrogate, TrainSettings};
+use super::convert::{self, json_to_py, to_usize};
+use crate::surrogate::{OutOfDomain, Progress, Query, Surrogate, TrainSettings, DEFAULT_POINTS};
 use crate::Error;
+
+/// The directory of the shipped models, `safegap/data/`.
+pub fn data_dir(py: Python<'_>) -> PyResult<PathBuf> {
+    let file: String = py.import("safegap")?.getattr("__file__")?.extract()?;
+    Ok(PathBuf::from(file)
+        .parent()
+        .map(|p| p.join("data"))
+        .unwrap_or_default())
+}
 
 /// The shipped model of a network kind: `safegap/data/surrogate_<kind>.json`.
 pub fn default_path(py: Python<'_>, kind: &str) -> PyResult<PathBuf> {
-    crate::surrogate::KINDS
-        .iter()
-        .find(|k| **k == kind)
-        .ok_or_else(|| {
-            Error::invalid(
-                "kind",
-                format!("{kind:?}"),
-                "\"cellular\", \"mmwave\" or \"hybrid\"",
-            )
-        })?;
-    let file: String = py.import("safegap")?.getattr("__file__")?.extract()?;
-    let dir = PathBuf::from(file)
-        .parent()
-        .map(|p| p.join("data"))
-        .unwrap_or_default();
-    Ok(dir.join(format!("surrogate_{kind}.json")))
+    let name = crate::surrogate::shipped_file_name(kind)?;
+    Ok(data_dir(py)?.join(name))
 }
 
 fn query(
     epsilon: f64,
     arrival_rate: f64,
-    n_vehicles: i64,
+    n_vehicles: &Bound<'_, PyAny>,
     snr_db: Option<f64>,
     mmwave_share: Option<f64>,
 ) -> crate::Result<Query> {
@@ -146,7 +141,7 @@ impl PySurrogate {
         kind: &str,
         epsilon: f64,
         arrival_rate: f64,
-        n_vehicles: i64,
+        n_vehicles: &Bound<'_, PyAny>,
         snr_db: Option<f64>,
         mmwave_share: Option<f64>,
     ) -> PyResult<f64> {
@@ -164,7 +159,7 @@ impl PySurrogate {
         kind: &str,
         epsilon: f64,
         arrival_rate: f64,
-        n_vehicles: i64,
+        n_vehicles: &Bound<'_, PyAny>,
         snr_db: Option<f64>,
         mmwave_share: Option<f64>,
     ) -> PyResult<f64> {
@@ -264,17 +259,25 @@ impl Progress for PyProgress {
 /// Generates data, trains, calibrates and writes a surrogate of `kind` to `out`; returns the
 /// metrics. `progress` (optional) has `start(phase, total)` and `advance(k)`.
 #[pyfunction]
-#[pyo3(signature = (kind, out, *, points = 20000, seed = 0, command = "", progress = None))]
+#[pyo3(signature = (kind, out, *, points = None, seed = None, command = "", progress = None))]
 fn train_surrogate<'py>(
     py: Python<'py>,
     kind: &str,
     out: PathBuf,
-    points: i64,
-    seed: u64,
+    points: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
     command: &str,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let settings = TrainSettings::for_kind(kind, to_usize("points", points)?, seed);
+    let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
+    let settings = TrainSettings::for_kind(
+        kind,
+        points
+            .map(|p| to_usize("points", p))
+            .transpose()?
+            .unwrap_or(DEFAULT_POINTS),
+        seed,
+    );
     let progress = PyProgress(progress);
     let metrics = py.detach(|| -> crate::Result<_> {
         let (s, m) = Surrogate::train(kind, &settings, command, &progress)?;

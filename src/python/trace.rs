@@ -4,7 +4,7 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{f64_vec, json_to_py, py_to_json, to_usize};
+use super::convert::{self, f64_vec, json_to_py, py_to_json, to_usize};
 use crate::trace::{check_columns, generate, TraceParams};
 use crate::Error;
 
@@ -17,14 +17,15 @@ fn default_trace_params(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
 
 /// A generated trace as a dict of numpy arrays (and the weather names as a list).
 #[pyfunction]
-#[pyo3(signature = (n_steps, *, seed = 0, params = None))]
+#[pyo3(signature = (n_steps, *, seed = None, params = None))]
 fn generate_trace<'py>(
     py: Python<'py>,
-    n_steps: i64,
-    seed: u64,
+    n_steps: &Bound<'_, PyAny>,
+    seed: Option<&Bound<'_, PyAny>>,
     params: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n_steps = to_usize("n_steps", n_steps)?;
+    let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
     let params: TraceParams = match params {
         None => TraceParams::default(),
         Some(p) => serde_json::from_value(py_to_json(p)?).map_err(|e| {

@@ -41,7 +41,8 @@ mod training;
 pub use dataset::{exact_delay_bound, label, Dataset, Domain, MAX_MMWAVE_SHARE, MAX_UTILISATION};
 pub use query::{OutOfDomain, Surrogate};
 pub use training::{
-    Progress, Silent, TrainSettings, MIN_CALIBRATION_POINTS, SAFETY_MARGIN, TRAIN_PADDING,
+    Progress, Silent, TrainSettings, DEFAULT_POINTS, MIN_CALIBRATION_POINTS, SAFETY_MARGIN,
+    TRAIN_PADDING,
 };
 
 use crate::error::{check, Error, Result};
@@ -73,6 +74,15 @@ pub struct Query {
     pub snr_db: Option<f64>,
     /// mmWave share φ ∈ [0, 1] of the traffic (hybrid).
     pub mmwave_share: Option<f64>,
+}
+
+/// The file name of the shipped surrogate of a kind, `surrogate_<kind>.json` (in the Python
+/// package's `safegap/data/`).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for an unknown kind.
+pub fn shipped_file_name(kind: &str) -> Result<String> {
+    Ok(format!("surrogate_{}.json", check_kind(kind)?))
 }
 
 fn check_kind(kind: &str) -> Result<&'static str> {

@@ -28,6 +28,9 @@ pub const SAFETY_MARGIN: f64 = 0.005;
 /// Smallest calibration (held-out) set, as the issue requires.
 pub const MIN_CALIBRATION_POINTS: usize = 2000;
 
+/// Random training points of a run when the caller names none (`safegap train-surrogate`).
+pub const DEFAULT_POINTS: usize = 20_000;
+
 /// Settings of a training run.
 #[derive(Debug, Clone)]
 pub struct TrainSettings {
