@@ -162,6 +162,23 @@ impl PlatoonSession {
                     ),
                 ));
             }
+            for (k, p) in delays.piece_pool.iter().enumerate() {
+                if let Some(p) = *p {
+                    if delays.pools[p].is_empty() {
+                        let c = setup.conditions.conditions(k);
+                        return Err(Error::invalid(
+                            "delay_pools",
+                            format!(
+                                "an empty pool for condition piece {k} (snr_db = {}, \
+                                 arrival_rate = {}, n_vehicles = {})",
+                                c.snr_db, c.arrival_rate, c.n_vehicles
+                            ),
+                            "at least one delay (within the bound) for every condition a \
+                             step can fall in",
+                        ));
+                    }
+                }
+            }
         }
         let draws = if setup.delays.is_some() { n } else { 0 };
         Ok(PlatoonSession {
@@ -774,10 +791,21 @@ mod tests {
             .as_deref(),
             Some("piece_pools")
         );
-        assert_eq!(
-            name(DelayPools::new(vec![vec![]], vec![Some(0)], 0)).as_deref(),
-            Some("delay_pools (delays per pool)")
-        );
+        // An empty pool: refused by the session, naming the condition of the piece using it.
+        match PlatoonSession::new(SessionSetup {
+            delays: Some(DelayPools::new(vec![vec![]], vec![Some(0)], 0).unwrap()),
+            ..setup(3)
+        }) {
+            Err(Error::InvalidParameter { name, value, .. }) => {
+                assert_eq!(name, "delay_pools");
+                assert!(
+                    value.contains("piece 0") && value.contains("n_vehicles = 6"),
+                    "{value}"
+                );
+            }
+            Err(e) => panic!("expected InvalidParameter(delay_pools), got {e}"),
+            Ok(_) => panic!("an empty pool was accepted"),
+        }
         assert_eq!(
             name(DelayPools::new(vec![vec![-0.1]], vec![Some(0)], 0)).as_deref(),
             Some("delay_pools")

@@ -175,7 +175,7 @@ impl ConditionSeries {
 /// generator that draws from them.
 #[derive(Debug, Clone)]
 pub struct DelayPools {
-    pools: Vec<Vec<f64>>,
+    pub(super) pools: Vec<Vec<f64>>,
     pub(super) piece_pool: Vec<Option<usize>>,
     rng: Rng,
 }
@@ -185,12 +185,15 @@ impl DelayPools {
     /// series' piece k (`None`: a piece no step of the run falls in). Draws use a generator
     /// seeded with `seed`.
     ///
+    /// A pool may be empty here (e.g. no simulated delay of a condition stayed within the bound);
+    /// a session whose condition piece uses an empty pool is refused by
+    /// [`PlatoonSession::new`](super::PlatoonSession::new), naming the condition.
+    ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for an empty pool, a delay that is not a finite number ≥ 0
-    /// (`delay_pools`), or a pool index out of range (`piece_pools`).
+    /// [`Error::InvalidParameter`] for a delay that is not a finite number ≥ 0 (`delay_pools`),
+    /// or a pool index out of range (`piece_pools`).
     pub fn new(pools: Vec<Vec<f64>>, piece_pool: Vec<Option<usize>>, seed: u64) -> Result<Self> {
         for pool in &pools {
-            check::at_least("delay_pools (delays per pool)", pool.len(), 1)?;
             for &d in pool {
                 check::non_negative("delay_pools", d)?;
             }
@@ -221,6 +224,13 @@ impl DelayPools {
             ));
         };
         let pool = &self.pools[p];
+        if pool.is_empty() {
+            return Err(Error::invalid(
+                "delay_pools",
+                format!("an empty pool for piece {piece}"),
+                "at least one delay in the pool of every condition piece a step falls in",
+            ));
+        }
         for d in out {
             *d = pool[self.rng.random_range(0..pool.len())];
         }
