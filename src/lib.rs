@@ -8,6 +8,7 @@
 
 pub mod control;
 pub mod error;
+pub mod io;
 pub mod model_file;
 pub mod montecarlo;
 pub mod network;

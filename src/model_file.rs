@@ -4,7 +4,8 @@
 //! provenance and kind-specific state.
 //!
 //! Each user checks its own `kind` and `state` when it loads a file; this module checks the
-//! envelope (header, shapes, finiteness).
+//! envelope (header, shapes, finiteness) and writes files atomically
+//! ([`crate::io::write_atomic`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -278,16 +279,15 @@ impl ModelFile {
         Self::from_json(&text, &name)
     }
 
-    /// Writes the file atomically (a temporary file beside it, then a rename).
+    /// Writes the file atomically ([`crate::io::write_atomic`]: a uniquely named temporary
+    /// file beside it, then a rename), so concurrent writers never collide.
     ///
     /// # Errors
     /// [`Error::ModelFile`] when the file cannot be written.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let name = path.display().to_string();
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, self.to_json())
-            .and_then(|()| std::fs::rename(&tmp, path))
-            .map_err(|e| Error::model_file(&name, format!("cannot write: {e}")))
+        crate::io::write_atomic(path, self.to_json().as_bytes()).map_err(|e| {
+            Error::model_file(path.display().to_string(), format!("cannot write: {e}"))
+        })
     }
 
     /// A summary for users inspecting a file: header, kind, architecture, domain, calibration
