@@ -6,6 +6,7 @@ use _core::montecarlo::{compare_tail, tail_quantile};
 use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V, CollisionModel};
 use _core::network::DelayModel;
 use _core::rng::rng;
+use _core::Error;
 use proptest::prelude::*;
 use rand::Rng as _;
 
@@ -294,10 +295,15 @@ proptest! {
             let d_large = m.delay_bound_with(method, large).unwrap();
             prop_assert!(d_small >= d_large * (1.0 - 1e-6));
             prop_assert!(d_large >= 0.0);
-            // More traffic or more vehicles: a bound at least as large (∞ when unstable).
+            // More traffic or more vehicles: a bound at least as large (∞ when unstable; any
+            // other error fails the test).
             let bound_or_inf = |p: CellularParams| {
                 let model = CellularV2V::new(p).unwrap();
-                model.delay_bound_with(method, large).unwrap_or(f64::INFINITY)
+                match model.delay_bound_with(method, large) {
+                    Ok(d) => d,
+                    Err(Error::Unstable { .. }) => f64::INFINITY,
+                    Err(e) => panic!("n {n}, λ {lambda}, {method:?}: {e}"),
+                }
             };
             let more_traffic = bound_or_inf(params(n, lambda * 1.2));
             let more_vehicles = bound_or_inf(params(n + 1, lambda));

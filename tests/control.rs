@@ -320,6 +320,7 @@ fn paper_stability_scenario_settles_inside_the_band() {
     let bad = 9.5 / v - 2.0 * DT;
     let bound = FnBound(move |c: &Conditions| Ok(if c.snr_db >= 15.0 { good } else { bad }));
     // The paper's mapping (default) and the optional projection on zero relative speed.
+    let mut settled = Vec::new();
     for (k2, project) in [1.05, 1.1, 1.2]
         .into_iter()
         .flat_map(|k| [(k, false), (k, true)])
@@ -333,6 +334,7 @@ fn paper_stability_scenario_settles_inside_the_band() {
         let mut platoon = PointMassPlatoon::new(6, v, &[10.0; 5], LENGTH).unwrap();
         let steps = (60.0 / DT) as usize;
         let mut last_outside = 0.0;
+        let mut last = None;
         for k in 0..steps {
             let t = k as f64 * DT;
             let c = Conditions::new(if t < 2.0 { 20.0 } else { 10.0 }, 10.0, 6).unwrap();
@@ -349,16 +351,43 @@ fn paper_stability_scenario_settles_inside_the_band() {
             if !inside {
                 last_outside = t;
             }
+            last = Some(d);
         }
-        // The required distance is ≈ 11.5 m at the end (speeds back to 7.5 m/s).
-        let final_s = safe_distance(v, v, bad + 2.0 * DT, 6.0, 6.0, 2.0).unwrap();
-        assert!((final_s - 11.5).abs() < 1e-9);
+        let last = last.unwrap();
+        // Settled (speeds back to v), every follower's safe distance is the formula's with the
+        // case's inputs: S = v²/(2b) + D·v − v²/(2b) + s0 = s0 + D·v, D = bound + 2·dt.
+        let expected_s = params.standstill_m + (bad + 2.0 * DT) * v;
+        for i in 1..6 {
+            assert!(
+                (last.safe_distance[i] - expected_s).abs() < 0.05,
+                "k2 = {k2}, projection {project}: follower {i} has S = {} m, the formula {expected_s} m",
+                last.safe_distance[i]
+            );
+        }
+        // The paper's claim (docs/model.md): for k2 ≤ 1.1 every gap is inside its band within
+        // 20 s; a lower k2 settles faster (checked across k2 below).
         assert!(
-            last_outside < 40.0,
+            k2 > 1.1 || last_outside <= 20.0,
             "k2 = {k2}, projection {project}: a gap was outside its band at t = {last_outside} s"
         );
+        assert!(
+            last_outside < 40.0,
+            "k2 = {k2}, projection {project}: not settled by t = {last_outside} s"
+        );
+        settled.push((k2, project, last_outside));
         eprintln!(
             "k2 = {k2}, projection {project}: every gap inside its band from t = {last_outside:.1} s on"
+        );
+    }
+    for project in [false, true] {
+        let times: Vec<f64> = settled
+            .iter()
+            .filter(|r| r.1 == project)
+            .map(|r| r.2)
+            .collect();
+        assert!(
+            times.windows(2).all(|w| w[0] < w[1]),
+            "projection {project}: a lower k2 does not settle faster: {times:?}"
         );
     }
 }

@@ -1,7 +1,7 @@
 //! The hybrid network's bounds against its simulators (DESIGN §4, §5) and their invariants.
 
 use _core::error::Error;
-use _core::montecarlo::{self, compare_tail};
+use _core::montecarlo::{self, compare_tail, tail_quantile};
 use _core::network::cellular::{CellularParams, CellularV2V};
 use _core::network::hybrid::{Combine, HybridNetwork};
 use _core::network::{DelayModel, MmWaveChain, MmWaveParams};
@@ -17,7 +17,19 @@ fn components(n: usize, rate: f64) -> (CellularV2V, MmWaveChain) {
     (cell, mm)
 }
 
-fn check_sound(model: &HybridNetwork, slots: u64, seed: u64, label: &str) -> usize {
+/// Largest delay_bound(ε)/simulated ε-quantile of the split bound: its tail is the cellular
+/// share's, whose bound assumes the other stations saturated; docs/model.md documents 13–43×
+/// for the cellular bound against Poisson contenders, so the claim tested is "within 50×".
+const SPLIT_TIGHTNESS_CEILING: f64 = 50.0;
+
+/// The parallel bound is the mmWave tandem kernel with more service per slot: the same claim as
+/// the mmWave chain's (docs/performance.md, 1.0–3.4), "within a factor 4".
+const PARALLEL_TIGHTNESS_CEILING: f64 = 4.0;
+
+/// Soundness at every comparable delay, and tightness 1 ≤ delay_bound(ε)/simulated quantile ≤
+/// `ceiling` at ε = 1e-2 and 1e-3 wherever the quantile is resolved and at least one step of a
+/// slotted bound. Returns the number of tightness ratios checked.
+fn check_sound(model: &HybridNetwork, slots: u64, seed: u64, label: &str, ceiling: f64) -> usize {
     let sample = montecarlo::hybrid::simulate(model, slots, seed).unwrap();
     let tail = compare_tail(model, &sample, 25).unwrap();
     assert!(!tail.is_empty(), "{label}: no comparable delay");
@@ -30,13 +42,28 @@ fn check_sound(model: &HybridNetwork, slots: u64, seed: u64, label: &str) -> usi
             t.delay_s
         );
     }
-    tail.len()
+    let step = model.resolution_s().unwrap_or(0.0);
+    let mut ratios = 0;
+    for eps in [1e-2, 1e-3] {
+        let Some(q) = tail_quantile(&sample, eps).filter(|&q| q > 0.0 && q >= step * (1.0 - 1e-9))
+        else {
+            continue;
+        };
+        let ratio = model.delay_bound(eps).unwrap() / q;
+        eprintln!("{label}: delay_bound({eps}) / simulated quantile = {ratio:.3}");
+        assert!(
+            (1.0..=ceiling).contains(&ratio),
+            "{label}: delay_bound({eps}) / simulated quantile = {ratio:.3}, outside [1, {ceiling}]"
+        );
+        ratios += 1;
+    }
+    ratios
 }
 
 #[test]
 fn split_bound_is_above_the_simulated_tail() {
     // Total rates where the cellular share runs at moderate to high utilisation.
-    let mut points = 0;
+    let (mut points, mut ratios) = (0, 0);
     for &(n, rate) in &[(10usize, 6.0), (10, 10.0), (6, 12.0)] {
         for &share in &[0.2, 0.5, 0.8] {
             let (cell, mm) = components(n, rate);
@@ -49,16 +76,25 @@ fn split_bound_is_above_the_simulated_tail() {
             }
             let model = HybridNetwork::new(&cell, &mm, share, Combine::Split).unwrap();
             let label = format!("split n {n} λ {rate} φ {share} (cellular ρ {cell_util:.2})");
-            check_sound(&model, 1_500_000, 7 + points as u64, &label);
+            ratios += check_sound(
+                &model,
+                1_500_000,
+                7 + points as u64,
+                &label,
+                SPLIT_TIGHTNESS_CEILING,
+            );
             points += 1;
         }
     }
+    // Points whose cellular share would run at ρ ≥ 0.9 are skipped (one of the nine).
     assert!(points >= 6, "only {points} split points");
+    // 1.5 M slots resolve the 1e-2 quantile of every point (the 1e-3 one of none).
+    assert!(ratios >= points, "only {ratios} tightness ratios resolved");
 }
 
 #[test]
 fn parallel_bound_is_above_the_simulated_tail() {
-    let mut points = 0;
+    let (mut points, mut ratios) = (0, 0);
     // Loads set by the parallel queue's utilisation; the mmWave chain alone may be overloaded.
     for &(n, util, cross) in &[
         (2usize, 0.8, false),
@@ -88,10 +124,16 @@ fn parallel_bound_is_above_the_simulated_tail() {
         let (cell, mm) = build(util / u1);
         let model = HybridNetwork::new(&cell, &mm, 0.5, Combine::Parallel).unwrap();
         let label = format!("parallel n {n} util {util} cross {cross}");
-        check_sound(&model, 100_000, 31 + points, &label);
+        ratios += check_sound(
+            &model,
+            100_000,
+            31 + points,
+            &label,
+            PARALLEL_TIGHTNESS_CEILING,
+        );
         points += 1;
     }
-    assert!(points >= 6);
+    assert!(ratios >= 6, "only {ratios} tightness ratios resolved");
 }
 
 #[test]

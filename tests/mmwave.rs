@@ -24,9 +24,22 @@ fn grid_point(hops: usize, cross: bool, shadowing: f64, util: f64) -> MmWavePara
     at_utilisation(p, util)
 }
 
+/// Largest delay_bound(ε) / simulated ε-quantile of the product-series bound (ε = 1e-2, 1e-3)
+/// where the simulated quantile is at least one slot: docs/performance.md documents 1.0–3.4 on
+/// this grid (the union bound over the hand-over times of 9 hops with cross traffic is the
+/// loosest); the claim tested is "within a factor 4", as for the saturated cellular bound.
+const MMWAVE_TIGHTNESS_CEILING: f64 = 4.0;
+
+/// delay_bound(ε) / simulated ε-quantile, or `None` where the quantile is below one slot (the
+/// bound is never below one slot, so the ratio says nothing there) or not resolved.
+pub fn tightness(model: &dyn DelayModel, sample: &[f64], epsilon: f64, slot_s: f64) -> Option<f64> {
+    let q = tail_quantile(sample, epsilon)?;
+    (q >= slot_s * (1.0 - 1e-9)).then(|| model.delay_bound(epsilon).unwrap() / q)
+}
+
 #[test]
 fn bound_is_above_the_simulated_tail_on_the_grid() {
-    let mut points = 0;
+    let mut compared = 0;
     let mut report = Vec::new();
     let grid: &[(usize, bool, f64, f64)] = &[
         (1, false, 5.8, 0.8),
@@ -62,7 +75,18 @@ fn bound_is_above_the_simulated_tail_on_the_grid() {
                 );
             }
             if combination == HopCombination::Product {
-                points += 1;
+                for eps in [1e-2, 1e-3] {
+                    let Some(ratio) = tightness(&chain, &sample, eps, chain.params().slot_s) else {
+                        continue;
+                    };
+                    compared += 1;
+                    assert!(
+                        (1.0..=MMWAVE_TIGHTNESS_CEILING).contains(&ratio),
+                        "point {i} (hops {hops}, cross {cross}, v {shadowing}, util {util}): \
+                         delay_bound({eps}) / simulated quantile = {ratio:.3}, outside \
+                         [1, {MMWAVE_TIGHTNESS_CEILING}]"
+                    );
+                }
                 let q2 = tail_quantile(&sample, 1e-2);
                 let b2 = chain.delay_bound(1e-2).unwrap();
                 let q3 = tail_quantile(&sample, 1e-3);
@@ -78,7 +102,8 @@ fn bound_is_above_the_simulated_tail_on_the_grid() {
             }
         }
     }
-    assert!(points >= 12);
+    // Most points resolve both quantiles (docs/performance.md: all but one at 1e-2).
+    assert!(compared >= 20, "only {compared} tightness ratios resolved");
     for line in report {
         eprintln!("{line}");
     }
