@@ -133,8 +133,16 @@ def test_idc_uses_the_surrogate_by_default(network: str) -> None:
     exact = Idc(bound="exact", network=network).step(*args, time_s=0.0, dt_s=0.1, **cond)
     assert np.all(sur.delay_bound[1:] >= exact.delay_bound[1:])
     assert np.all(sur.delay_bound[1:] <= exact.delay_bound[1:] * 1.15)
+    # A template the shipped surrogates do not model: "surrogate" refuses it, the default
+    # ("auto") plans with the template's exact bound.
+    custom = safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0, success_slots=15.0)
     with pytest.raises(InvalidParameterError, match="network"):
-        Idc(network=safegap.CellularV2V(n_vehicles=10, arrival_rate=1.0, success_slots=15.0))
+        Idc(network=custom, bound="surrogate")
+    if network == "cellular":
+        auto = Idc(network=custom).step(*args, time_s=0.0, dt_s=0.1, **cond)
+        own = Idc(network=custom, bound="exact").step(*args, time_s=0.0, dt_s=0.1, **cond)
+        np.testing.assert_array_equal(auto.delay_bound, own.delay_bound)
+        assert np.all(own.delay_bound[1:] > exact.delay_bound[1:])
 
 
 def test_train_surrogate_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

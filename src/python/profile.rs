@@ -24,7 +24,7 @@ fn network_model(
     network: &Bound<'_, PyAny>,
     snr_db: f64,
     arrival_rate: f64,
-    n_vehicles: i64,
+    n_vehicles: &Bound<'_, PyAny>,
 ) -> PyResult<Py<PyAny>> {
     let n = count("n_vehicles", n_vehicles, "an integer >= 1")?;
     let c = Conditions::new(snr_db, arrival_rate, n)?;

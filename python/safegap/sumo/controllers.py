@@ -6,9 +6,9 @@ guard: ``guard = "none"``); ``scdc`` and ``vcdc`` the sensor-only baselines. Eac
 with the platoon's physical limits and the scenario's ``[controllers.<name>]`` table, whose keys
 are the controller's keyword arguments (``[controllers.idc]`` serves both IDC variants).
 
-IDC's delay bound is ``bound = "surrogate"`` (the shipped neural surrogate of the network's
-kind) unless the scenario sets ``bound``; a network with non-default parameters, which the
-shipped surrogates do not model, gets ``bound = "exact"``.
+IDC's delay bound is the core's ``bound = "auto"`` unless the scenario sets ``bound``: the
+shipped neural surrogate of the network's kind for a default-parameter network, the exact bound
+of the scenario's own template otherwise.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import numpy as np
 
 from safegap import _core
 from safegap.conditions import ConditionSource
-from safegap.errors import InvalidParameterError
 from safegap.scenario import Scenario, ScenarioError
 from safegap.sumo.network import network_template
 
@@ -58,22 +57,14 @@ def _idc(
     }
     prediction = dict(kwargs.pop("prediction", {}))
     if name == "idc-paper":
-        kwargs.setdefault("guard", "none")
+        kwargs["guard"] = "none"
     if name == "idc-no-prediction":
         kwargs["predictor"] = None
     else:
         kwargs["predictor"] = fit_predictor(scenario, seed=seed, **prediction)
-    if "bound" in kwargs:
-        return _core.Idc(**kwargs)
-    # The default bound is the shipped surrogate (exact fallback outside its domain); it models
-    # only the default network template of each kind, so a scenario with other network
-    # parameters gets the exact bound of its own template.
-    try:
-        return _core.Idc(bound="surrogate", **kwargs)
-    except InvalidParameterError as exc:
-        if exc.parameter != "network":
-            raise
-        return _core.Idc(bound="exact", **kwargs)
+    # Without a scenario `bound`, the core's "auto": the shipped surrogate for a default network
+    # template, the exact bound of the scenario's own template otherwise.
+    return _core.Idc(**kwargs)
 
 
 def fit_predictor(
@@ -81,9 +72,9 @@ def fit_predictor(
     *,
     seed: int = 0,
     training_duration_s: float | None = None,
-    order: int = 2,
-    levels: int = 8,
-    zeta: float = -0.5,
+    order: int | None = None,
+    levels: int | None = None,
+    zeta: float | None = None,
 ) -> Any:
     """Markov predictors of the three network conditions, fitted on an earlier drive.
 
@@ -106,6 +97,7 @@ def fit_predictor(
         lo, hi = float(history[:, j].min()), float(history[:, j].max())
         pad = max(0.05 * (hi - lo), 0.05 * max(abs(hi), 1.0))
         ranges[key] = (lo, hi + pad) if low_is_worse else (max(lo - pad, 0.0), hi)
+    # Omitted settings take the core's defaults (ConditionPredictors.defaults()).
     predictors = _core.ConditionPredictors(
         **ranges, order=order, levels=levels, zeta=zeta, seed=seed
     )

@@ -457,12 +457,14 @@ class PlatoonRun:
         if controller is not None and sc.communication.delays != "none":
             # IDC's own p; for the other controllers the p IDC would plan with here (the
             # scenario's, else the core's default), so every controller meets the same pools.
-            idc = controller
-            if not isinstance(idc, _core.Idc):
-                params = sc.controller_params("idc")
-                p = {k: v for k, v in params.items() if k == "violation_probability"}
-                idc = _core.Idc(bound="fixed", delay_bound_s=0.0, **p)
-            epsilon = float(idc.violation_probability)
+            if isinstance(controller, _core.Idc):
+                epsilon = controller.violation_probability
+            else:
+                epsilon = float(
+                    sc.controller_params("idc").get(
+                        "violation_probability", _core.Idc.defaults()["violation_probability"]
+                    )
+                )
             visited = source.pieces(first_time_s + dt * np.arange(total)).tolist()
             pools, piece_pools = DelayPools(sc, seed=self.seed, epsilon=epsilon).for_pieces(
                 source.values, visited
