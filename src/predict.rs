@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{check, Error, Result};
 use crate::model_file::{InputDomain, ModelFile, Provenance};
+use crate::network::Conditions;
 use crate::nn::{
     Architecture, Mlp, Normalisation, OutputActivation, TrainConfig, TrainReport, TrainingSet,
 };
@@ -1098,17 +1099,6 @@ fn by_severity_last(d: Direction, k: usize) -> usize {
     }
 }
 
-/// Network conditions: the parameters the delay bound depends on.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Conditions {
-    /// Mean SNR, dB.
-    pub snr_db: f64,
-    /// Packet arrival rate per vehicle, packets/s.
-    pub arrival_rate: f64,
-    /// Number of vehicles in range.
-    pub n_vehicles: f64,
-}
-
 /// One predictor per condition, with the severity direction of each fixed: SNR low is worse,
 /// arrival rate and vehicle count high are worse. This is what a controller asks for "the worst
 /// conditions over the next H steps".
@@ -1170,16 +1160,18 @@ impl ConditionPredictors {
     pub fn observe(&mut self, now: Conditions) -> Result<()> {
         self.snr_db.observe(now.snr_db)?;
         self.arrival_rate.observe(now.arrival_rate)?;
-        self.n_vehicles.observe(now.n_vehicles)?;
+        self.n_vehicles.observe(now.n_vehicles as f64)?;
         Ok(())
     }
 
+    /// The predicted worst levels as conditions: a vehicle count is whole, so its worst edge is
+    /// rounded up (more vehicles is worse) and is at least 1; an arrival rate is at least 0.
     fn combine(snr: f64, rate: f64, n: f64) -> Conditions {
         Conditions {
             snr_db: snr,
-            arrival_rate: rate,
-            // A vehicle count is whole: round the worst edge up (more vehicles is worse).
-            n_vehicles: n.ceil(),
+            arrival_rate: rate.max(0.0),
+            // A float-to-integer cast saturates: a huge or infinite level cannot wrap around.
+            n_vehicles: n.ceil().max(1.0) as usize,
         }
     }
 

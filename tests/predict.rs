@@ -287,7 +287,10 @@ fn observe_counts_online_and_condition_predictors_answer_for_a_controller() {
     assert!(long.snr_db <= short.snr_db);
     assert!(long.arrival_rate >= short.arrival_rate);
     assert!(long.n_vehicles >= short.n_vehicles);
-    assert_eq!(long.n_vehicles.fract(), 0.0);
+    assert!(
+        long.n_vehicles >= 1,
+        "a whole count of at least one vehicle"
+    );
     let n: Vec<f64> = t.n_vehicles[9_990..10_000]
         .iter()
         .map(|&v| f64::from(v))

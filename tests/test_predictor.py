@@ -184,7 +184,7 @@ def test_condition_predictors_give_the_worst_conditions_over_a_horizon() -> None
         tail["snr_db"], tail["arrival_rate"], tail["n_vehicles"].astype(float), horizon_steps=50
     )
     assert explicit == long
-    c.observe(3.0, 70.0, 20.0)
+    c.observe(3.0, 70.0, 20)
     assert c.worst_conditions_recent(horizon_steps=1)[0] <= short[0]
     with pytest.raises(InvalidParameterError, match=r"snr_db\.high"):
         safegap.ConditionPredictors(snr_db=(10.0, 5.0))

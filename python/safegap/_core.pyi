@@ -398,6 +398,24 @@ class PointMassPlatoon:
     ) -> Decision: ...
 
 @final
+class ConditionSeries:
+    """Piecewise-constant network conditions over a run: piece k is in force from ``times[k]``
+    until the next piece (the first also before its time); a time t falls in the last piece
+    whose time is at or before t + 1e-9 s."""
+
+    def __new__(
+        cls,
+        *,
+        times: _FloatArray | Sequence[float],
+        snr_db: _FloatArray | Sequence[float],
+        arrival_rate: _FloatArray | Sequence[float],
+        n_vehicles: Sequence[int],
+    ) -> ConditionSeries: ...
+    def __len__(self) -> int: ...
+    def pieces(self, times_s: _FloatArray | Sequence[float]) -> NDArray[np.int64]: ...
+    def at(self, time_s: float) -> tuple[float, float, int]: ...
+
+@final
 class PlatoonSession:
     """One SUMO run's per-step work: conditions, delays, the leader's command, the controller
     call and the per-step record (``safegap.sumo`` drives it)."""
@@ -554,7 +572,7 @@ class ConditionPredictors:
     @staticmethod
     def defaults() -> dict[str, float | int | list[int]]: ...
     def fit(self, *, snr_db: _Floats, arrival_rate: _Floats, n_vehicles: _Floats) -> None: ...
-    def observe(self, snr_db: float, arrival_rate: float, n_vehicles: float) -> None: ...
+    def observe(self, snr_db: float, arrival_rate: float, n_vehicles: int) -> None: ...
     def worst_conditions(
         self,
         snr_db: _Floats,

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from safegap import _core
 from safegap.scenario import Scenario
 
 __all__ = ["ConditionSource"]
@@ -41,12 +42,21 @@ class ConditionSource:
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         self.times = times
         self.values = values
+        #: The vehicle count of each piece as the whole number it is.
+        self.n_vehicles = [round(n) for n in values[:, 2]]
+        # The look-up rule (the last piece at or before t + 10⁻⁹ s) is the core's, the one the
+        # SUMO session applies.
+        self._series = _core.ConditionSeries(
+            times=times,
+            snr_db=values[:, 0],
+            arrival_rate=values[:, 1],
+            n_vehicles=self.n_vehicles,
+        )
 
     def pieces(self, times_s: np.ndarray) -> np.ndarray:
         """The piece in force at each of ``times_s``: the index of the last point at or before
         it (the first point before the series starts)."""
-        idx = np.searchsorted(self.times, np.asarray(times_s) + 1e-9, side="right") - 1
-        return np.maximum(idx, 0)
+        return self._series.pieces(np.asarray(times_s, dtype=float))
 
     def series(self, times_s: np.ndarray) -> np.ndarray:
         """The conditions at each of ``times_s``: an array of shape (len, 3) whose columns are
@@ -55,5 +65,4 @@ class ConditionSource:
 
     def at(self, time_s: float) -> tuple[float, float, int]:
         """The conditions in force at ``time_s``: the last point at or before it."""
-        snr, lam, n = self.values[int(self.pieces(np.array([time_s]))[0])]
-        return (float(snr), float(lam), round(n))
+        return self._series.at(float(time_s))

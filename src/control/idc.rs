@@ -173,12 +173,7 @@ impl ConditionForecast for PredictorForecast {
         let (snr, rest) = key.split_at(order);
         let (rate, n) = rest.split_at(order);
         let w = p.worst_conditions(snr, rate, n, steps, self.threshold)?;
-        let predicted = Conditions {
-            snr_db: w.snr_db,
-            arrival_rate: w.arrival_rate.max(0.0),
-            // The predictor rounds vehicle counts up already; a count is at least 1.
-            n_vehicles: w.n_vehicles.max(1.0) as usize,
-        };
+        let predicted = w;
         *self.last.borrow_mut() = Some(ForecastMemo {
             recent: key,
             steps,

@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod cellular;
+mod conditions;
 mod control;
 mod convert;
 mod errors;
@@ -23,6 +24,7 @@ mod trace;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", crate::VERSION)?;
     cellular::register(m)?;
+    conditions::register(m)?;
     mmwave::register(m)?;
     hybrid::register(m)?;
     control::register(m)?;

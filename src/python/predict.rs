@@ -6,10 +6,10 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{f64_vec, seed, to_usize, usize_vec};
+use super::convert::{f64_vec, int_in, seed, to_usize, usize_vec};
+use crate::network::Conditions;
 use crate::predict::{
-    ConditionPredictors, Conditions, Direction, MarkovPredictor, PredictorConfig, Source,
-    DEFAULT_THRESHOLD,
+    ConditionPredictors, Direction, MarkovPredictor, PredictorConfig, Source, DEFAULT_THRESHOLD,
 };
 use crate::Error;
 
@@ -449,12 +449,16 @@ impl PyConditionPredictors {
     }
 
     /// Counts one new observation of every condition.
-    fn observe(&mut self, snr_db: f64, arrival_rate: f64, n_vehicles: f64) -> PyResult<()> {
-        Ok(self.inner.observe(Conditions {
-            snr_db,
-            arrival_rate,
-            n_vehicles,
-        })?)
+    fn observe(
+        &mut self,
+        snr_db: f64,
+        arrival_rate: f64,
+        n_vehicles: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
+        let n = int_in("n_vehicles", n_vehicles, 1, usize::MAX)?;
+        Ok(self
+            .inner
+            .observe(Conditions::new(snr_db, arrival_rate, n)?)?)
     }
 
     /// (snr_db, arrival_rate, n_vehicles): the worst conditions within the horizon given the
@@ -468,7 +472,7 @@ impl PyConditionPredictors {
         n_vehicles: &Bound<'_, PyAny>,
         horizon_steps: &Bound<'_, PyAny>,
         threshold: Option<f64>,
-    ) -> PyResult<(f64, f64, u64)> {
+    ) -> PyResult<(f64, f64, usize)> {
         let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let (s, r, n) = (
             f64_vec(snr_db)?,
@@ -478,7 +482,7 @@ impl PyConditionPredictors {
         let horizon = to_usize("horizon_steps", horizon_steps)?;
         let inner = &self.inner;
         let c = py.detach(|| inner.worst_conditions(&s, &r, &n, horizon, threshold))?;
-        Ok((c.snr_db, c.arrival_rate, c.n_vehicles as u64))
+        Ok((c.snr_db, c.arrival_rate, c.n_vehicles))
     }
 
     /// As `worst_conditions`, from the histories recorded by `fit` / `observe`.
@@ -487,10 +491,10 @@ impl PyConditionPredictors {
         &self,
         horizon_steps: &Bound<'_, PyAny>,
         threshold: Option<f64>,
-    ) -> PyResult<(f64, f64, u64)> {
+    ) -> PyResult<(f64, f64, usize)> {
         let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let horizon = to_usize("horizon_steps", horizon_steps)?;
         let c = self.inner.worst_conditions_recent(horizon, threshold)?;
-        Ok((c.snr_db, c.arrival_rate, c.n_vehicles as u64))
+        Ok((c.snr_db, c.arrival_rate, c.n_vehicles))
     }
 }

@@ -11,11 +11,11 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
 
+use super::conditions::condition_series;
 use super::control::PyController;
 use super::convert::{self, count, f64_vec};
 use crate::control::{
-    BrakeEvent, ConditionSeries, Conditions, DelayPools, PlatoonSession, PlatoonState,
-    SessionSetup, SpeedProfile,
+    BrakeEvent, DelayPools, PlatoonSession, PlatoonState, SessionSetup, SpeedProfile,
 };
 use crate::Error;
 
@@ -92,34 +92,7 @@ impl PyPlatoonSession {
             )
             .into());
         }
-        let (times, snr, rate) = (
-            f64_vec(condition_times)?,
-            f64_vec(snr_db)?,
-            f64_vec(arrival_rate)?,
-        );
-        if snr.len() != times.len() || rate.len() != times.len() || n_vehicles.len() != times.len()
-        {
-            return Err(Error::invalid(
-                "snr_db, arrival_rate, n_vehicles",
-                format!(
-                    "lengths {}, {}, {}",
-                    snr.len(),
-                    rate.len(),
-                    n_vehicles.len()
-                ),
-                format!(
-                    "{} entries each, one per entry of condition_times",
-                    times.len()
-                ),
-            )
-            .into());
-        }
-        let conditions = (0..times.len())
-            .map(|k| {
-                let n = count("n_vehicles", &n_vehicles[k], "an integer >= 1")?;
-                Conditions::new(snr[k], rate[k], n)
-            })
-            .collect::<crate::Result<Vec<_>>>()?;
+        let series = condition_series(condition_times, snr_db, arrival_rate, &n_vehicles)?;
         let delays = match (delay_pools, piece_pools) {
             (None, None) => None,
             (Some(pools), Some(pieces)) => {
@@ -160,7 +133,7 @@ impl PyPlatoonSession {
                     emergency_message,
                 })
                 .collect(),
-            conditions: ConditionSeries::new(times, conditions)?,
+            conditions: series,
             delays,
             controller: controller.map(|c| c.shared()),
         };

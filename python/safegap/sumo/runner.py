@@ -484,8 +484,7 @@ class PlatoonRun:
             condition_times=np.asarray(source.times, dtype=float),
             snr_db=np.asarray(source.values[:, 0], dtype=float),
             arrival_rate=np.asarray(source.values[:, 1], dtype=float),
-            # np.rint rounds half to even, like round() in ConditionSource.at.
-            n_vehicles=np.rint(source.values[:, 2]).astype(np.int64).tolist(),
+            n_vehicles=source.n_vehicles,
             controller=controller,
             delay_pools=pools,
             piece_pools=piece_pools,
