@@ -11,6 +11,7 @@ from typing_extensions import disjoint_base
 
 __all__ = [
     "CellularV2V",
+    "ConditionSeries",
     "Controller",
     "Decision",
     "Hybrid",
@@ -22,6 +23,7 @@ __all__ = [
     "Surrogate",
     "Vcdc",
     "__version__",
+    "network_model",
     "safe_distance",
     "train_surrogate",
 ]
@@ -190,6 +192,17 @@ class Hybrid:
 
 _FloatArray = NDArray[np.float64]
 _BoolArray = NDArray[np.bool_]
+
+def network_model(
+    network: str | CellularV2V | MmWaveChain | Hybrid,
+    *,
+    snr_db: float,
+    arrival_rate: float,
+    n_vehicles: int,
+) -> CellularV2V | MmWaveChain | Hybrid:
+    """The exact delay model of ``network`` (a kind name or a template object) under the given
+    conditions, built by the core's network profile (the one IDC's bound uses); an mmWave
+    template without ``hops`` is the one-hop predecessor → follower link."""
 
 def safe_distance(
     v_follower: ArrayLike,
