@@ -32,9 +32,12 @@ fn cellular(c: &mut Criterion) {
     group.bench_function("violation_probability", |b| {
         b.iter(|| model.violation_probability(black_box(0.5)).unwrap())
     });
-    // The load-aware default (DESIGN §15): the joint fixed point solved in every query, then the
-    // union and martingale bounds; and its saturated counterpart, today's model.
-    let load_aware = CellularParams::default();
+    // The load-aware model (DESIGN §15, opt-in): the joint fixed point solved in every query,
+    // then the union and martingale bounds. Set explicitly: the default contention is saturated.
+    let load_aware = CellularParams {
+        contention: Contention::LoadAware,
+        ..CellularParams::default()
+    };
     group.bench_function("load_aware_new_and_delay_bound", |b| {
         b.iter(|| {
             CellularV2V::new(black_box(load_aware.clone()))
