@@ -256,17 +256,24 @@ fn the_unconditioned_form_is_beaten_where_design_says() {
     assert!(tail.iter().all(|t| t.is_sound()));
 }
 
-/// KNOWN UNSOUND (issue 15 is not closed by this): at n = 15 and 30 between ρ = 0.45 and 0.85
-/// the unsaturated simulation beats the bound in its deepest tail (examples/cellular_load_aware:
-/// n = 15, ρ = 0.85: bound ÷ simulated 1e-4 quantile 0.74). Binary exponential back-off is
-/// metastable there: the channel occasionally falls into a long fully-congested mode, which no
-/// stationary busy probability (conditioned or not) describes. Kept as a failing check for the
-/// fix (a Markov chain on the number of backlogged stations, Panda and Kumar); run with
+/// KNOWN UNSOUND (issue 15 is not closed by this): the five grid points where the unsaturated
+/// simulation beats the bound in its deepest tail (examples/cellular_load_aware: n = 15 at
+/// ρ = 0.45, 0.55, 0.85 and n = 30 at ρ = 0.75, 0.85; n = 15, ρ = 0.85: bound ÷ simulated 1e-4
+/// quantile 0.74). At n = 15 a long wait coincides with more backlogged others than ρ_o
+/// (examples/cellular_metastable); at n = 30 it does not, so a model of the number of backlogged
+/// stations alone does not explain those two (docs/model.md, "Diagnosis of the beaten points").
+/// Kept as a failing check for the fix; run with
 /// `cargo test --release --test cellular_load_aware -- --ignored`.
 #[test]
 #[ignore = "known unsound: metastable congestion at n = 15–30, ρ = 0.45–0.85 (docs/model.md)"]
 fn the_load_aware_bound_is_sound_in_the_metastable_region() {
-    for &(n, rho) in &[(15usize, 0.45), (15, 0.85), (30, 0.75), (30, 0.85)] {
+    for &(n, rho) in &[
+        (15usize, 0.45),
+        (15, 0.55),
+        (15, 0.85),
+        (30, 0.75),
+        (30, 0.85),
+    ] {
         let m = model(n, 1.0).with_utilisation(rho).unwrap();
         let sample = simulate(m.params(), 2_000_000, 77 + n as u64, false).unwrap();
         let tail = compare_tail(&m as &dyn DelayModel, &sample.delays_s, 300).unwrap();
