@@ -32,7 +32,7 @@ def test_delay_figures_write_csv_and_png(tmp_path: Path) -> None:
     assert dict(mpl.rcParams) == before  # no global matplotlib state changed
 
     a = pd.read_csv(tmp_path / "delay_a_cellular.csv")
-    assert a["series"].nunique() == len(cfg.cellular_rates)
+    assert a["series"].nunique() == 2 * len(cfg.cellular_rates)  # saturated and load-aware
     b = pd.read_csv(tmp_path / "delay_b_mmwave.csv")
     assert b["series"].nunique() == len(cfg.mmwave_vehicles)
     c = pd.read_csv(tmp_path / "delay_c_hybrid.csv")

@@ -4,7 +4,8 @@ Writes, for each figure, a tidy CSV with the numbers and a PNG drawn from that C
 (:mod:`safegap.plots`), plus ``delay_summary.csv`` with the figures quoted in
 ``docs/experiments.md``:
 
-* ``delay_a_cellular``: CCDF of the delay, pure cellular V2V, n = 10, two arrival rates;
+* ``delay_a_cellular``: CCDF of the delay, pure cellular V2V, n = 10, two arrival rates, the
+  saturated and the load-aware bound against one simulation of the protocol;
 * ``delay_b_mmwave``: pure mmWave chain (leader → tail) for n = 3, 5, 9, 17 at one rate;
 * ``delay_c_hybrid``: hybrid with equal split (φ = 0.5) beside the two pure networks;
 * ``delay_d_mean``: mean delay (bound and simulated) against the arrival rate.
@@ -86,8 +87,8 @@ def _grid(hi: float, step: float | None, points: int = 120) -> FloatArray:
     return np.linspace(0.0, hi, points)
 
 
-def _cellular(n: int, rate: float) -> CellularV2V:
-    return CellularV2V(n_vehicles=n, arrival_rate=rate)
+def _cellular(n: int, rate: float, contention: str | None = None) -> CellularV2V:
+    return CellularV2V(n_vehicles=n, arrival_rate=rate, contention=contention)
 
 
 def _mmwave(n: int, rate: float) -> MmWaveChain:
@@ -96,11 +97,15 @@ def _mmwave(n: int, rate: float) -> MmWaveChain:
 
 def _figure_a(cfg: DelayFigureConfig) -> pd.DataFrame:
     parts = []
-    models = [(lam, _cellular(10, lam)) for lam in cfg.cellular_rates]
-    hi = max(m.delay_bound(1e-6) for _, m in models)
-    for i, (lam, m) in enumerate(models):
-        sample = m.simulate(packets=cfg.cellular_packets, seed=cfg.seed + i)
-        parts.append(_ccdf_rows(f"n=10, λ={lam:g}/s", m, sample, _grid(hi, None)))
+    # Both contention models against one simulation of the protocol (every station Poisson):
+    # the saturated bound's looseness and the load-aware model's fix in one picture.
+    contentions = ("saturated", "load-aware")
+    models = {(lam, c): _cellular(10, lam, c) for lam in cfg.cellular_rates for c in contentions}
+    grid = _grid(max(m.delay_bound(1e-6) for m in models.values()), None)
+    for i, lam in enumerate(cfg.cellular_rates):
+        sample = _cellular(10, lam).simulate(packets=cfg.cellular_packets, seed=cfg.seed + i)
+        for c in contentions:
+            parts.append(_ccdf_rows(f"n=10, λ={lam:g}/s, {c}", models[(lam, c)], sample, grid))
     return pd.concat(parts, ignore_index=True)
 
 

@@ -57,6 +57,7 @@ def _cellular_report(args: argparse.Namespace) -> Report:
         collision_slots=args.collision_slots,
         buffer=args.buffer,
         collision_model=args.collision_model,
+        contention=args.contention,
     )
     p_collision, p_attempt = model.fixed_point()
     report: Report = {
@@ -67,6 +68,8 @@ def _cellular_report(args: argparse.Namespace) -> Report:
         "utilisation": model.utilisation,
         "p_collision": p_collision,
         "p_attempt": p_attempt,
+        "contention": model.contention,
+        "others_busy_probability": model.others_busy_probability,
         "loss_probability": model.loss_probability,
         "service_time_mean_s": model.service_time_mean_s,
         "service_time_var_s2": model.service_time_var_s2,
@@ -90,13 +93,13 @@ def _add_cellular(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     parser.add_argument("--n-vehicles", type=int, default=10, help="vehicles n ≥ 2 (10)")
     parser.add_argument("--arrival-rate", type=float, default=4.0, help="packets/s per vehicle (4)")
     parser.add_argument("--slot-s", type=float, default=1e-3, help="seconds per slot (1e-3)")
-    parser.add_argument("--cw-min", type=int, default=4, help="minimum contention window W (4)")
+    # Omitted protocol parameters take the core's defaults (the paper's table: W = 4, m = 3,
+    # M = 5, L = 100).
+    parser.add_argument("--cw-min", type=int, default=None, help="minimum contention window W")
     parser.add_argument(
-        "--max-doublings", type=int, default=3, help="window doublings m, ≤ last stage (3)"
+        "--max-doublings", type=int, default=None, help="window doublings m, ≤ last stage"
     )
-    parser.add_argument(
-        "--last-stage", type=int, default=5, help="last back-off stage M; then drop (5)"
-    )
+    parser.add_argument("--last-stage", type=int, default=None, help="last back-off stage M")
     parser.add_argument("--idle-slots", type=float, default=1.0, help="idle slot σ (1)")
     parser.add_argument(
         "--success-slots", type=float, default=10.0, help="success duration t_s (10)"
@@ -104,7 +107,14 @@ def _add_cellular(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     parser.add_argument(
         "--collision-slots", type=float, default=5.0, help="collision duration t_c (5)"
     )
-    parser.add_argument("--buffer", type=int, default=100, help="buffer L in packets (100)")
+    parser.add_argument("--buffer", type=int, default=None, help="buffer L in packets")
+    parser.add_argument(
+        "--contention",
+        choices=["saturated", "load-aware"],
+        default=None,
+        help="the others always backlogged ('saturated', default: the worst case) or busy with "
+        "the load-aware probability ('load-aware', DESIGN §15; not yet sound everywhere)",
+    )
     parser.add_argument(
         "--collision-model",
         choices=["exact", "poisson"],
