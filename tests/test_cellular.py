@@ -201,7 +201,8 @@ def test_bound_command_prints_text_and_json(capsys: pytest.CaptureFixture[str]) 
     # The contention model is chosen on the command line and reported.
     assert main([*argv, "--contention", "load-aware", "--json"]) == 0
     light = json.loads(capsys.readouterr().out)
-    assert light["contention"] == "load-aware" and report["contention"] == "saturated"
+    assert light["contention"] == "load-aware"
+    assert report["contention"] == "saturated"
     assert 0.0 < light["others_busy_probability"] < report["others_busy_probability"] == 1.0
     assert light["delay_bound_s"] < report["delay_bound_s"]
 
