@@ -34,6 +34,7 @@ pub use idc::{ConditionForecast, Guard, Idc, IdcParams, NoForecast, PredictorFor
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::safe_distance;
 pub use scdc::{Scdc, ScdcParams};
+pub use sensor::{SensorCommand, SensorController, SensorLaw};
 pub use session::{
     BrakeEvent, ConditionSeries, DelayPools, PlatoonSession, PlatoonState, Record, SessionSetup,
     SpeedProfile,

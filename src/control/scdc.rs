@@ -24,10 +24,11 @@
 //! platoon). Low frequencies need 2 k_d h + k_p h² ≥ 2: with Ploeg's k_p = 0.2 s⁻², k_d = 0.7 s⁻¹
 //! a sensor-only loop needs h ≥ 1.3 s, so the defaults use k_d = 1.0 s⁻¹ with h = 1.0 s.
 
-use super::sensor::{SensorChain, SensorCommand};
-use super::{string_stability_gain, Controller, Decision, StepInput};
-use crate::error::{check, Error, Result};
-use crate::prec::STRING_GAIN_TOL;
+use super::sensor::{
+    check_sensor_limits, check_string_stable, SensorCommand, SensorController, SensorLaw,
+};
+use super::string_stability_gain;
+use crate::error::{check, Result};
 
 /// Parameters of SCDC.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,7 +90,7 @@ impl ScdcParams {
     /// Checks every field, and string stability.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming the field out of range, or `kp` when the gains are not
+    /// [`crate::Error::InvalidParameter`] naming the field out of range, or `kp` when the gains are not
     /// string stable (‖Γ‖∞ > 1).
     pub fn validate(&self) -> Result<()> {
         check::positive("headway_s", self.headway_s)?;
@@ -97,92 +98,69 @@ impl ScdcParams {
         check::positive("kp", self.kp)?;
         check::non_negative("kd", self.kd)?;
         check::positive("max_spacing_error_m", self.max_spacing_error_m)?;
-        check::positive("accel", self.accel)?;
-        check::positive("max_brake", self.max_brake)?;
-        check::positive("v_max", self.v_max)?;
-        check::non_negative("lag_s", self.lag_s)?;
-        check::non_negative("sigma_gap_m", self.sigma_gap_m)?;
-        check::non_negative("sigma_speed_ms", self.sigma_speed_ms)?;
-        let gain = self.string_stability_gain();
-        if gain > 1.0 + STRING_GAIN_TOL {
-            return Err(Error::invalid(
-                "kp",
-                self.kp,
-                format!(
-                    "gains with string-stability gain <= 1 (kp = {}, kd = {}, headway_s = {}, \
-                     lag_s = {} give {gain:.4}; low frequencies need 2·kd·h + kp·h² >= 2)",
-                    self.kp, self.kd, self.headway_s, self.lag_s
-                ),
-            ));
+        check_sensor_limits(self.accel, self.max_brake, self.sensing())?;
+        check_string_stable(
+            self.string_stability_gain(),
+            "kp",
+            self.kp,
+            format!(
+                "kp = {}, kd = {}, headway_s = {}, lag_s = {}",
+                self.kp, self.kd, self.headway_s, self.lag_s
+            ),
+            "; low frequencies need 2·kd·h + kp·h² >= 2",
+        )
+    }
+}
+
+impl SensorLaw for ScdcParams {
+    fn validate(&self) -> Result<()> {
+        ScdcParams::validate(self)
+    }
+
+    /// The consensus (PD) law on the spacing error, or the maximum brake below −e_max.
+    fn command(&self, v: f64, gap: f64, dv: f64) -> SensorCommand {
+        let desired = self.standstill_m + self.headway_s * v;
+        let e = gap - desired;
+        let constrained = e < -self.max_spacing_error_m;
+        let accel = if constrained {
+            -self.max_brake
+        } else {
+            (self.kp * e + self.kd * dv).clamp(-self.max_brake, self.accel)
+        };
+        SensorCommand {
+            accel,
+            desired_m: desired,
+            constrained,
         }
-        Ok(())
+    }
+
+    fn sensing(&self) -> (f64, f64, f64, f64, u64) {
+        (
+            self.lag_s,
+            self.v_max,
+            self.sigma_gap_m,
+            self.sigma_speed_ms,
+            self.seed,
+        )
     }
 }
 
-/// The SCDC reconstruction (see the module documentation).
-pub struct Scdc {
-    params: ScdcParams,
-    chain: SensorChain,
-}
-
-impl Scdc {
-    /// SCDC with validated, string-stable parameters.
-    ///
-    /// # Errors
-    /// As [`ScdcParams::validate`].
-    pub fn new(params: ScdcParams) -> Result<Self> {
-        params.validate()?;
-        Ok(Scdc {
-            params,
-            chain: SensorChain::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
-        })
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &ScdcParams {
-        &self.params
-    }
-}
-
-impl Controller for Scdc {
-    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
-        let p = self.params;
-        self.chain.step(input, p.lag_s, p.v_max, |v, gap, dv| {
-            let desired = p.standstill_m + p.headway_s * v;
-            let e = gap - desired;
-            let constrained = e < -p.max_spacing_error_m;
-            let accel = if constrained {
-                -p.max_brake
-            } else {
-                (p.kp * e + p.kd * dv).clamp(-p.max_brake, p.accel)
-            };
-            SensorCommand {
-                accel,
-                desired_m: desired,
-                constrained,
-            }
-        })
-    }
-
-    fn reset(&mut self) {
-        self.chain.reset();
-    }
-}
+/// The SCDC reconstruction (see the module documentation): [`SensorController::new`] takes
+/// validated, string-stable [`ScdcParams`].
+pub type Scdc = SensorController<ScdcParams>;
 
 #[cfg(test)]
 mod tests {
+    use super::super::sensor::assert_string_stability_checked;
     use super::*;
 
     #[test]
     fn default_gains_are_string_stable_and_ploegs_short_headway_is_not() {
-        let p = ScdcParams::default();
-        assert!(p.string_stability_gain() <= 1.0 + STRING_GAIN_TOL);
         let ploeg = ScdcParams {
             kd: 0.7,
             headway_s: 0.8,
-            ..p
+            ..ScdcParams::default()
         };
-        assert!(ploeg.string_stability_gain() > 1.01);
-        assert!(Scdc::new(ploeg).is_err());
+        assert_string_stability_checked(ploeg, ScdcParams::string_stability_gain);
     }
 }

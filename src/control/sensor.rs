@@ -4,8 +4,9 @@
 
 use rand_distr::{Distribution, Normal};
 
-use super::{Decision, StepClock, StepInput};
+use super::{Controller, Decision, StepClock, StepInput};
 use crate::error::{check, Error, Result};
+use crate::prec::STRING_GAIN_TOL;
 use crate::rng::{rng, Rng};
 
 /// An onboard radar: gap and relative speed with independent Gaussian noise.
@@ -79,13 +80,14 @@ impl Actuators {
 }
 
 /// What a sensor-only control law decides for one follower from its radar measurement.
-pub(crate) struct SensorCommand {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorCommand {
     /// Commanded acceleration, m/s², before the actuation lag.
-    pub(crate) accel: f64,
+    pub accel: f64,
     /// The desired spacing, m (recorded as the decision's safe distance).
-    pub(crate) desired_m: f64,
+    pub desired_m: f64,
     /// Whether the law brakes at its maximum because of a constraint.
-    pub(crate) constrained: bool,
+    pub constrained: bool,
 }
 
 /// The loop the sensor-only controllers (SCDC, VCDC) share: the step clock, one radar
@@ -140,4 +142,111 @@ impl SensorChain {
         self.actuators.reset();
         self.clock = StepClock::default();
     }
+}
+
+/// A sensor-only control law (SCDC, VCDC): validated parameters that turn one follower's radar
+/// measurement into a command, run by [`SensorController`].
+pub trait SensorLaw: Copy + Send {
+    /// Checks every field, and string stability.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the field out of range.
+    fn validate(&self) -> Result<()>;
+
+    /// The command for a follower at speed `v` that measures `gap` and `dv` (predecessor speed
+    /// minus own speed).
+    fn command(&self, v: f64, gap: f64, dv: f64) -> SensorCommand;
+
+    /// (actuation lag τ, s; speed limit, m/s; radar gap noise, m; radar speed noise, m/s; radar
+    /// seed).
+    fn sensing(&self) -> (f64, f64, f64, f64, u64);
+}
+
+/// A sensor-only controller ([`super::Scdc`], [`super::Vcdc`]): the law `P` in the loop they
+/// share (the step clock, one noisy radar measurement per follower, the law, the first-order
+/// actuation lag, the decision).
+pub struct SensorController<P> {
+    params: P,
+    chain: SensorChain,
+}
+
+impl<P: SensorLaw> SensorController<P> {
+    /// The controller with validated, string-stable parameters.
+    ///
+    /// # Errors
+    /// As [`SensorLaw::validate`].
+    pub fn new(params: P) -> Result<Self> {
+        params.validate()?;
+        let (_, _, sigma_gap_m, sigma_speed_ms, seed) = params.sensing();
+        Ok(SensorController {
+            params,
+            chain: SensorChain::new(sigma_gap_m, sigma_speed_ms, seed)?,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &P {
+        &self.params
+    }
+}
+
+impl<P: SensorLaw> Controller for SensorController<P> {
+    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
+        let p = self.params;
+        let (lag_s, v_max, ..) = p.sensing();
+        self.chain
+            .step(input, lag_s, v_max, |v, gap, dv| p.command(v, gap, dv))
+    }
+
+    fn reset(&mut self) {
+        self.chain.reset();
+    }
+}
+
+/// Checks the limits every sensor-only law has besides its spacing and gains, in this order:
+/// `accel`, `max_brake`, `v_max` > 0, then `lag_s`, `sigma_gap_m`, `sigma_speed_ms` ≥ 0 (the
+/// last from [`SensorLaw::sensing`]).
+pub(crate) fn check_sensor_limits(
+    accel: f64,
+    max_brake: f64,
+    (lag_s, v_max, sigma_gap_m, sigma_speed_ms, _): (f64, f64, f64, f64, u64),
+) -> Result<()> {
+    check::positive("accel", accel)?;
+    check::positive("max_brake", max_brake)?;
+    check::positive("v_max", v_max)?;
+    check::non_negative("lag_s", lag_s)?;
+    check::non_negative("sigma_gap_m", sigma_gap_m)?;
+    check::non_negative("sigma_speed_ms", sigma_speed_ms)?;
+    Ok(())
+}
+
+/// Rejects gains whose string-stability gain exceeds 1 (within [`STRING_GAIN_TOL`]): the error
+/// names the gain `name` = `value` and says which `gains` give `gain`, then `hint`.
+pub(crate) fn check_string_stable(
+    gain: f64,
+    name: &str,
+    value: f64,
+    gains: String,
+    hint: &str,
+) -> Result<()> {
+    if gain > 1.0 + STRING_GAIN_TOL {
+        return Err(Error::invalid(
+            name,
+            value,
+            format!("gains with string-stability gain <= 1 ({gains} give {gain:.4}{hint})"),
+        ));
+    }
+    Ok(())
+}
+
+/// The test both sensor-only laws pass: their `default` gains are string stable, the `unstable`
+/// ones are not (‖Γ‖∞ > 1.01, by `gain`) and the controller rejects them.
+#[cfg(test)]
+pub(crate) fn assert_string_stability_checked<P: SensorLaw + Default>(
+    unstable: P,
+    gain: impl Fn(&P) -> f64,
+) {
+    assert!(gain(&P::default()) <= 1.0 + STRING_GAIN_TOL);
+    assert!(gain(&unstable) > 1.01);
+    assert!(SensorController::new(unstable).is_err());
 }

@@ -22,10 +22,11 @@
 //!
 //! Low frequencies need 2h + k_v h² ≥ 2 τ_v; the constructor rejects gains with ‖Γ‖∞ > 1.
 
-use super::sensor::{SensorChain, SensorCommand};
-use super::{string_stability_gain, Controller, Decision, StepInput};
-use crate::error::{check, Error, Result};
-use crate::prec::STRING_GAIN_TOL;
+use super::sensor::{
+    check_sensor_limits, check_string_stable, SensorCommand, SensorController, SensorLaw,
+};
+use super::string_stability_gain;
+use crate::error::{check, Result};
 
 /// Parameters of VCDC.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,94 +85,71 @@ impl VcdcParams {
     /// Checks every field, and string stability.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming the field out of range, or `kv` when the gains are not
+    /// [`crate::Error::InvalidParameter`] naming the field out of range, or `kv` when the gains are not
     /// string stable.
     pub fn validate(&self) -> Result<()> {
         check::positive("headway_s", self.headway_s)?;
         check::non_negative("standstill_m", self.standstill_m)?;
         check::positive("kv", self.kv)?;
         check::positive("tracking_s", self.tracking_s)?;
-        check::positive("accel", self.accel)?;
-        check::positive("max_brake", self.max_brake)?;
-        check::positive("v_max", self.v_max)?;
-        check::non_negative("lag_s", self.lag_s)?;
-        check::non_negative("sigma_gap_m", self.sigma_gap_m)?;
-        check::non_negative("sigma_speed_ms", self.sigma_speed_ms)?;
-        let gain = self.string_stability_gain();
-        if gain > 1.0 + STRING_GAIN_TOL {
-            return Err(Error::invalid(
-                "kv",
-                self.kv,
-                format!(
-                    "gains with string-stability gain <= 1 (kv = {}, tracking_s = {}, \
-                     headway_s = {}, lag_s = {} give {gain:.4})",
-                    self.kv, self.tracking_s, self.headway_s, self.lag_s
-                ),
-            ));
+        check_sensor_limits(self.accel, self.max_brake, self.sensing())?;
+        check_string_stable(
+            self.string_stability_gain(),
+            "kv",
+            self.kv,
+            format!(
+                "kv = {}, tracking_s = {}, headway_s = {}, lag_s = {}",
+                self.kv, self.tracking_s, self.headway_s, self.lag_s
+            ),
+            "",
+        )
+    }
+}
+
+impl SensorLaw for VcdcParams {
+    fn validate(&self) -> Result<()> {
+        VcdcParams::validate(self)
+    }
+
+    /// Tracks the velocity reference (saturated to [0, v_max]) with limited acceleration.
+    fn command(&self, v: f64, gap: f64, dv: f64) -> SensorCommand {
+        let desired = self.standstill_m + self.headway_s * v;
+        let v_ref = (v + dv + self.kv * (gap - desired)).clamp(0.0, self.v_max);
+        SensorCommand {
+            accel: ((v_ref - v) / self.tracking_s).clamp(-self.max_brake, self.accel),
+            desired_m: desired,
+            constrained: false,
         }
-        Ok(())
+    }
+
+    fn sensing(&self) -> (f64, f64, f64, f64, u64) {
+        (
+            self.lag_s,
+            self.v_max,
+            self.sigma_gap_m,
+            self.sigma_speed_ms,
+            self.seed,
+        )
     }
 }
 
-/// The VCDC reconstruction (see the module documentation).
-pub struct Vcdc {
-    params: VcdcParams,
-    chain: SensorChain,
-}
-
-impl Vcdc {
-    /// VCDC with validated, string-stable parameters.
-    ///
-    /// # Errors
-    /// As [`VcdcParams::validate`].
-    pub fn new(params: VcdcParams) -> Result<Self> {
-        params.validate()?;
-        Ok(Vcdc {
-            params,
-            chain: SensorChain::new(params.sigma_gap_m, params.sigma_speed_ms, params.seed)?,
-        })
-    }
-
-    /// The parameters.
-    pub fn params(&self) -> &VcdcParams {
-        &self.params
-    }
-}
-
-impl Controller for Vcdc {
-    fn step(&mut self, input: &StepInput<'_>) -> Result<Decision> {
-        let p = self.params;
-        self.chain.step(input, p.lag_s, p.v_max, |v, gap, dv| {
-            let desired = p.standstill_m + p.headway_s * v;
-            let v_ref = (v + dv + p.kv * (gap - desired)).clamp(0.0, p.v_max);
-            SensorCommand {
-                accel: ((v_ref - v) / p.tracking_s).clamp(-p.max_brake, p.accel),
-                desired_m: desired,
-                constrained: false,
-            }
-        })
-    }
-
-    fn reset(&mut self) {
-        self.chain.reset();
-    }
-}
+/// The VCDC reconstruction (see the module documentation): [`SensorController::new`] takes
+/// validated, string-stable [`VcdcParams`].
+pub type Vcdc = SensorController<VcdcParams>;
 
 #[cfg(test)]
 mod tests {
+    use super::super::sensor::assert_string_stability_checked;
     use super::*;
 
     #[test]
     fn default_gains_are_string_stable() {
-        let p = VcdcParams::default();
-        assert!(p.string_stability_gain() <= 1.0 + STRING_GAIN_TOL);
         // A slow tracker with a short headway is not (2h + k h² < 2 τ_v).
         let slow = VcdcParams {
             headway_s: 0.3,
             tracking_s: 2.0,
-            ..p
+            ..VcdcParams::default()
         };
-        assert!(slow.string_stability_gain() > 1.01);
-        assert!(Vcdc::new(slow).is_err());
+        assert_string_stability_checked(slow, VcdcParams::string_stability_gain);
     }
 }
