@@ -578,16 +578,9 @@ impl Mlp {
     /// finite.
     pub fn forward_batch(&self, inputs: &[f64]) -> Result<Vec<f64>> {
         let d = self.architecture.inputs;
-        if !inputs.len().is_multiple_of(d) {
-            return Err(Error::invalid(
-                "inputs",
-                format!("{} values", inputs.len()),
-                format!("a multiple of the {d} inputs"),
-            ));
-        }
-        for &x in inputs {
-            check::finite("inputs", x)?;
-        }
+        check_values("inputs", inputs, inputs.len().is_multiple_of(d), || {
+            format!("a multiple of the {d} inputs")
+        })?;
         // Row-major n × d is column-major d × n: one column per sample.
         let x = DMatrix::from_column_slice(d, inputs.len() / d, inputs);
         let (acts, _) = self.forward_matrix(&x);
@@ -830,16 +823,9 @@ impl Mlp {
     /// [`Error::InvalidParameter`] for a wrong length or a non-finite value.
     pub fn set_parameters(&mut self, values: &[f64]) -> Result<()> {
         let n = self.parameters().len();
-        if values.len() != n {
-            return Err(Error::invalid(
-                "parameters",
-                format!("{} values", values.len()),
-                format!("{n} values"),
-            ));
-        }
-        for &x in values {
-            check::finite("parameters", x)?;
-        }
+        check_values("parameters", values, values.len() == n, || {
+            format!("{n} values")
+        })?;
         let mut it = values.iter();
         for (w, b) in self.weights.iter_mut().zip(self.biases.iter_mut()) {
             for p in w.iter_mut().chain(b.iter_mut()) {
@@ -861,6 +847,27 @@ fn softmax_in_place(z: &mut [f64]) {
     for v in z.iter_mut() {
         *v /= sum;
     }
+}
+
+/// Checks a slice of values named `name`: its length (`length_ok`, else the error says the
+/// `expected` length) and then that every entry is finite.
+fn check_values(
+    name: &str,
+    values: &[f64],
+    length_ok: bool,
+    expected: impl FnOnce() -> String,
+) -> Result<()> {
+    if !length_ok {
+        return Err(Error::invalid(
+            name,
+            format!("{} values", values.len()),
+            expected(),
+        ));
+    }
+    for &x in values {
+        check::finite(name, x)?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
