@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::montecarlo::cellular;
-use crate::montecarlo::mmwave::{self, HopService, TandemSpec, MAX_SLOTS};
+use crate::montecarlo::mmwave::{self, TandemSpec, MAX_SLOTS};
 use crate::network::hybrid::{HybridNetwork, ParallelChain, SplitNetwork};
 
 /// Simulates the hybrid for `slots` mmWave slots of time (the split) or common steps (the
@@ -35,25 +35,13 @@ pub fn simulate(model: &HybridNetwork, slots: u64, seed: u64) -> Result<Vec<f64>
 /// The tandem the parallel bound describes: per mmWave slot, one mmWave draw plus the cellular
 /// link's Bernoulli trials, each delivering a packet.
 pub fn parallel_spec(p: &ParallelChain) -> TandemSpec {
-    let chain = p.mmwave();
     let (trials, p_trial) = p.cellular_trials();
-    let lam = p.arrivals_per_step();
-    TandemSpec {
-        hops: chain
-            .hops()
-            .iter()
-            .map(|h| HopService {
-                law: chain.capacity_law(h.relay),
-                fading_draws: 1,
-                bernoulli: Some((p_trial, trials)),
-                cross_per_step: lam * h.cross_flows as f64,
-            })
-            .collect(),
-        arrivals_per_step: lam,
-        packet_bits: chain.params().packet_bits,
-        step_s: p.step_s(),
-        relayed_cross: false,
-    }
+    TandemSpec::of_chain_steps(
+        p.mmwave(),
+        p.arrivals_per_step(),
+        p.step_s(),
+        Some((p_trial, trials)),
+    )
 }
 
 fn simulate_split(s: &SplitNetwork, slots: u64, seed: u64) -> Result<Vec<f64>> {

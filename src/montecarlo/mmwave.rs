@@ -65,7 +65,18 @@ impl TandemSpec {
     /// The tandem of an mmWave chain: one step per mmWave slot.
     pub fn of_chain(chain: &MmWaveChain) -> Self {
         let p = chain.params();
-        let lam = p.arrival_rate * p.slot_s;
+        Self::of_chain_steps(chain, p.arrival_rate * p.slot_s, p.slot_s, None)
+    }
+
+    /// The tandem of an mmWave chain's hops (one fading draw each, fresh cross traffic) with
+    /// `arrivals_per_step` packets arriving per step of `step_s` seconds and, per hop and step,
+    /// the `bernoulli` trials besides.
+    pub fn of_chain_steps(
+        chain: &MmWaveChain,
+        arrivals_per_step: f64,
+        step_s: f64,
+        bernoulli: Option<(f64, u32)>,
+    ) -> Self {
         TandemSpec {
             hops: chain
                 .hops()
@@ -73,13 +84,13 @@ impl TandemSpec {
                 .map(|h| HopService {
                     law: chain.capacity_law(h.relay),
                     fading_draws: 1,
-                    bernoulli: None,
-                    cross_per_step: lam * h.cross_flows as f64,
+                    bernoulli,
+                    cross_per_step: arrivals_per_step * h.cross_flows as f64,
                 })
                 .collect(),
-            arrivals_per_step: lam,
-            packet_bits: p.packet_bits,
-            step_s: p.slot_s,
+            arrivals_per_step,
+            packet_bits: chain.params().packet_bits,
+            step_s,
             relayed_cross: false,
         }
     }
