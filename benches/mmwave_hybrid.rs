@@ -41,8 +41,9 @@ fn mmwave(c: &mut Criterion) {
     group.finish();
 }
 
-fn hybrid(c: &mut Criterion) {
-    let mut group = c.benchmark_group("hybrid");
+/// The two hybrid networks both hybrid groups measure: the split at 8 packets/s and the
+/// parallel chain at 20,000 packets/s, φ = 0.5, over the default cellular link and a 10-hop chain.
+fn hybrid_networks() -> (HybridNetwork, HybridNetwork) {
     let cell = CellularV2V::new(CellularParams {
         arrival_rate: 8.0,
         ..CellularParams::default()
@@ -50,12 +51,18 @@ fn hybrid(c: &mut Criterion) {
     .unwrap();
     let mm = MmWaveChain::new(MmWaveParams::new(10, 8.0)).unwrap();
     let split = HybridNetwork::new(&cell, &mm, 0.5, Combine::Split).unwrap();
-    group.bench_function("delay_bound_split", |b| {
-        b.iter(|| split.delay_bound(black_box(1e-3)).unwrap())
-    });
     let cell = cell.with_arrival_rate(20_000.0).unwrap();
     let mm = mm.with_arrival_rate(20_000.0).unwrap();
     let parallel = HybridNetwork::new(&cell, &mm, 0.5, Combine::Parallel).unwrap();
+    (split, parallel)
+}
+
+fn hybrid(c: &mut Criterion) {
+    let mut group = c.benchmark_group("hybrid");
+    let (split, parallel) = hybrid_networks();
+    group.bench_function("delay_bound_split", |b| {
+        b.iter(|| split.delay_bound(black_box(1e-3)).unwrap())
+    });
     group.bench_function("delay_bound_parallel", |b| {
         b.iter(|| parallel.delay_bound(black_box(1e-3)).unwrap())
     });
@@ -82,20 +89,11 @@ fn hybrid_simulate(c: &mut Criterion) {
     // Throughput in simulated slots of time (mmWave slots of 0.125 ms for the split, common
     // steps of the shared queue for the parallel chain), as `montecarlo::hybrid::simulate`
     // counts them. The split runs both component simulators over that duration.
-    let cell = CellularV2V::new(CellularParams {
-        arrival_rate: 8.0,
-        ..CellularParams::default()
-    })
-    .unwrap();
-    let mm = MmWaveChain::new(MmWaveParams::new(10, 8.0)).unwrap();
-    let split = HybridNetwork::new(&cell, &mm, 0.5, Combine::Split).unwrap();
+    let (split, parallel) = hybrid_networks();
     group.throughput(Throughput::Elements(slots));
     group.bench_function("split_slots", |b| {
         b.iter(|| montecarlo::hybrid::simulate(&split, black_box(slots), 1).unwrap())
     });
-    let cell = cell.with_arrival_rate(20_000.0).unwrap();
-    let mm = mm.with_arrival_rate(20_000.0).unwrap();
-    let parallel = HybridNetwork::new(&cell, &mm, 0.5, Combine::Parallel).unwrap();
     group.bench_function("parallel_steps", |b| {
         b.iter(|| montecarlo::hybrid::simulate(&parallel, black_box(slots), 1).unwrap())
     });
