@@ -487,29 +487,40 @@ fn string_unstable_gains_are_rejected() {
     assert!(err.contains("string-stability gain"), "{err}");
 }
 
-/// With the Markov predictor wired in, IDC's delay bound is never shorter than without it, and
-/// it is longer ahead of the channel's regular dips (the predictor has learnt them).
-#[test]
-fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
-    use _core::control::PredictorForecast;
+/// Small condition predictors of Markov `order` (4 levels, 8 hidden units, 30 epochs; SNR in
+/// [0, 30] dB, load in [0, 20], vehicles in [1, 9]) fitted on these series.
+fn fitted_predictors(
+    order: usize,
+    snr: &[f64],
+    rate: &[f64],
+    n: &[f64],
+) -> _core::predict::ConditionPredictors {
     use _core::predict::{ConditionPredictors, PredictorConfig};
 
     let small = |low: f64, high: f64| {
         let mut c = PredictorConfig::new(low, high);
-        c.order = 1;
+        c.order = order;
         c.levels = 4;
         c.hidden = vec![8];
         c.train.epochs = 30;
         c
     };
+    let mut predictors =
+        ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
+    predictors.fit_series(snr, rate, n).unwrap();
+    predictors
+}
+
+/// With the Markov predictor wired in, IDC's delay bound is never shorter than without it, and
+/// it is longer ahead of the channel's regular dips (the predictor has learnt them).
+#[test]
+fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
+    use _core::control::PredictorForecast;
+
     // SNR: 40 steps at 22 dB, then 10 steps at 7 dB, repeated; load and vehicle count constant.
     let snr_at = |k: usize| if k % 50 < 40 { 22.0 } else { 7.0 };
     let snr: Vec<f64> = (0..1000).map(snr_at).collect();
-    let mut predictors =
-        ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
-    predictors
-        .fit_series(&snr, &vec![10.0; 1000], &vec![6.0; 1000])
-        .unwrap();
+    let predictors = fitted_predictors(1, &snr, &[10.0; 1000], &[6.0; 1000]);
     let forecast = PredictorForecast::new(predictors, 0.05).unwrap();
     // The bound falls with the SNR: 0.1 s at 22 dB or more, 0.4 s below 15 dB.
     let bound = Arc::new(FnBound(|c: &Conditions| {
@@ -547,25 +558,14 @@ fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
 #[test]
 fn predictor_forecast_kept_answer_equals_a_fresh_roll_out() {
     use _core::control::{ConditionForecast, PredictorForecast};
-    use _core::predict::{ConditionPredictors, PredictorConfig};
 
-    let small = |low: f64, high: f64| {
-        let mut c = PredictorConfig::new(low, high);
-        c.order = 2;
-        c.levels = 4;
-        c.hidden = vec![8];
-        c.train.epochs = 30;
-        c
-    };
     let snr_at = |k: usize| if k % 50 < 40 { 22.0 } else { 7.0 };
     let rate_at = |k: usize| if k % 30 < 20 { 4.0 } else { 12.0 };
     let n_at = |k: usize| if k % 70 < 50 { 6.0 } else { 8.0 };
     let snr: Vec<f64> = (0..1000).map(snr_at).collect();
     let rate: Vec<f64> = (0..1000).map(rate_at).collect();
     let n: Vec<f64> = (0..1000).map(n_at).collect();
-    let mut predictors =
-        ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
-    predictors.fit_series(&snr, &rate, &n).unwrap();
+    let predictors = fitted_predictors(2, &snr, &rate, &n);
     let kept = PredictorForecast::new(predictors.clone(), 0.05).unwrap();
     let mut history = Vec::new();
     let mut differing = 0;
