@@ -88,6 +88,9 @@ pub trait ConditionForecast: Send {
     /// Whatever the forecaster cannot handle (e.g. an empty history or values outside its
     /// trained levels), as [`Error::InvalidParameter`].
     fn worst(&self, history: &[Conditions], dt_s: f64, horizon_s: f64) -> Result<Conditions>;
+
+    /// A copy of this forecaster for another controller (`Idc::fresh`).
+    fn boxed_clone(&self) -> Box<dyn ConditionForecast>;
 }
 
 /// No prediction: the worst over the horizon is the current conditions.
@@ -100,6 +103,10 @@ impl ConditionForecast for NoForecast {
             .last()
             .copied()
             .ok_or_else(|| Error::invalid("history", "empty", "at least the current conditions"))
+    }
+
+    fn boxed_clone(&self) -> Box<dyn ConditionForecast> {
+        Box::new(NoForecast)
     }
 }
 
@@ -185,6 +192,10 @@ impl ConditionForecast for PredictorForecast {
             answer: predicted,
         });
         Ok(predicted.worst(&now))
+    }
+
+    fn boxed_clone(&self) -> Box<dyn ConditionForecast> {
+        Box::new(self.clone())
     }
 }
 
@@ -613,6 +624,16 @@ impl Controller for Idc {
         self.history.clear();
         self.channel.reset();
         self.clock = StepClock::default();
+    }
+
+    /// The same parameters, bound provider (shared, with its cache) and forecaster, no state.
+    fn fresh(&self, _stream: u64) -> Option<Box<dyn Controller>> {
+        let idc = Idc::new(
+            self.params,
+            Arc::clone(&self.bound),
+            self.forecast.boxed_clone(),
+        );
+        idc.ok().map(|c| Box::new(c) as Box<dyn Controller>)
     }
 }
 

@@ -18,6 +18,7 @@ pub mod safe_distance;
 pub mod scdc;
 mod sensor;
 pub mod session;
+pub mod traffic;
 pub mod vcdc;
 
 use std::sync::{Arc, Mutex};
@@ -37,6 +38,10 @@ pub use scdc::{Scdc, ScdcParams};
 pub use session::{
     BrakeEvent, ConditionSeries, DelayPools, PlatoonSession, PlatoonState, Record, SessionSetup,
     SpeedProfile,
+};
+pub use traffic::{
+    Leader, Mode, TrafficCommands, TrafficConditions, TrafficDelays, TrafficRecord, TrafficSession,
+    TrafficSetup, TrafficState,
 };
 pub use vcdc::{Vcdc, VcdcParams};
 
@@ -225,6 +230,15 @@ pub trait Controller: Send {
 
     /// Forgets all state (messages in flight, histories, filters, noise generator position).
     fn reset(&mut self);
+
+    /// A new controller with the same parameters and no state, for another platoon (a
+    /// [`traffic::TrafficSession`] runs one per platoon it forms); `stream` labels it, so that
+    /// a seeded controller gives each platoon its own noise stream. `None` (the default): this
+    /// controller cannot be duplicated.
+    fn fresh(&self, stream: u64) -> Option<Box<dyn Controller>> {
+        let _ = stream;
+        None
+    }
 }
 
 impl<C: Controller + ?Sized> Controller for Box<C> {
@@ -234,6 +248,10 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
 
     fn reset(&mut self) {
         (**self).reset();
+    }
+
+    fn fresh(&self, stream: u64) -> Option<Box<dyn Controller>> {
+        (**self).fresh(stream)
     }
 }
 
@@ -246,6 +264,10 @@ impl<C: Controller + ?Sized> Controller for Arc<Mutex<C>> {
 
     fn reset(&mut self) {
         self.lock().unwrap_or_else(|e| e.into_inner()).reset();
+    }
+
+    fn fresh(&self, stream: u64) -> Option<Box<dyn Controller>> {
+        self.lock().unwrap_or_else(|e| e.into_inner()).fresh(stream)
     }
 }
 

@@ -155,6 +155,17 @@ impl Controller for Vcdc {
     fn reset(&mut self) {
         self.chain.reset();
     }
+
+    /// The same parameters with the radar noise seeded `child_seed(seed, stream)`.
+    fn fresh(&self, stream: u64) -> Option<Box<dyn Controller>> {
+        let params = VcdcParams {
+            seed: crate::rng::child_seed(self.params.seed, stream),
+            ..self.params
+        };
+        Vcdc::new(params)
+            .ok()
+            .map(|c| Box::new(c) as Box<dyn Controller>)
+    }
 }
 
 #[cfg(test)]
