@@ -266,6 +266,8 @@ pub struct TrafficSession {
     platoons: HashMap<u64, Platoon>,
     next_id: u64,
     formations: u64,
+    failures: u64,
+    last_failure: Option<String>,
     last_time: Option<f64>,
     in_force: HashMap<u64, f64>,
     last_mode: HashMap<u64, Mode>,
@@ -318,6 +320,8 @@ impl TrafficSession {
             platoons: HashMap::new(),
             next_id: 0,
             formations: 0,
+            failures: 0,
+            last_failure: None,
             last_time: None,
             in_force: HashMap::new(),
             last_mode: HashMap::new(),
@@ -330,6 +334,12 @@ impl TrafficSession {
     /// Platoon formations so far (a new platoon, or a changed chain).
     pub fn formations(&self) -> u64 {
         self.formations
+    }
+
+    /// Platoon steps that could not be controlled (handed back to the simulator), and the
+    /// last reason.
+    pub fn failures(&self) -> (u64, Option<&str>) {
+        (self.failures, self.last_failure.as_deref())
     }
 
     /// Platoons in force after the last step.
@@ -358,9 +368,10 @@ impl TrafficSession {
     /// # Errors
     /// [`Error::InvalidParameter`] for arrays of different lengths (naming the first), repeated
     /// keys, a controlled leader index out of range, a non-finite `time_s` or one before the
-    /// previous step's; the delay simulator's and the controller's errors. A vehicle whose state
-    /// is not finite (or has a negative speed, a non-positive length) is left to the simulator
-    /// this step, not an error.
+    /// previous step's; the delay simulator's errors. A vehicle whose state is not finite (or
+    /// has a negative speed, a non-positive length) is left to the simulator this step, and a
+    /// platoon whose controller fails (an overloaded channel has no bound) too, counted in
+    /// [`TrafficSession::failures`]; neither is an error.
     pub fn step(&mut self, time_s: f64, state: &TrafficState<'_>) -> Result<TrafficCommands<'_>> {
         let n = state.keys.len();
         for (name, len) in [
@@ -524,6 +535,7 @@ impl TrafficSession {
                 Mode::Free
             };
             let mut kept = None;
+            let mut failed = false;
             let decision_and_offset = if sensed.is_none() && chain.len() == 1 {
                 None
             } else {
@@ -578,18 +590,29 @@ impl TrafficSession {
                     emergency: &[],
                     emergency_delays_s: &urgent,
                 };
-                let decision = controller.step(&input)?;
-                if decision.speed.len() != m || decision.guard_active.len() != m {
-                    return Err(Error::Numerical {
-                        routine: "TrafficSession::step",
-                        detail: format!(
-                            "the controller's decision has {} entries for {m} vehicles",
-                            decision.speed.len()
-                        ),
-                    });
+                match controller.step(&input) {
+                    Ok(decision)
+                        if decision.speed.len() == m && decision.guard_active.len() == m =>
+                    {
+                        kept = Some(controller);
+                        Some((decision, offset))
+                    }
+                    outcome => {
+                        // The platoon cannot be controlled this step (an overloaded channel
+                        // has no delay bound; a malformed decision): it is handed back to the
+                        // simulator, counted, and formed anew at the next step.
+                        self.failures += 1;
+                        self.last_failure = Some(match outcome {
+                            Err(e) => e.to_string(),
+                            Ok(d) => format!(
+                                "the controller's decision has {} entries for {m} vehicles",
+                                d.speed.len()
+                            ),
+                        });
+                        failed = true;
+                        None
+                    }
                 }
-                kept = Some(controller);
-                Some((decision, offset))
             };
             // A lone free vehicle has nothing to control; the id stays with its head.
             platoons.insert(
@@ -601,7 +624,13 @@ impl TrafficSession {
                 },
             );
             for (k, &i) in chain.iter().enumerate() {
-                let mode = if k == 0 { head_mode } else { Mode::Cooperative };
+                let mode = if failed {
+                    Mode::Free
+                } else if k == 0 {
+                    head_mode
+                } else {
+                    Mode::Cooperative
+                };
                 let entry = decision_and_offset.as_ref().map(|(d, off)| (d, k + off));
                 let command = match (&entry, mode) {
                     (Some((d, e)), Mode::Sensor | Mode::Cooperative) => Some(d.speed[*e]),

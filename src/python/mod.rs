@@ -17,6 +17,7 @@ mod profile;
 mod session;
 mod surrogate;
 mod trace;
+mod traffic;
 
 /// The compiled core of the `safegap` Python package.
 #[pymodule]
@@ -32,5 +33,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     session::register(m)?;
     surrogate::register(m)?;
     trace::register(m)?;
+    traffic::register(m)?;
     Ok(())
 }

@@ -1,0 +1,423 @@
+"""The SUMO plugin: safegap's controllers on the connected vehicles of any SUMO scenario.
+
+:class:`PlatoonControl` is a TraCI step listener (DESIGN §17), added to the user's own loop
+with ``libsumo.addStepListener`` (batch speed) or ``traci.addStepListener`` (sumo-gui, remote
+SUMO)::
+
+    import libsumo as traci                      # or: import traci
+    from safegap.sumo import PlatoonControl
+    traci.start(["sumo", "-c", "my.sumocfg"])
+    control = PlatoonControl(traci, vtypes=["cav"], controller="idc")
+    traci.addStepListener(control)
+    while traci.simulation.getMinExpectedNumber() > 0:
+        traci.simulationStep()
+    control.result().write("out")
+
+After each SUMO step it registers the vehicles that departed (controlled: of the given vTypes
+or accepted by ``select``), reads every controlled vehicle's state and leader by subscription,
+and hands them all to the Rust core's :class:`safegap._core.TrafficSession` in one call, which
+forms the platoons, draws the delays, calls the controllers and returns the speed commands that
+changed. What remains here are the libsumo/TraCI calls: ``setSpeed`` for changed commands,
+speed mode 32 while a vehicle is commanded (SUMO's own mode restored when it is handed back).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from traci.step import StepListener
+
+from safegap import _core
+from safegap.errors import InvalidParameterError, check_seed
+from safegap.registry import controller_spec
+from safegap.scenario import (
+    Communication,
+    ConditionPoint,
+    Conditions,
+    Network,
+    Platoon,
+    Scenario,
+)
+
+__all__ = ["PLUGIN_COLUMNS", "PlatoonControl"]
+
+#: Speed mode while safegap commands a vehicle: SUMO's safety checks off (the controller owns
+#: safety; contact is detected and counted, never hidden).
+CONTROLLED_SPEED_MODE = 32
+
+#: Lane-change mode with ``keep_lane``: no lane change of SUMO's own.
+KEEP_LANE_MODE = 0
+
+#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative.
+MODE_COLOURS = {
+    "free": (160, 160, 160, 255),
+    "sensor": (255, 140, 0, 255),
+    "cooperative": (0, 150, 255, 255),
+}
+
+#: Columns of the plugin's per-step table, in order.
+PLUGIN_COLUMNS = (
+    "step",
+    "time_s",
+    "vehicle",
+    "platoon",
+    "index",
+    "predecessor",
+    "mode",
+    "position_m",
+    "speed_mps",
+    "acceleration",
+    "fuel_mg_per_s",
+    "gap",
+    "closing_speed_mps",
+    "safe_distance",
+    "delay_bound_s",
+    "commanded_speed_mps",
+    "emergency_braking",
+    "guard_active",
+    "snr_db",
+    "arrival_rate",
+    "n_vehicles",
+    "speed_change",
+)
+
+
+class PlatoonControl(StepListener):  # type: ignore[misc]
+    """safegap's platoon control of the connected vehicles in a running SUMO simulation.
+
+    ``traci_module`` is ``libsumo`` or ``traci`` after ``start()``. Controlled vehicles are
+    those whose vType is in ``vtypes`` or for which ``select(vehicle_id, vtype_id)`` is true.
+    ``controller`` is a safegap controller of the registry (``idc``, ``idc-no-prediction``,
+    ``idc-paper``, ``scdc``, ``vcdc``) with ``params`` as its keyword arguments; ``network`` the
+    V2V network kind (``cellular``, ``mmwave``, ``hybrid``). ``conditions="traffic"``: n =
+    connected vehicles within ``comm_range_m`` of each vehicle, λ = ``beacon_rate_hz`` (default
+    2 Hz: the default cellular channel stays stable up to ≈ 120 vehicles in range; at 10 Hz it
+    saturates beyond 5, and a platoon on an overloaded channel is handed back to SUMO and
+    counted in the summary), SNR ``snr_db``; or a sequence of ``(time_s, snr_db, arrival_rate,
+    n_vehicles)`` points (a schedule, piecewise constant). ``delays="simulated"`` draws every
+    message delay from the network's Monte Carlo simulator (``delay_samples`` per distinct
+    condition), ``"none"`` delivers at once. A leader further than ``sensor_range_m`` is not
+    followed (the vehicle is left to SUMO). ``keep_lane`` disables SUMO's lane changes of
+    controlled vehicles; ``colour_by_mode`` colours them by mode (for sumo-gui).
+    """
+
+    def __init__(
+        self,
+        traci_module: Any,
+        *,
+        vtypes: Iterable[str] | None = None,
+        select: Callable[[str, str], bool] | None = None,
+        controller: str = "idc",
+        network: str = "cellular",
+        conditions: str | Iterable[tuple[float, float, float, int]] = "traffic",
+        comm_range_m: float = 300.0,
+        sensor_range_m: float = 200.0,
+        snr_db: float = 20.0,
+        beacon_rate_hz: float = 2.0,
+        delays: str = "simulated",
+        delay_samples: int = 5000,
+        params: Mapping[str, Any] | None = None,
+        keep_lane: bool = False,
+        colour_by_mode: bool = False,
+        record: bool = True,
+        seed: int = 0,
+    ) -> None:
+        self.traci = traci_module
+        self.tc = traci_module.constants
+        self.seed = check_seed(seed)
+        spec = controller_spec(controller)
+        if spec.decides != "safegap":
+            raise InvalidParameterError(
+                f"controller = {controller!r} is SUMO's own model, not a safegap controller; "
+                "give its vType to the vehicles instead",
+                "controller",
+                repr(controller),
+                "idc, idc-no-prediction, idc-paper, scdc, vcdc",
+            )
+        if network not in ("cellular", "mmwave", "hybrid"):
+            raise InvalidParameterError(
+                f"network = {network!r} is invalid: expected cellular, mmwave or hybrid",
+                "network",
+                repr(network),
+                "cellular, mmwave, hybrid",
+            )
+        if delays not in ("simulated", "none"):
+            raise InvalidParameterError(
+                f"delays = {delays!r} is invalid: expected 'simulated' or 'none'",
+                "delays",
+                repr(delays),
+                "simulated, none",
+            )
+        self.vtypes = frozenset(vtypes or ())
+        if not self.vtypes and select is None:
+            raise InvalidParameterError(
+                "PlatoonControl needs vtypes or select: which vehicles should safegap control?",
+                "vtypes",
+                "None",
+                "a list of vType ids, or a select(vehicle_id, vtype_id) predicate",
+            )
+        known = set(traci_module.vehicletype.getIDList())
+        unknown = sorted(self.vtypes - known)
+        if unknown:
+            raise InvalidParameterError(
+                f"vtypes: {unknown} not defined in the running scenario (defined: "
+                f"{sorted(known)}); a vType must be loaded before the control starts",
+                "vtypes",
+                repr(unknown),
+                f"vType ids of the scenario: {sorted(known)}",
+            )
+        self.select = select
+        self.controller_name = controller
+        self.keep_lane = keep_lane
+        self.colour_by_mode = colour_by_mode
+        self.dt = float(traci_module.simulation.getDeltaT())
+        rate = float(beacon_rate_hz)
+        traffic = isinstance(conditions, str)
+        if traffic and conditions != "traffic":
+            raise InvalidParameterError(
+                f"conditions = {conditions!r} is invalid: expected 'traffic' or a schedule",
+                "conditions",
+                repr(conditions),
+                "'traffic' or (time_s, snr_db, arrival_rate, n_vehicles) points",
+            )
+        points = (
+            [(0.0, snr_db, rate, 2)] if traffic else [tuple(p) for p in conditions]  # type: ignore[union-attr]
+        )
+        if not points:
+            raise InvalidParameterError(
+                "conditions: an empty schedule", "conditions", "[]", "at least one point"
+            )
+        self.scenario = Scenario(
+            name="attach",
+            folder=Path.cwd(),
+            sumocfg="",
+            routes="",
+            platoon=Platoon(vehicles=()),
+            step_length_s=self.dt,
+            network=Network(kind=network),
+            conditions=Conditions(
+                schedule=tuple(
+                    ConditionPoint(float(t), float(s), float(r), int(n)) for t, s, r, n in points
+                )
+            ),
+            communication=Communication(delays=delays, delay_samples=delay_samples),
+            controllers={spec.params: dict(params or {})},
+        )
+        from safegap.sumo.controllers import make_controller
+
+        self._controller = make_controller(controller, self.scenario, seed=self.seed)
+        tc = self.tc
+        self._variables = (
+            tc.VAR_DISTANCE,
+            tc.VAR_SPEED,
+            tc.VAR_ACCELERATION,
+            tc.VAR_POSITION,
+            tc.VAR_FUELCONSUMPTION,
+            tc.VAR_LEADER,
+        )
+        series: dict[str, Any] = {}
+        if not traffic:
+            arr = np.asarray(points, dtype=float)
+            series = {
+                "condition_times": arr[:, 0],
+                "condition_snr_db": arr[:, 1],
+                "condition_arrival_rate": arr[:, 2],
+                "condition_n_vehicles": [round(n) for n in arr[:, 3]],
+            }
+        self.session = _core.TrafficSession(
+            variables=self._variables,
+            dt_s=self.dt,
+            controller=self._controller,
+            sensor_range_m=sensor_range_m,
+            conditions="traffic" if traffic else "series",
+            snr_db=snr_db,
+            beacon_rate_hz=rate,
+            comm_range_m=comm_range_m,
+            network=network,
+            delays=delays == "simulated",
+            delay_samples=delay_samples,
+            seed=self.seed,
+            record=record,
+            **series,
+        )
+        self.sensor_range_m = float(sensor_range_m)
+        self.config = {
+            "vtypes": sorted(self.vtypes),
+            "select": getattr(select, "__name__", None) if select else None,
+            "controller": controller,
+            "network": network,
+            "conditions": "traffic" if traffic else [list(p) for p in points],
+            "comm_range_m": comm_range_m,
+            "sensor_range_m": sensor_range_m,
+            "snr_db": snr_db,
+            "beacon_rate_hz": rate,
+            "delays": delays,
+            "delay_samples": delay_samples,
+            "params": dict(params or {}),
+            "keep_lane": keep_lane,
+            "seed": self.seed,
+            "step_length_s": self.dt,
+        }
+        self._own_speed_mode: dict[str, int] = {}
+        self._commanded: set[str] = set()
+        self._times: list[float] = []
+        self.collisions: list[dict[str, Any]] = []
+        self.teleports: list[str] = []
+        self.errors: list[str] = []
+        self.controlled_ids: set[str] = set()
+        self.steps = 0
+        self.step_wall_s = 0.0
+        self._register(traci_module.vehicle.getIDList())
+
+    # -- the listener ---------------------------------------------------------------------------
+    def step(self, t: float = 0) -> bool:
+        """Called by TraCI after each SUMO step; returns True to stay active."""
+        wall0 = time.perf_counter()
+        traci = self.traci
+        sim = traci.simulation
+        for v in sim.getArrivedIDList():
+            if self.session.remove(v):
+                self._commanded.discard(v)
+                self._own_speed_mode.pop(v, None)
+        self._register(sim.getDepartedIDList())
+        self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
+        now = round(sim.getTime() - self.dt, 6)
+        results = traci.vehicle.getAllSubscriptionResults()
+        set_cmds, release, modes = self.session.step(results, now)
+        vehicle = traci.vehicle
+        error = traci.TraCIException
+        commanded = self._commanded
+        for v, speed in set_cmds:
+            try:
+                if v not in commanded:
+                    vehicle.setSpeedMode(v, CONTROLLED_SPEED_MODE)
+                    commanded.add(v)
+                vehicle.setSpeed(v, speed)
+            except error as exc:
+                self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
+        for v in release:
+            try:
+                vehicle.setSpeed(v, -1)
+                vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
+            except error as exc:
+                self.errors.append(f"t = {now:.2f} s: release({v}): {exc}")
+            commanded.discard(v)
+        if self.colour_by_mode:
+            for v, mode in modes:
+                try:
+                    vehicle.setColor(v, MODE_COLOURS[mode])
+                except error as exc:
+                    self.errors.append(f"t = {now:.2f} s: setColor({v}): {exc}")
+        for c in sim.getCollisions():
+            if c.collider in self.session or c.victim in self.session:
+                self.collisions.append(
+                    {"time_s": now, "collider": c.collider, "victim": c.victim, "type": c.type}
+                )
+        self._times.append(now)
+        self.steps += 1
+        self.step_wall_s += time.perf_counter() - wall0
+        return True
+
+    def _register(self, ids: Iterable[str]) -> None:
+        """Subscribes newly departed vehicles: the controlled ones to their state and leader,
+        every other one to its speed (the sensed speed of a leader)."""
+        vehicle = self.traci.vehicle
+        tc = self.tc
+        for v in ids:
+            vtype = vehicle.getTypeID(v)
+            chosen = vtype in self.vtypes or (self.select is not None and self.select(v, vtype))
+            if not chosen:
+                vehicle.subscribe(v, (tc.VAR_SPEED,))
+                continue
+            vehicle.subscribe(v, self._variables[:-1])
+            vehicle.subscribeLeader(v, self.sensor_range_m)
+            self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v))
+            self._own_speed_mode[v] = vehicle.getSpeedMode(v)
+            if self.keep_lane:
+                vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
+            self.controlled_ids.add(v)
+
+    def release_all(self) -> None:
+        """Hands every controlled vehicle back to SUMO (its own speed mode, no speed set)."""
+        for v in list(self._commanded):
+            try:
+                self.traci.vehicle.setSpeed(v, -1)
+                self.traci.vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
+            except self.traci.TraCIException:
+                pass
+        self._commanded.clear()
+
+    # -- the result -----------------------------------------------------------------------------
+    def table(self) -> pd.DataFrame:
+        """The per-step table: one row per controlled vehicle and step (:data:`PLUGIN_COLUMNS`)."""
+        from safegap import metrics
+
+        rec = self.session.record()
+        times = np.asarray(rec["time_s"])
+        cols: dict[str, Any] = {
+            "step": np.rint((times - (self._times[0] if self._times else 0.0)) / self.dt).astype(
+                np.int64
+            ),
+            "vehicle": pd.Categorical(rec["vehicle"]),
+            "predecessor": pd.Categorical(rec["predecessor"]),
+            "mode": pd.Categorical.from_codes(
+                np.asarray(rec["mode"], dtype=np.int8), categories=list(_core.TrafficSession.MODES)
+            ),
+        }
+        for name in PLUGIN_COLUMNS:
+            if name not in cols and name in rec:
+                cols[name] = np.asarray(rec[name])
+        cols["speed_change"] = np.abs(cols["acceleration"]) > metrics.SPEED_CHANGE_THRESHOLD_MPS2
+        return pd.DataFrame(cols)[list(PLUGIN_COLUMNS)]
+
+    def summary(self, table: pd.DataFrame | None = None) -> dict[str, Any]:
+        """What the control did: vehicles, platoons, modes, contact, guard interventions."""
+        t = self.table() if table is None else table
+        commanded = t[t["mode"] != "free"]
+        hours = len(commanded) * self.dt / 3600.0
+        shares = t["mode"].value_counts(normalize=True) if len(t) else pd.Series(dtype=float)
+        gaps = commanded["gap"].to_numpy(dtype=float)
+        return {
+            "controller": self.controller_name,
+            "seed": self.seed,
+            "steps": self.steps,
+            "simulated_s": self.steps * self.dt,
+            "controlled_vehicles": len(self.controlled_ids),
+            "platoons": int(t["platoon"].nunique()) if len(t) else 0,
+            "formations": int(self.session.formations),
+            "delay_pools": int(self.session.delay_pools),
+            "mode_share": {str(k): float(v) for k, v in shares.items()},
+            "collisions": len({(c["collider"], c["victim"]) for c in self.collisions}),
+            "collision_steps": len(self.collisions),
+            "collision_events": self.collisions[:100],
+            "min_gap_m": float(np.nanmin(gaps)) if np.isfinite(gaps).any() else math.nan,
+            "guard_interventions_per_vehicle_hour": (
+                float(commanded["guard_active"].sum()) / hours if hours > 0 else math.nan
+            ),
+            "teleports": self.teleports,
+            "errors": self.errors[:100],
+            "error_count": len(self.errors),
+            "uncontrolled_platoon_steps": int(self.session.failures[0]),
+            "last_control_failure": self.session.failures[1],
+            "plugin_step_wall_s": self.step_wall_s / max(self.steps, 1),
+        }
+
+    def result(self) -> Any:
+        """The run so far as a :class:`safegap.sumo.RunResult` (table, summary, config)."""
+        from safegap.sumo.runner import RunResult
+
+        table = self.table()
+        return RunResult(
+            table,
+            self.summary(table),
+            self.scenario,
+            self.controller_name,
+            self.seed,
+            {"plugin": self.config},
+        )
