@@ -10,10 +10,20 @@ import sys
 from collections.abc import Callable, Sequence
 
 from safegap import __version__
-from safegap.cli import bench, bound, figures, generate_trace, reproduce, run, train_surrogate
+from safegap.cli import (
+    attach,
+    bench,
+    bound,
+    figures,
+    generate_trace,
+    reproduce,
+    run,
+    train_surrogate,
+)
 
 Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
 COMMANDS: list[Registrar] = [
+    attach.add_parser,
     bench.add_parser,
     bound.add_parser,
     reproduce.add_parser,

@@ -421,3 +421,76 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             self.seed,
             {"plugin": self.config},
         )
+
+
+def sumo_command(
+    sumocfg: str | Path, *, gui: bool = False, seed: int = 0, extra: Iterable[str] = ()
+) -> list[str]:
+    """The SUMO command line of :func:`attach`: contact-only collisions (gap ≤ 0) counted and
+    kept (``warn``), and with ``gui`` a sumo-gui that starts and closes by itself."""
+    cmd = [
+        "sumo-gui" if gui else "sumo",
+        "-c",
+        str(sumocfg),
+        "--seed",
+        str(seed),
+        "--collision.action",
+        "warn",
+        "--collision.mingap-factor",
+        "0",
+        "--no-step-log",
+        "true",
+        "--duration-log.disable",
+        "true",
+    ]
+    if gui:
+        cmd += ["--start", "--quit-on-end"]
+    return cmd + [str(a) for a in extra]
+
+
+def attach(
+    sumocfg: str | Path,
+    *,
+    gui: bool = False,
+    duration_s: float | None = None,
+    seed: int = 0,
+    sumo_args: Iterable[str] = (),
+    **control: Any,
+) -> Any:
+    """Runs ``sumocfg`` to its end (or for ``duration_s`` simulated seconds) with a
+    :class:`PlatoonControl` (``control`` its keyword arguments) and returns its result.
+    libsumo without ``gui``; TraCI with sumo-gui (colours by mode) with it."""
+    path = Path(sumocfg)
+    if not path.is_file():
+        raise InvalidParameterError(
+            f"sumocfg = {str(sumocfg)!r}: no such file", "sumocfg", str(sumocfg), "a .sumocfg file"
+        )
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise InvalidParameterError(
+            f"duration_s = {duration_s!r} is invalid: expected a number > 0",
+            "duration_s",
+            repr(duration_s),
+            "a number > 0",
+        )
+    if gui:
+        import traci as sumo_api
+
+        control.setdefault("colour_by_mode", True)
+    else:
+        import libsumo as sumo_api
+    sumo_api.start(sumo_command(path, gui=gui, seed=seed, extra=sumo_args))
+    try:
+        listener = PlatoonControl(sumo_api, seed=seed, **control)
+        sumo_api.addStepListener(listener)
+        end = math.inf if duration_s is None else sumo_api.simulation.getTime() + duration_s
+        while (
+            sumo_api.simulation.getMinExpectedNumber() > 0
+            and sumo_api.simulation.getTime() < end - 1e-9
+        ):
+            sumo_api.simulationStep()
+        result = listener.result()
+        result.config["command"] = sumo_command(path, gui=gui, seed=seed, extra=sumo_args)
+        result.config["sumocfg"] = str(path.resolve())
+        return result
+    finally:
+        sumo_api.close()
