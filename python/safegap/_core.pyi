@@ -1,6 +1,6 @@
 """Type stubs of the compiled core, checked with ``python -m mypy.stubtest safegap._core``."""
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from typing import Any, ClassVar, Literal, final, overload
 
@@ -624,3 +624,45 @@ def train_surrogate(
     command: str = "",
     progress: _TrainProgress | None = None,
 ) -> dict[str, float]: ...
+
+@final
+class TrafficSession:
+    MODES: ClassVar[list[str]]
+    def __init__(
+        self,
+        *,
+        variables: tuple[Any, Any, Any, Any, Any, Any] | Sequence[Any],
+        dt_s: float,
+        controller: Controller,
+        sensor_range_m: float = 200.0,
+        conditions: str = "traffic",
+        snr_db: float = 20.0,
+        beacon_rate_hz: float = 10.0,
+        comm_range_m: float = 300.0,
+        condition_times: ArrayLike | None = None,
+        condition_snr_db: ArrayLike | None = None,
+        condition_arrival_rate: ArrayLike | None = None,
+        condition_n_vehicles: Sequence[int] | None = None,
+        network: str | CellularV2V | MmWaveChain | Hybrid | None = None,
+        delays: bool = True,
+        delay_samples: int = 5000,
+        saturated: bool = False,
+        seed: int = 0,
+        record: bool = True,
+    ) -> None: ...
+    def add(self, vehicle: str, length_m: float, min_gap_m: float) -> None: ...
+    def remove(self, vehicle: str) -> bool: ...
+    def __contains__(self, vehicle: str) -> bool: ...
+    def __len__(self) -> int: ...
+    def step(
+        self, results: Mapping[str, Mapping[int, Any]], time_s: float
+    ) -> tuple[list[tuple[str, float]], list[str], list[tuple[str, str]], list[str]]: ...
+    @property
+    def failures(self) -> tuple[int, str | None]: ...
+    @property
+    def formations(self) -> int: ...
+    @property
+    def platoons(self) -> int: ...
+    @property
+    def delay_pools(self) -> int: ...
+    def record(self) -> dict[str, Any]: ...

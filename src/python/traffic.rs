@@ -221,15 +221,21 @@ impl PyTrafficSession {
 
     /// One step at `time_s` from SUMO's subscription `results` (every controlled vehicle with
     /// the six `variables`; any other vehicle with at least the speed). Returns `(set, release,
-    /// modes)`: `(id, speed)` commands that changed, ids to hand back to SUMO, and `(id, mode)`
-    /// for vehicles whose mode changed. A controlled vehicle missing from `results` is skipped.
+    /// modes, missing)`: `(id, speed)` commands that changed, ids to hand back to SUMO, `(id,
+    /// mode)` for vehicles whose mode changed, and the controlled ids missing from `results`
+    /// (skipped: they left the simulation).
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &self,
         py: Python<'py>,
         results: &Bound<'py, PyDict>,
         time_s: f64,
-    ) -> PyResult<(Bound<'py, PyList>, Bound<'py, PyList>, Bound<'py, PyList>)> {
+    ) -> PyResult<(
+        Bound<'py, PyList>,
+        Bound<'py, PyList>,
+        Bound<'py, PyList>,
+        Bound<'py, PyList>,
+    )> {
         let mut g = self.lock();
         let Inner {
             session,
@@ -254,6 +260,7 @@ impl PyTrafficSession {
         let mut slots = Vec::with_capacity(n);
         let mut raw_leaders: Vec<Option<(String, f64)>> = Vec::with_capacity(n);
         let mut index_of_slot = vec![usize::MAX; n];
+        let missing = PyList::empty(py);
         let get = |d: &Bound<'py, PyDict>, c: &Bound<'py, PyAny>| -> PyResult<f64> {
             Ok(match d.get_item(c)? {
                 Some(value) => value.extract::<f64>().unwrap_or(f64::NAN),
@@ -262,6 +269,7 @@ impl PyTrafficSession {
         };
         for (slot, veh) in vehicles.iter().enumerate() {
             let Some(values) = results.get_item(veh.id.bind(py))? else {
+                missing.append(veh.id.bind(py))?;
                 continue;
             };
             let Ok(values) = values.cast_into::<PyDict>() else {
@@ -348,7 +356,7 @@ impl PyTrafficSession {
         for &(i, mode) in commands.modes {
             modes.append((id(i), mode.name()))?;
         }
-        Ok((set, release, modes))
+        Ok((set, release, modes, missing))
     }
 
     /// Platoon formations so far.

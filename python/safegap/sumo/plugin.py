@@ -270,6 +270,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.collisions: list[dict[str, Any]] = []
         self.teleports: list[str] = []
         self.errors: list[str] = []
+        self.vanished: list[str] = []
         self.controlled_ids: set[str] = set()
         self.steps = 0
         self.step_wall_s = 0.0
@@ -289,7 +290,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = round(sim.getTime() - self.dt, 6)
         results = traci.vehicle.getAllSubscriptionResults()
-        set_cmds, release, modes = self.session.step(results, now)
+        set_cmds, release, modes, missing = self.session.step(results, now)
+        for v in missing:
+            # Gone without arriving (removed by the user's loop): no longer controlled.
+            self.session.remove(v)
+            self._commanded.discard(v)
+            self.vanished.append(v)
         vehicle = traci.vehicle
         error = traci.TraCIException
         commanded = self._commanded
@@ -342,6 +348,18 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             if self.keep_lane:
                 vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
             self.controlled_ids.add(v)
+
+    def remove_vehicle(self, vehicle_id: str) -> None:
+        """Removes a vehicle from the simulation, ending its control first. With libsumo use
+        this rather than ``vehicle.remove``: libsumo 1.28 raises in the next
+        ``simulationStep()`` for a removed vehicle that has any subscription (TraCI only logs
+        it), and controlled vehicles are subscribed."""
+        vehicle = self.traci.vehicle
+        if self.session.remove(vehicle_id):
+            self._commanded.discard(vehicle_id)
+            self.vanished.append(vehicle_id)
+        vehicle.unsubscribe(vehicle_id)
+        vehicle.remove(vehicle_id)
 
     def release_all(self) -> None:
         """Hands every controlled vehicle back to SUMO (its own speed mode, no speed set)."""
@@ -401,6 +419,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 float(commanded["guard_active"].sum()) / hours if hours > 0 else math.nan
             ),
             "teleports": self.teleports,
+            "vanished": self.vanished,
             "errors": self.errors[:100],
             "error_count": len(self.errors),
             "uncontrolled_platoon_steps": int(self.session.failures[0]),

@@ -1,0 +1,279 @@
+"""The SUMO plugin (PlatoonControl) in mixed traffic on a scenario this test writes itself:
+two lanes, three edges, human drivers and cavs, a forced cut-in into a platoon, vehicles that
+enter (some right behind another), one removed mid-run, all leaving at the end."""
+
+from __future__ import annotations
+
+import itertools
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from safegap.errors import InvalidParameterError
+
+DT = 0.1
+REMOVE_AT_S = 8.0
+DURATION_S = 40.0
+#: The cut-in: h_cut drives beside the gap between platoon members p1 and p2.
+PLATOON = ("p0", "p1", "p2", "p3")
+PLATOON_FRONTS_M = (120.0, 105.0, 90.0, 75.0)
+
+
+def _write_scenario(folder: Path) -> Path:
+    import sumo
+
+    (folder / "n.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0"/><node id="b" x="250" y="0"/>'
+        '<node id="c" x="500" y="0"/><node id="d" x="750" y="0"/></nodes>'
+    )
+    (folder / "n.edg.xml").write_text(
+        '<edges><edge id="e0" from="a" to="b" numLanes="2" speed="20"/>'
+        '<edge id="e1" from="b" to="c" numLanes="2" speed="20"/>'
+        '<edge id="e2" from="c" to="d" numLanes="2" speed="20"/></edges>'
+    )
+    netconvert = Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+    subprocess.run(
+        [
+            str(netconvert),
+            "-n",
+            "n.nod.xml",
+            "-e",
+            "n.edg.xml",
+            "-o",
+            "n.net.xml",
+            "--no-turnarounds",
+            "true",
+        ],
+        cwd=folder,
+        check=True,
+        capture_output=True,
+    )
+    platoon = "\n".join(
+        f'<vehicle id="{v}" type="cav" route="r" depart="0" departLane="0" '
+        f'departPos="{x}" departSpeed="20" insertionChecks="none"/>'
+        for v, x in zip(PLATOON, PLATOON_FRONTS_M, strict=True)
+    )
+    (folder / "n.rou.xml").write_text(
+        f"""<routes>
+  <vType id="human" length="5" minGap="2.5" accel="2" decel="4.5" emergencyDecel="6" sigma="0"
+         maxSpeed="30" speedFactor="1"/>
+  <vType id="human_lane1" length="5" minGap="2.5" accel="2" decel="4.5" emergencyDecel="6"
+         sigma="0" maxSpeed="30" speedFactor="1" lcKeepRight="0" lcSpeedGain="0"
+         lcCooperative="0"/>
+  <vType id="cav" length="5" minGap="2" accel="1" decel="2" emergencyDecel="6" sigma="0"
+         maxSpeed="36"/>
+  <route id="r" edges="e0 e1 e2"/>
+  {platoon}
+  <vehicle id="h_cut" type="human_lane1" route="r" depart="0" departLane="1" departPos="40"
+           departSpeed="20" insertionChecks="none"/>
+  <flow id="cavflow" type="cav" route="r" begin="1" end="20" vehsPerHour="1800" departLane="0"
+        departSpeed="max"/>
+  <flow id="humflow" type="human" route="r" begin="0" end="20" vehsPerHour="900"
+        departLane="random" departSpeed="max"/>
+</routes>
+"""
+    )
+    cfg = folder / "n.sumocfg"
+    cfg.write_text(
+        '<configuration><input><net-file value="n.net.xml"/><route-files value="n.rou.xml"/>'
+        f'</input><time><step-length value="{DT}"/></time></configuration>'
+    )
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _write_scenario(tmp_path_factory.mktemp("plugin"))
+
+
+def _command(binary: str, cfg: Path) -> list[str]:
+    return [
+        binary,
+        "-c",
+        str(cfg),
+        "--collision.action",
+        "warn",
+        "--collision.mingap-factor",
+        "0",
+        "--no-step-log",
+        "true",
+        "--no-warnings",
+        "true",
+    ]
+
+
+def _gap_beside(api: Any) -> str | None:
+    """The platoon member behind a gap (lane 0) that h_cut (lane 1) is beside, with >= 0.5 m
+    on either side, or None."""
+    v = api.vehicle
+    present = set(v.getIDList())
+    if "h_cut" not in present:
+        return None
+    front = v.getLanePosition("h_cut")
+    rear = front - v.getLength("h_cut")
+    for a, b in itertools.pairwise(PLATOON):
+        if not {a, b} <= present or not v.getRoadID("h_cut") == v.getRoadID(a) == v.getRoadID(b):
+            continue
+        if front <= v.getLanePosition(a) - v.getLength(a) - 0.5 and rear >= (
+            v.getLanePosition(b) + 0.5
+        ):
+            return b
+    return None
+
+
+def _run(api: Any, cfg: Path) -> dict[str, Any]:
+    """The scenario under IDC in the user's loop with ``api`` (libsumo or traci): h_cut overtakes
+    the platoon on lane 1 and is forced into the first gap it is beside, p3 is removed at
+    REMOVE_AT_S; SUMO's collisions are counted every step."""
+    from safegap.sumo import PlatoonControl
+
+    binary = "sumo"
+    api.start(_command(binary, cfg))
+    try:
+        api.simulationStep()  # the platoon departs at t = 0
+        control = PlatoonControl(
+            api, vtypes=["cav"], controller="idc", delay_samples=2000, keep_lane=True
+        )
+        api.addStepListener(control)
+        contacts: list[tuple[str, str]] = []
+        cut_at = 0.0
+        removed = False
+        cut: str | None = None
+        api.vehicle.setSpeed("h_cut", 23.0)  # overtakes the platoon from behind, lane 1
+        while api.simulation.getMinExpectedNumber() > 0 and api.simulation.getTime() < DURATION_S:
+            now = api.simulation.getTime()
+            behind = None if cut else _gap_beside(api)
+            if behind is not None:
+                # Forced: no regard for the platoon's gap (lane-change mode 0).
+                api.vehicle.setSpeed("h_cut", -1)
+                api.vehicle.setLaneChangeMode("h_cut", 0)
+                api.vehicle.changeLane("h_cut", 0, 5.0)
+                cut = behind
+                cut_at = now
+            if not removed and now >= REMOVE_AT_S and "p3" in api.vehicle.getIDList():
+                control.remove_vehicle("p3")
+                removed = True
+            api.simulationStep()
+            contacts.extend((c.collider, c.victim) for c in api.simulation.getCollisions())
+        result = control.result()
+    finally:
+        api.close()
+    return {
+        "result": result,
+        "contacts": contacts,
+        "removed": removed,
+        "cut": cut,
+        "cut_at": cut_at if cut else None,
+    }
+
+
+@pytest.fixture(scope="module")
+def local(scenario: Path) -> dict[str, Any]:
+    import libsumo
+
+    return _run(libsumo, scenario)
+
+
+def _check_run(run: dict[str, Any]) -> pd.DataFrame:
+    result = run["result"]
+    t = result.table
+    s = result.summary
+    assert run["removed"]
+    assert run["cut"]
+    assert "p3" in s["vanished"]
+    # Zero contact (gap <= 0) anywhere, controlled or not.
+    assert run["contacts"] == []
+    assert s["collisions"] == 0
+    assert s["error_count"] == 0, s["errors"]
+    # Vehicles entered during the run and were taken under control.
+    flow = {v for v in t["vehicle"].unique() if str(v).startswith("cavflow")}
+    assert len(flow) >= 5
+    assert s["controlled_vehicles"] == len(set(t["vehicle"].unique()))
+    # The controlled gaps stayed positive.
+    commanded = t[t["mode"] != "free"]
+    assert (commanded["gap"].dropna() > 0).all()
+    return t
+
+
+def test_local_run_has_no_contact_and_takes_in_entering_vehicles(local: dict[str, Any]) -> None:
+    _check_run(local)
+
+
+def test_every_controlled_vehicle_drives_the_commanded_speed(local: dict[str, Any]) -> None:
+    t = local["result"].table.sort_values(["vehicle", "step"])
+    commanded = t["mode"] != "free"
+    assert commanded.mean() > 0.3
+    assert np.isfinite(t.loc[commanded, "commanded_speed_mps"]).all()
+    assert t.loc[~commanded, "commanded_speed_mps"].isna().all()
+    # SUMO's speed one step later is the command (speed mode 32: nothing of SUMO's own).
+    nxt = t.groupby("vehicle", observed=True)[["step", "speed_mps"]].shift(-1)
+    follows = commanded & (nxt["step"] == t["step"] + 1)
+    assert follows.sum() > 1000
+    err = (nxt.loc[follows, "speed_mps"] - t.loc[follows, "commanded_speed_mps"]).abs()
+    assert err.max() < 1e-6, err.max()
+
+
+def test_platoon_ids_and_predecessors_are_consistent(local: dict[str, Any]) -> None:
+    t = local["result"].table
+    for (_, _pid), g in t.groupby(["step", "platoon"], observed=True):
+        idx = np.sort(g["index"].to_numpy())
+        assert (idx == np.arange(len(g))).all()
+        by_index = g.set_index("index")
+        for k in range(1, len(g)):
+            assert by_index.loc[k, "predecessor"] == by_index.loc[k - 1, "vehicle"]
+            assert by_index.loc[k, "mode"] == "cooperative"
+    # A platoon id belongs to one head for as long as it exists.
+    heads = t[t["index"] == 0].groupby("platoon", observed=True)["vehicle"].nunique()
+    assert (heads == 1).all()
+    # The platoon p0..p3 starts as one platoon.
+    first = t[t["step"] == 0].set_index("vehicle")
+    assert first.loc[list(PLATOON), "platoon"].nunique() == 1
+    assert list(first.loc[list(PLATOON), "index"]) == [0, 1, 2, 3]
+
+
+def _check_cut_in(run: dict[str, Any]) -> None:
+    t = run["result"].table
+    victim, cut_at = run["cut"], run["cut_at"]
+    rows = t[t["vehicle"] == victim].set_index("time_s")
+    ahead = PLATOON[PLATOON.index(victim) - 1]
+    before = rows.loc[rows.index < cut_at]
+    assert (before["mode"] == "cooperative").all()
+    assert (before["predecessor"] == ahead).all()
+    behind = rows[rows["predecessor"] == "h_cut"]
+    assert len(behind) > 10
+    assert (behind["mode"] == "sensor").all()
+    assert (behind["index"] == 0).all()
+    # It left the platoon it was in: it heads another one.
+    assert not set(behind["platoon"]) & set(before["platoon"])
+
+
+def test_the_vehicle_behind_the_cut_in_follows_by_sensor(local: dict[str, Any]) -> None:
+    _check_cut_in(local)
+
+
+def test_remote_traci_path_has_the_same_guarantees(scenario: Path) -> None:
+    import traci
+
+    run = _run(traci, scenario)
+    _check_run(run)
+    _check_cut_in(run)
+
+
+def test_unknown_vtype_is_a_clear_error(scenario: Path) -> None:
+    import libsumo
+
+    from safegap.sumo import PlatoonControl
+
+    libsumo.start(_command("sumo", scenario))
+    try:
+        with pytest.raises(InvalidParameterError, match="no_such_type") as info:
+            PlatoonControl(libsumo, vtypes=["cav", "no_such_type"])
+        assert info.value.parameter == "vtypes"
+        with pytest.raises(InvalidParameterError, match="controller"):
+            PlatoonControl(libsumo, vtypes=["cav"], controller="sumo-cacc")
+    finally:
+        libsumo.close()
