@@ -143,6 +143,10 @@ impl SensorLaw for ScdcParams {
             self.seed,
         )
     }
+
+    fn with_seed(self, seed: u64) -> Self {
+        Self { seed, ..self }
+    }
 }
 
 /// The SCDC reconstruction (see the module documentation): [`SensorController::new`] takes

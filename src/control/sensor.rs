@@ -146,7 +146,7 @@ impl SensorChain {
 
 /// A sensor-only control law (SCDC, VCDC): validated parameters that turn one follower's radar
 /// measurement into a command, run by [`SensorController`].
-pub trait SensorLaw: Copy + Send {
+pub trait SensorLaw: Copy + Send + 'static {
     /// Checks every field, and string stability.
     ///
     /// # Errors
@@ -160,6 +160,9 @@ pub trait SensorLaw: Copy + Send {
     /// (actuation lag τ, s; speed limit, m/s; radar gap noise, m; radar speed noise, m/s; radar
     /// seed).
     fn sensing(&self) -> (f64, f64, f64, f64, u64);
+
+    /// The same law with the radar noise seeded `seed`.
+    fn with_seed(self, seed: u64) -> Self;
 }
 
 /// A sensor-only controller ([`super::Scdc`], [`super::Vcdc`]): the law `P` in the loop they
@@ -200,6 +203,15 @@ impl<P: SensorLaw> Controller for SensorController<P> {
 
     fn reset(&mut self) {
         self.chain.reset();
+    }
+
+    /// The same law with the radar noise seeded `child_seed(seed, stream)`.
+    fn fresh(&self, stream: u64) -> Option<Box<dyn Controller>> {
+        let seed = self.params.sensing().4;
+        let params = self.params.with_seed(crate::rng::child_seed(seed, stream));
+        SensorController::new(params)
+            .ok()
+            .map(|c| Box::new(c) as Box<dyn Controller>)
     }
 }
 

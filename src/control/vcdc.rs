@@ -131,6 +131,10 @@ impl SensorLaw for VcdcParams {
             self.seed,
         )
     }
+
+    fn with_seed(self, seed: u64) -> Self {
+        Self { seed, ..self }
+    }
 }
 
 /// The VCDC reconstruction (see the module documentation): [`SensorController::new`] takes
