@@ -133,12 +133,13 @@ def _run(api: Any, cfg: Path) -> dict[str, Any]:
 
     binary = "sumo"
     api.start(_command(binary, cfg))
+    listener_id = None
     try:
         api.simulationStep()  # the platoon departs at t = 0
         control = PlatoonControl(
             api, vtypes=["cav"], controller="idc", delay_samples=2000, keep_lane=True
         )
-        api.addStepListener(control)
+        listener_id = api.addStepListener(control)
         contacts: list[tuple[str, str]] = []
         cut_at = 0.0
         removed = False
@@ -161,6 +162,8 @@ def _run(api: Any, cfg: Path) -> dict[str, Any]:
             contacts.extend((c.collider, c.victim) for c in api.simulation.getCollisions())
         result = control.result()
     finally:
+        if listener_id is not None:
+            api.removeStepListener(listener_id)
         api.close()
     return {
         "result": result,

@@ -498,9 +498,10 @@ def attach(
     else:
         import libsumo as sumo_api
     sumo_api.start(sumo_command(path, gui=gui, seed=seed, extra=sumo_args))
+    listener_id = None
     try:
         listener = PlatoonControl(sumo_api, seed=seed, **control)
-        sumo_api.addStepListener(listener)
+        listener_id = sumo_api.addStepListener(listener)
         end = math.inf if duration_s is None else sumo_api.simulation.getTime() + duration_s
         while (
             sumo_api.simulation.getMinExpectedNumber() > 0
@@ -512,4 +513,8 @@ def attach(
         result.config["sumocfg"] = str(path.resolve())
         return result
     finally:
+        # A listener outlives the session in the module (libsumo keeps it registered after
+        # close): remove it, or the next simulation in this process would call it.
+        if listener_id is not None:
+            sumo_api.removeStepListener(listener_id)
         sumo_api.close()
