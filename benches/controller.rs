@@ -7,8 +7,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use _core::control::{
-    Conditions, Controller, ExactBound, FixedBound, Idc, IdcParams, NoForecast, Scdc, ScdcParams,
-    StepInput, Vcdc, VcdcParams,
+    Conditions, Controller, EmergencyRouting, ExactBound, FixedBound, Idc, IdcParams, NoForecast,
+    Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use _core::network::NetworkProfile;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -71,6 +71,8 @@ fn bench_step_with(
                     beacon_delays_s: &p.delays,
                     emergency: &[],
                     emergency_delays_s: &p.delays,
+                    emergency_routing: EmergencyRouting::Follower,
+                    emergency_receive_delays_s: &[],
                 };
                 black_box(ctrl.step(black_box(&input)).unwrap())
             })

@@ -3,8 +3,8 @@
 use std::sync::Arc;
 
 use _core::control::{
-    safe_distance, Conditions, Controller, FixedBound, FnBound, Guard, Idc, IdcParams, NoForecast,
-    PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    safe_distance, Conditions, Controller, EmergencyRouting, FixedBound, FnBound, Guard, Idc,
+    IdcParams, NoForecast, PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use _core::rng::rng;
 use proptest::prelude::*;
@@ -149,6 +149,8 @@ proptest! {
             beacon_delays_s: &[],
             emergency: &[],
             emergency_delays_s: &[],
+            emergency_routing: EmergencyRouting::Follower,
+            emergency_receive_delays_s: &[],
         };
         let mut controllers: Vec<Box<dyn Controller>> = vec![
             Box::new(idc(IdcParams::default(), 0.1)),
@@ -311,6 +313,8 @@ fn mapping_bands() {
             beacon_delays_s: &[],
             emergency: &[],
             emergency_delays_s: &[],
+            emergency_routing: EmergencyRouting::Follower,
+            emergency_receive_delays_s: &[],
         };
         let d = idc(params, bound_s).step(&input).unwrap();
         assert!((d.safe_distance[1] - s).abs() < 1e-9);

@@ -7,8 +7,8 @@
 use std::sync::Arc;
 
 use _core::control::{
-    safe_distance, Conditions, Controller, FixedBound, Guard, Idc, IdcParams, NoForecast,
-    PointMassPlatoon, StepInput,
+    safe_distance, Conditions, Controller, EmergencyRouting, FixedBound, Guard, Idc, IdcParams,
+    NoForecast, PointMassPlatoon, StepInput,
 };
 use _core::rng::rng;
 use proptest::prelude::*;
@@ -428,6 +428,8 @@ fn step_input_accepts_lost_messages_and_rejects_nan_and_negative_delays() {
         beacon_delays_s: beacon,
         emergency: &[],
         emergency_delays_s: urgent,
+        emergency_routing: EmergencyRouting::Follower,
+        emergency_receive_delays_s: &[],
     };
     assert!(input(&[f64::INFINITY, 0.1], &[0.0, f64::INFINITY])
         .validate()

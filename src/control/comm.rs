@@ -2,18 +2,79 @@
 //! from each vehicle to its follower, each delivered after its own delay.
 //!
 //! Timing is discrete, like the simulation that drives it: a message sent at step time `t` with
-//! delay `δ` is seen at the first step whose time is ≥ `t + δ` (so `δ = 0` is seen in the same
-//! step, and a message is seen at most one step late). Messages can overtake each other; a
+//! delay `δ` is seen at the first step whose time is ≥ `t + δ` (so a beacon with `δ = 0` is seen
+//! in the same step, and a message is seen at most one step late). An emergency-brake message
+//! is the product of a decision taken at `t`, which the other decisions of that step cannot
+//! know: it is seen at the first step after `t` at or after its arrival, so a reaction to it
+//! takes at least one step. Messages can overtake each other; a
 //! follower keeps the delivered beacon with the latest send time.
 //!
-//! Only the follower of a vehicle listens to it (a predecessor-following topology): beacons and
-//! emergency messages of vehicle `j` are for vehicle `j + 1`.
+//! Beacons are for the follower only (a predecessor-following topology): those of vehicle `j`
+//! are for vehicle `j + 1`. Emergency-brake messages go where the network takes them
+//! ([`EmergencyRouting`]): to the follower, to every vehicle behind in one broadcast (cellular
+//! V2V), or hop by hop down the platoon (the mmWave chain), each receiver seeing the message at
+//! its own arrival time.
 //!
 //! A delay of `f64::INFINITY` is a lost message: it is dropped when sent. Memory per link stays bounded: a beacon in flight that is older than the
 //! delivered latest can never be used and is dropped at the next delivery, and at most
 //! [`MAX_IN_FLIGHT`] messages of each kind wait on a link (a message sent while that many wait
 //! is lost, as in a full transmit queue; losing a message never weakens IDC's message-age
 //! guard, which assumes nothing about delivery).
+
+/// How an emergency-brake message of vehicle `i` reaches the vehicles behind it, given the
+/// step's per-vehicle delays `e` (`emergency_delays_s`: vehicle j's one-hop transmission to
+/// j + 1) and `r` (`emergency_receive_delays_s`: vehicle k's reception of a broadcast).
+///
+/// ```text
+/// Follower:   i → i+1 after e[i]
+/// Broadcast:  i → k after r[k], every k > i        (lost for all if e[i] = +inf: not sent)
+/// Relay:      i → k after e[i] + e[i+1] + … + e[k−1] (a lost hop, +inf, ends the chain)
+/// ```
+///
+/// A relay is the radio's, on arrival, inside the step: it does not wait for the relaying
+/// vehicle's next decision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EmergencyRouting {
+    /// To the follower only; a braking follower passes it on at its own decision (the
+    /// predecessor-following chain of before).
+    #[default]
+    Follower,
+    /// One transmission reaches every vehicle behind, each with its own delay (cellular V2V).
+    Broadcast,
+    /// Relayed hop by hop, each hop with its one-hop delay (the mmWave chain).
+    Relay,
+}
+
+impl EmergencyRouting {
+    /// The names accepted by [`std::str::FromStr`], in the order of the variants.
+    pub const NAMES: [&'static str; 3] = ["follower", "broadcast", "relay"];
+
+    /// The routing's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            EmergencyRouting::Follower => Self::NAMES[0],
+            EmergencyRouting::Broadcast => Self::NAMES[1],
+            EmergencyRouting::Relay => Self::NAMES[2],
+        }
+    }
+}
+
+impl std::str::FromStr for EmergencyRouting {
+    type Err = crate::Error;
+
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "follower" => Ok(EmergencyRouting::Follower),
+            "broadcast" => Ok(EmergencyRouting::Broadcast),
+            "relay" => Ok(EmergencyRouting::Relay),
+            _ => Err(crate::Error::invalid(
+                "emergency_routing",
+                format!("{s:?}"),
+                "\"follower\", \"broadcast\" or \"relay\"",
+            )),
+        }
+    }
+}
 
 /// A vehicle's broadcast state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,11 +143,54 @@ impl Channel {
     /// Vehicle `sender` broadcasts an emergency-brake message at `now_s`, delivered after
     /// `delay_s` (`f64::INFINITY`: lost). Dropped, like a beacon, while [`MAX_IN_FLIGHT`] wait.
     pub fn send_emergency(&mut self, sender: usize, now_s: f64, delay_s: f64) {
-        let at = now_s + delay_s;
-        if let Some(link) = self.links.get_mut(sender) {
-            if at.is_finite() && link.emergencies_in_flight.len() < MAX_IN_FLIGHT {
-                link.emergencies_in_flight.push((at, now_s));
+        self.emergency_to(sender + 1, now_s, delay_s);
+    }
+
+    /// Vehicle `sender` sends an emergency-brake message at `now_s`, routed by `routing` with
+    /// the step's delays `hop_delays_s` (e) and `receive_delays_s` (r), one per vehicle or empty
+    /// for all zero ([`EmergencyRouting`]). Each receiver sees it at the first step after
+    /// `now_s` at or after its arrival.
+    pub fn send_emergency_routed(
+        &mut self,
+        sender: usize,
+        now_s: f64,
+        routing: EmergencyRouting,
+        hop_delays_s: &[f64],
+        receive_delays_s: &[f64],
+    ) {
+        let e = |j: usize| hop_delays_s.get(j).copied().unwrap_or(0.0);
+        let n = self.vehicles();
+        match routing {
+            EmergencyRouting::Follower => self.send_emergency(sender, now_s, e(sender)),
+            EmergencyRouting::Broadcast => {
+                if e(sender).is_finite() {
+                    for k in sender + 1..n {
+                        let r = receive_delays_s.get(k).copied().unwrap_or(0.0);
+                        self.emergency_to(k, now_s, r);
+                    }
+                }
             }
+            EmergencyRouting::Relay => {
+                let mut arrival = 0.0;
+                for k in sender + 1..n {
+                    arrival += e(k - 1);
+                    if !arrival.is_finite() {
+                        break;
+                    }
+                    self.emergency_to(k, now_s, arrival);
+                }
+            }
+        }
+    }
+
+    /// An emergency message for `receiver` sent at `now_s`, arriving after `delay_s`.
+    fn emergency_to(&mut self, receiver: usize, now_s: f64, delay_s: f64) {
+        let at = now_s + delay_s;
+        let Some(link) = receiver.checked_sub(1).and_then(|j| self.links.get_mut(j)) else {
+            return;
+        };
+        if at.is_finite() && link.emergencies_in_flight.len() < MAX_IN_FLIGHT {
+            link.emergencies_in_flight.push((at, now_s));
         }
     }
 
@@ -105,9 +209,7 @@ impl Channel {
             let newest_sent = latest.map_or(f64::NEG_INFINITY, |l| l.sent_s);
             link.beacons_in_flight
                 .retain(|(at, b)| *at > due && b.sent_s >= newest_sent);
-            let before = link.emergencies_in_flight.len();
-            link.emergencies_in_flight.retain(|(at, _)| *at > due);
-            if link.emergencies_in_flight.len() < before {
+            if take_due_emergencies(&mut link.emergencies_in_flight, now_s, due) {
                 link.last_emergency_seen_s = Some(now_s);
             }
         }
@@ -120,9 +222,7 @@ impl Channel {
         let Some(link) = receiver.checked_sub(1).and_then(|j| self.links.get_mut(j)) else {
             return;
         };
-        let before = link.emergencies_in_flight.len();
-        link.emergencies_in_flight.retain(|(at, _)| *at > due);
-        if link.emergencies_in_flight.len() < before {
+        if take_due_emergencies(&mut link.emergencies_in_flight, now_s, due) {
             link.last_emergency_seen_s = Some(now_s);
         }
     }
@@ -145,6 +245,14 @@ impl Channel {
             *link = Link::default();
         }
     }
+}
+
+/// Removes the emergency messages seen at step `now_s` (arrived by `due`, sent at an earlier
+/// step); true if there was one.
+fn take_due_emergencies(in_flight: &mut Vec<(f64, f64)>, now_s: f64, due: f64) -> bool {
+    let before = in_flight.len();
+    in_flight.retain(|&(at, sent)| at > due || sent >= now_s);
+    in_flight.len() < before
 }
 
 #[cfg(test)]
@@ -221,6 +329,83 @@ mod tests {
     }
 
     #[test]
+    fn broadcast_reaches_each_receiver_after_its_own_delay() {
+        let mut ch = Channel::new(4);
+        let e = [0.0, 9.0, 9.0, 9.0];
+        let r = [9.0, 0.05, 0.25, 0.12];
+        ch.send_emergency_routed(0, 1.0, EmergencyRouting::Broadcast, &e, &r);
+        let seen = |ch: &Channel| {
+            (1..4)
+                .map(|k| ch.last_emergency_seen(k))
+                .collect::<Vec<_>>()
+        };
+        ch.deliver(1.1);
+        assert_eq!(seen(&ch), vec![Some(1.1), None, None]);
+        ch.deliver(1.2);
+        assert_eq!(seen(&ch), vec![Some(1.1), None, Some(1.2)]);
+        ch.deliver(1.3);
+        assert_eq!(seen(&ch), vec![Some(1.1), Some(1.3), Some(1.2)]);
+        // A sender whose transmission is lost reaches nobody; a lost reception only its receiver.
+        let mut ch = Channel::new(3);
+        ch.send_emergency_routed(0, 0.0, EmergencyRouting::Broadcast, &[f64::INFINITY], &[]);
+        ch.deliver(100.0);
+        assert_eq!(seen(&ch)[..2], [None, None]);
+        ch.send_emergency_routed(
+            0,
+            0.0,
+            EmergencyRouting::Broadcast,
+            &[],
+            &[0.0, f64::INFINITY, 0.0],
+        );
+        ch.deliver(100.1);
+        assert_eq!(seen(&ch)[..2], [None, Some(100.1)]);
+    }
+
+    #[test]
+    fn relay_arrives_after_the_sum_of_the_hops_and_stops_at_a_lost_hop() {
+        let mut ch = Channel::new(5);
+        let e = [0.002, 0.003, 0.004, 0.005, 0.0];
+        ch.send_emergency_routed(0, 1.0, EmergencyRouting::Relay, &e, &[]);
+        let link = |ch: &Channel, k: usize| ch.links[k - 1].emergencies_in_flight.clone();
+        // Arrivals 1.002, 1.005, 1.009, 1.014: the partial sums of the hops.
+        for (k, sum) in [(1, 0.002), (2, 0.005), (3, 0.009), (4, 0.014)] {
+            let got = link(&ch, k);
+            assert_eq!(got.len(), 1);
+            assert!((got[0].0 - (1.0 + sum)).abs() < 1e-12, "{k}: {got:?}");
+        }
+        ch.deliver(1.01);
+        assert_eq!(ch.last_emergency_seen(3), Some(1.01));
+        assert_eq!(ch.last_emergency_seen(4), None);
+        let mut ch = Channel::new(4);
+        ch.send_emergency_routed(
+            0,
+            0.0,
+            EmergencyRouting::Relay,
+            &[0.0, f64::INFINITY, 0.0],
+            &[],
+        );
+        ch.deliver(1e6);
+        assert_eq!(ch.last_emergency_seen(1), Some(1e6));
+        assert_eq!(
+            (ch.last_emergency_seen(2), ch.last_emergency_seen(3)),
+            (None, None)
+        );
+        // Zero hops: the whole platoon behind the sender sees it at the next step.
+        let mut ch = Channel::new(4);
+        ch.send_emergency_routed(1, 2.0, EmergencyRouting::Relay, &[], &[]);
+        ch.deliver(2.0);
+        assert_eq!(ch.last_emergency_seen(3), None);
+        ch.deliver(2.1);
+        assert_eq!(ch.last_emergency_seen(1), None);
+        assert_eq!(ch.last_emergency_seen(3), Some(2.1));
+        assert_eq!(
+            "relay".parse::<EmergencyRouting>().unwrap(),
+            EmergencyRouting::Relay
+        );
+        assert!("bus".parse::<EmergencyRouting>().is_err());
+    }
+
+    #[test]
     fn emergency_is_seen_once_its_delay_has_passed() {
         let mut ch = Channel::new(3);
         ch.send_emergency(1, 1.0, 0.15);
@@ -229,9 +414,11 @@ mod tests {
         ch.deliver(1.2);
         assert_eq!(ch.last_emergency_seen(2), Some(1.2));
         assert_eq!(ch.last_emergency_seen(1), None);
-        // A zero delay is seen in the step it is sent.
+        // A zero delay is seen at the next step, never in the step of the decision that sent it.
         ch.send_emergency(0, 1.3, 0.0);
         ch.deliver(1.3);
-        assert_eq!(ch.last_emergency_seen(1), Some(1.3));
+        assert_eq!(ch.last_emergency_seen(1), None);
+        ch.deliver(1.4);
+        assert_eq!(ch.last_emergency_seen(1), Some(1.4));
     }
 }

@@ -21,8 +21,10 @@
 //!    speed, d_proj = d̂ + Δv·|Δv|/(2A), Δv = v̂_p − v_f, A = A_a if Δv > 0 else −A_d. Off by
 //!    default: S already contains (v_f² − v_p²)/(2b), which damps the three-level law, and the
 //!    projection measured no better (docs/model.md).
-//! 5. Emergency. A follower that has seen an emergency-brake message from its predecessor within
-//!    the last `emergency_hold_s` brakes at `max_brake`, and relays the message to its follower.
+//! 5. Emergency. A follower that has seen an emergency-brake message within the last
+//!    `emergency_hold_s` brakes at `max_brake`. How the message travels is the network's
+//!    ([`EmergencyRouting`]): broadcast or relayed by the radio, it reaches every vehicle behind
+//!    on its own; in the predecessor-following chain the braking follower passes it on.
 //! 6. Guard ([`Guard`]). The command is kept only if, after holding it for one step and then
 //!    braking at `max_brake`, the follower stays ≥ `guard_margin_m` behind the predecessor's
 //!    worst case. Otherwise the next weaker of (0, A_d) that passes is used, else `max_brake`
@@ -69,7 +71,7 @@ use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
-use super::comm::{Beacon, Channel};
+use super::comm::{Beacon, Channel, EmergencyRouting};
 use super::safe_distance::safe_distance_unchecked;
 use super::{
     ballistic, check_limits, BoundProvider, Conditions, Controller, Decision, StepClock, StepInput,
@@ -513,8 +515,13 @@ impl Controller for Idc {
             let delay = if first { 0.0 } else { input.beacon_delay(i) };
             self.channel.send_beacon(i, beacon, delay);
             if input.emergency_flag(i) {
-                self.channel
-                    .send_emergency(i, now, input.emergency_delay(i));
+                self.channel.send_emergency_routed(
+                    i,
+                    now,
+                    input.emergency_routing,
+                    input.emergency_delays_s,
+                    input.emergency_receive_delays_s,
+                );
             }
         }
         self.channel.deliver(now);
@@ -597,13 +604,18 @@ impl Controller for Idc {
             }
             out.command(i, v_f, accel, dt, p.v_max);
             out.emergency_braking[i] = braking;
-            if braking && !input.emergency_flag(i) {
-                // Relay: the follower of a vehicle braking at its maximum must know at once.
-                let delay = input.emergency_delay(i);
-                self.channel.send_emergency(i, now, delay);
-                if delay == 0.0 {
-                    self.channel.deliver_to(i + 1, now);
-                }
+            // The vehicles behind one braking at its maximum must know at once. A received
+            // message has already reached them when the network broadcasts or relays it; the
+            // predecessor-following chain passes it on here, and so does a guard's own brake.
+            let passes_on = !emergency || input.emergency_routing == EmergencyRouting::Follower;
+            if braking && passes_on && !input.emergency_flag(i) {
+                self.channel.send_emergency_routed(
+                    i,
+                    now,
+                    input.emergency_routing,
+                    input.emergency_delays_s,
+                    input.emergency_receive_delays_s,
+                );
             }
         }
         Ok(out)

@@ -13,6 +13,7 @@
 pub mod bound;
 pub mod comm;
 pub mod idc;
+pub mod loss;
 pub mod pointmass;
 pub mod safe_distance;
 pub mod scdc;
@@ -29,8 +30,9 @@ pub use bound::{
     is_default_profile, BoundChoice, BoundProvider, ExactBound, FixedBound, FnBound,
     SurrogateBound, BOUND_CACHE_ENTRIES, BOUND_CHOICES,
 };
-pub use comm::Channel;
+pub use comm::{Channel, EmergencyRouting};
 pub use idc::{ConditionForecast, Guard, Idc, IdcParams, NoForecast, PredictorForecast};
+pub use loss::{GilbertElliott, LossChannel, Outage};
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::safe_distance;
 pub use scdc::{Scdc, ScdcParams};
@@ -67,8 +69,15 @@ pub struct StepInput<'a> {
     pub emergency: &'a [bool],
     /// Delay of the emergency message each vehicle would broadcast this step, s, ≥ 0, or
     /// `f64::INFINITY` for a lost message; also the delay of a message a controller relays for
-    /// that vehicle. Empty means all zero.
+    /// that vehicle; the first hop of a relay. Empty means all zero.
     pub emergency_delays_s: &'a [f64],
+    /// How emergency messages travel ([`EmergencyRouting`]): to the follower, broadcast to
+    /// every vehicle behind, or relayed hop by hop.
+    pub emergency_routing: EmergencyRouting,
+    /// [`EmergencyRouting::Broadcast`] only: the delay after which each vehicle receives a
+    /// broadcast emergency message sent this step, s, ≥ 0, or `f64::INFINITY` for a lost
+    /// reception. Empty means all zero.
+    pub emergency_receive_delays_s: &'a [f64],
 }
 
 impl StepInput<'_> {
@@ -123,6 +132,11 @@ impl StepInput<'_> {
         same("beacon_delays_s", self.beacon_delays_s.len(), true)?;
         same("emergency", self.emergency.len(), true)?;
         same("emergency_delays_s", self.emergency_delays_s.len(), true)?;
+        same(
+            "emergency_receive_delays_s",
+            self.emergency_receive_delays_s.len(),
+            true,
+        )?;
         for i in 0..n {
             check::finite("positions", self.positions[i])?;
             check::non_negative("speeds", self.speeds[i])?;
@@ -134,6 +148,9 @@ impl StepInput<'_> {
         }
         for &d in self.emergency_delays_s {
             check_delay("emergency_delays_s", d)?;
+        }
+        for &d in self.emergency_receive_delays_s {
+            check_delay("emergency_receive_delays_s", d)?;
         }
         check::finite("time_s", self.time_s)?;
         check::positive("dt_s", self.dt_s)?;

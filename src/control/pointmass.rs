@@ -11,7 +11,7 @@
 //! which is exact for the piecewise-constant accelerations the controllers command (v' ≥ 0, so
 //! no vehicle reverses within a step). This is SUMO's ballistic update.
 
-use super::{Conditions, Controller, Decision, StepInput};
+use super::{Conditions, Controller, Decision, EmergencyRouting, StepInput};
 use crate::error::{check, Error, Result};
 
 /// A platoon of point masses, leader first.
@@ -135,6 +135,8 @@ impl PointMassPlatoon {
             beacon_delays_s,
             emergency,
             emergency_delays_s,
+            emergency_routing: EmergencyRouting::Follower,
+            emergency_receive_delays_s: &[],
         };
         let decision = controller.step(&input)?;
         let mut speeds = decision.speed.clone();

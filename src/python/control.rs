@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::control::{
-    self, BoundChoice, BoundProvider, ConditionForecast, Conditions, Guard, Idc, IdcParams,
-    NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    self, BoundChoice, BoundProvider, ConditionForecast, Conditions, EmergencyRouting, Guard, Idc,
+    IdcParams, NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
 };
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::NetworkProfile;
@@ -195,6 +195,8 @@ impl PyController {
             beacon_delays_s: &owned.beacon_delays_s,
             emergency: &owned.emergency,
             emergency_delays_s: &owned.emergency_delays_s,
+            emergency_routing: EmergencyRouting::Follower,
+            emergency_receive_delays_s: &[],
         };
         let mut ctrl = self.inner.lock().unwrap_or_else(|e| e.into_inner());
         ctrl.step(&input)
@@ -458,6 +460,10 @@ impl PyIdc {
     #[getter]
     fn guard(&self) -> &'static str {
         self.params.guard.name()
+    }
+    #[getter]
+    fn standstill_m(&self) -> f64 {
+        self.params.standstill_m
     }
 }
 

@@ -14,13 +14,14 @@ use pyo3::types::{PyDict, PyList, PyString};
 use super::control::PyController;
 use super::convert::{self, count, f64_vec};
 use crate::control::{
-    BrakeEvent, ConditionSeries, Conditions, DelayPools, PlatoonSession, PlatoonState,
-    SessionSetup, SpeedProfile,
+    BrakeEvent, ConditionSeries, Conditions, DelayPools, EmergencyRouting, GilbertElliott,
+    LossChannel, Outage, PlatoonSession, PlatoonState, SessionSetup, SpeedProfile,
 };
+use crate::rng::child_seed;
 use crate::Error;
 
 /// The record's per-vehicle columns (arrays of shape (steps, vehicles)), in order.
-const VEHICLE_COLUMNS: [&str; 10] = [
+const VEHICLE_COLUMNS: [&str; 12] = [
     "position_m",
     "speed_mps",
     "acceleration",
@@ -30,8 +31,16 @@ const VEHICLE_COLUMNS: [&str; 10] = [
     "safe_distance",
     "delay_bound_s",
     "commanded_speed_mps",
+    "beacon_delay_s",
     "emergency_braking",
+    "guard_active",
 ];
+
+/// An outage as Python passes it: (start_s, duration_s, vehicle indices or None for all).
+type OutageArgs = (f64, f64, Option<Vec<usize>>);
+
+/// The child stream of the session's seed that the loss channel draws from (`rng::child_seed`).
+const LOSS_STREAM: u64 = 0x1055_c4a7;
 
 /// The record's per-step columns (arrays of shape (steps,)), in order.
 const STEP_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
@@ -64,7 +73,8 @@ impl PyPlatoonSession {
     #[new]
     #[pyo3(signature = (*, vehicles, variables, lengths, dt_s, capacity_steps, leader_profile,
         brake_events, condition_times, snr_db, arrival_rate, n_vehicles, controller = None,
-        delay_pools = None, piece_pools = None, seed = None))]
+        delay_pools = None, piece_pools = None, seed = None, loss = None, outages = None,
+        emergency_routing = "follower"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         vehicles: Vec<Bound<'_, PyString>>,
@@ -82,7 +92,11 @@ impl PyPlatoonSession {
         delay_pools: Option<Vec<Bound<'_, PyAny>>>,
         piece_pools: Option<Vec<Option<Bound<'_, PyAny>>>>,
         seed: Option<&Bound<'_, PyAny>>,
+        loss: Option<(f64, f64, f64, f64)>,
+        outages: Option<Vec<OutageArgs>>,
+        emergency_routing: &str,
     ) -> PyResult<Self> {
+        let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
         let lengths = f64_vec(lengths)?;
         if vehicles.len() != lengths.len() {
             return Err(Error::invalid(
@@ -131,7 +145,6 @@ impl PyPlatoonSession {
                             .transpose()
                     })
                     .collect::<crate::Result<Vec<_>>>()?;
-                let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
                 Some(DelayPools::new(pools, pieces, seed)?)
             }
             (pools, _) => {
@@ -163,6 +176,20 @@ impl PyPlatoonSession {
             conditions: ConditionSeries::new(times, conditions)?,
             delays,
             controller: controller.map(|c| c.shared()),
+            loss: loss
+                .map(|(gb, bg, lg, lb)| GilbertElliott::new(gb, bg, lg, lb))
+                .transpose()?
+                .map(|m| LossChannel::new(m, child_seed(seed, LOSS_STREAM))),
+            outages: outages
+                .unwrap_or_default()
+                .into_iter()
+                .map(|(start_s, duration_s, vehicles)| Outage {
+                    start_s,
+                    duration_s,
+                    vehicles,
+                })
+                .collect(),
+            emergency_routing: emergency_routing.parse::<EmergencyRouting>()?,
         };
         let session = PlatoonSession::new(setup)?;
         let n = session.vehicles();
@@ -261,13 +288,17 @@ impl PyPlatoonSession {
             &r.safe_distance,
             &r.delay_bound_s,
             &r.commanded_speed_mps,
+            &r.beacon_delay_s,
         ];
         for (name, column) in VEHICLE_COLUMNS.iter().zip(floats) {
             out.set_item(name, grid(column).into_pyarray(py))?;
         }
-        let flags = Array2::from_shape_vec(shape, r.emergency_braking.clone())
-            .expect("the record is steps × vehicles");
-        out.set_item(VEHICLE_COLUMNS[floats.len()], flags.into_pyarray(py))?;
+        let flag_columns = [&r.emergency_braking, &r.guard_active];
+        for (name, column) in VEHICLE_COLUMNS[floats.len()..].iter().zip(flag_columns) {
+            let flags = Array2::from_shape_vec(shape, column.clone())
+                .expect("the record is steps × vehicles");
+            out.set_item(name, flags.into_pyarray(py))?;
+        }
         let n: Vec<f64> = r.n_vehicles.iter().map(|&n| n as f64).collect();
         for (name, column) in STEP_COLUMNS.iter().zip([&r.snr_db, &r.arrival_rate, &n]) {
             out.set_item(name, PyArray1::from_slice(py, column))?;

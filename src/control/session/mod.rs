@@ -19,8 +19,17 @@
 //!
 //! Message delays: every step each vehicle's beacon and its emergency message get one delay
 //! each, drawn uniformly from the pool of simulated delays of the condition piece in force
-//! (beacons of vehicles 0..n first, then the emergency messages), by the session's own seeded
-//! generator. Without pools every delay is zero (instant delivery).
+//! (beacons of vehicles 0..n first, then the emergency messages, then — for a broadcast
+//! routing — each vehicle's reception of a broadcast), by the session's own seeded generator.
+//! Without pools every delay is zero (instant delivery). Then the losses: the Gilbert–Elliott
+//! channel ([`LossChannel`], advanced one step) loses beacons and emergency transmissions (for
+//! a broadcast: receptions), and every outage in force loses all messages its vehicles send
+//! ([`Outage`]). A lost message has the delay +inf and never arrives.
+//!
+//! Emergency messages travel as `emergency_routing` says ([`EmergencyRouting`]): the network
+//! kind decides it (cellular V2V broadcasts, the mmWave chain relays hop by hop inside the
+//! step). A message that arrives within a step is acted upon at the next decision, so a
+//! follower's reaction is at least one step.
 //!
 //! Layout: the schedule inputs (speed profile, brake events, condition series, delay pools) are
 //! in `schedule.rs`, the per-step [`Record`] in `record.rs`, the session here.
@@ -31,7 +40,8 @@ mod schedule;
 pub use record::Record;
 pub use schedule::{BrakeEvent, ConditionSeries, DelayPools, SpeedProfile, TIME_TOLERANCE_S};
 
-use super::{Controller, StepInput};
+use super::loss::{LossChannel, Outage};
+use super::{Controller, EmergencyRouting, StepInput};
 use crate::error::{check, Error, Result};
 
 /// What a session is built from.
@@ -53,6 +63,12 @@ pub struct SessionSetup {
     /// The followers' controller; `None`: the followers drive themselves (SUMO's own models)
     /// and only the leader is commanded.
     pub controller: Option<Box<dyn Controller>>,
+    /// A Gilbert–Elliott loss channel on top of the drawn delays; `None`: no random loss.
+    pub loss: Option<LossChannel>,
+    /// Outages: the named vehicles' messages are lost in each window.
+    pub outages: Vec<Outage>,
+    /// How emergency messages travel (the network kind decides).
+    pub emergency_routing: EmergencyRouting,
 }
 
 /// The platoon's states as read from the simulator in one step, leader first.
@@ -94,8 +110,12 @@ pub struct PlatoonSession {
     delays: Option<DelayPools>,
     controller: Option<Box<dyn Controller>>,
     record: Record,
+    loss: Option<LossChannel>,
+    outages: Vec<Outage>,
+    routing: EmergencyRouting,
     beacon_delays: Vec<f64>,
     emergency_delays: Vec<f64>,
+    receive_delays: Vec<f64>,
     emergency: Vec<bool>,
     commands: Vec<f64>,
     /// The commands the previous step returned (NaN: none yet).
@@ -109,7 +129,8 @@ impl PlatoonSession {
     /// # Errors
     /// [`Error::InvalidParameter`] for no vehicle or a length that is not a finite number > 0
     /// (`lengths`), a step that is not a finite number > 0 (`dt_s`), an invalid brake event, or
-    /// delay pools that do not name one entry per condition piece (`piece_pools`).
+    /// delay pools that do not name one entry per condition piece (`piece_pools`), or an
+    /// invalid outage (`outage …`).
     ///
     /// # Examples
     /// ```
@@ -126,6 +147,9 @@ impl PlatoonSession {
     ///     conditions: ConditionSeries::constant(Conditions::new(20.0, 2.0, 6)?)?,
     ///     delays: None,
     ///     controller: None,
+    ///     loss: None,
+    ///     outages: vec![],
+    ///     emergency_routing: Default::default(),
     /// })?;
     /// let state = PlatoonState {
     ///     positions: &[100.0, 85.0],
@@ -180,7 +204,20 @@ impl PlatoonSession {
                 }
             }
         }
-        let draws = if setup.delays.is_some() { n } else { 0 };
+        for o in &setup.outages {
+            o.validate(n)?;
+        }
+        let lossy = setup.loss.is_some() || !setup.outages.is_empty();
+        let draws = if setup.delays.is_some() || lossy {
+            n
+        } else {
+            0
+        };
+        let receives = if setup.emergency_routing == EmergencyRouting::Broadcast {
+            draws
+        } else {
+            0
+        };
         Ok(PlatoonSession {
             record: Record::with_capacity(n, setup.capacity_steps),
             lengths: setup.lengths,
@@ -193,8 +230,12 @@ impl PlatoonSession {
             conditions: setup.conditions,
             delays: setup.delays,
             controller: setup.controller,
+            loss: setup.loss,
+            outages: setup.outages,
+            routing: setup.emergency_routing,
             beacon_delays: vec![0.0; draws],
             emergency_delays: vec![0.0; draws],
+            receive_delays: vec![0.0; receives],
             emergency: vec![false; n],
             commands: Vec::with_capacity(n),
             in_force: vec![f64::NAN; n],
@@ -276,13 +317,12 @@ impl PlatoonSession {
         };
 
         self.commands.clear();
+        if self.controller.is_some() {
+            self.draw_delays(piece, time_s)?;
+        }
         let decision = match self.controller.as_mut() {
             Some(controller) => {
                 self.emergency[0] = self.emergency_message && self.braking.is_some() && v0 > 0.0;
-                if let Some(delays) = self.delays.as_mut() {
-                    delays.draw(piece, time_s, &mut self.beacon_delays)?;
-                    delays.draw(piece, time_s, &mut self.emergency_delays)?;
-                }
                 let input = StepInput {
                     positions: state.positions,
                     speeds: state.speeds,
@@ -294,6 +334,8 @@ impl PlatoonSession {
                     beacon_delays_s: &self.beacon_delays,
                     emergency: &self.emergency,
                     emergency_delays_s: &self.emergency_delays,
+                    emergency_routing: self.routing,
+                    emergency_receive_delays_s: &self.receive_delays,
                 };
                 let decision = controller.step(&input)?;
                 let lengths = [
@@ -301,6 +343,7 @@ impl PlatoonSession {
                     decision.safe_distance.len(),
                     decision.delay_bound.len(),
                     decision.emergency_braking.len(),
+                    decision.guard_active.len(),
                 ];
                 if lengths.iter().any(|&l| l != n) {
                     return Err(Error::Numerical {
@@ -338,13 +381,21 @@ impl PlatoonSession {
                 r.safe_distance.extend_from_slice(&d.safe_distance);
                 r.delay_bound_s.extend_from_slice(&d.delay_bound);
                 r.emergency_braking.extend_from_slice(&d.emergency_braking);
+                r.guard_active.extend_from_slice(&d.guard_active);
                 r.commanded_speed_mps.extend_from_slice(&self.commands);
+                if self.beacon_delays.is_empty() {
+                    r.beacon_delay_s.extend(std::iter::repeat_n(0.0, n));
+                } else {
+                    r.beacon_delay_s.extend_from_slice(&self.beacon_delays);
+                }
             }
             None => {
                 let nan = std::iter::repeat_n(f64::NAN, n);
                 r.safe_distance.extend(nan.clone());
                 r.delay_bound_s.extend(nan.clone());
                 r.emergency_braking.extend(std::iter::repeat_n(false, n));
+                r.guard_active.extend(std::iter::repeat_n(false, n));
+                r.beacon_delay_s.extend(nan.clone());
                 r.commanded_speed_mps.push(leader_command);
                 r.commanded_speed_mps.extend(nan.skip(1));
             }
@@ -373,6 +424,42 @@ impl PlatoonSession {
         })
     }
 
+    /// The step's message delays: drawn from the pool of `piece` (zero without pools), then
+    /// the losses of the loss channel and of the outages in force at `time_s` (module docs).
+    fn draw_delays(&mut self, piece: usize, time_s: f64) -> Result<()> {
+        if self.beacon_delays.is_empty() {
+            return Ok(());
+        }
+        match self.delays.as_mut() {
+            Some(delays) => {
+                delays.draw(piece, time_s, &mut self.beacon_delays)?;
+                delays.draw(piece, time_s, &mut self.emergency_delays)?;
+                if !self.receive_delays.is_empty() {
+                    delays.draw(piece, time_s, &mut self.receive_delays)?;
+                }
+            }
+            None => {
+                self.beacon_delays.fill(0.0);
+                self.emergency_delays.fill(0.0);
+                self.receive_delays.fill(0.0);
+            }
+        }
+        if let Some(loss) = self.loss.as_mut() {
+            loss.advance(self.lengths.len());
+            loss.drop_lost(&mut self.beacon_delays);
+            if self.routing == EmergencyRouting::Broadcast {
+                loss.drop_lost(&mut self.receive_delays);
+            } else {
+                loss.drop_lost(&mut self.emergency_delays);
+            }
+        }
+        for o in &self.outages {
+            o.apply(time_s, &mut self.beacon_delays);
+            o.apply(time_s, &mut self.emergency_delays);
+        }
+        Ok(())
+    }
+
     /// The record of the steps so far.
     pub fn record(&self) -> &Record {
         &self.record
@@ -399,10 +486,12 @@ mod tests {
         beacon_delays: Vec<f64>,
         emergency: Vec<bool>,
         emergency_delays: Vec<f64>,
+        receive_delays: Vec<f64>,
     }
 
     /// A controller that commands every follower its speed + 1 and reports i as the safe
-    /// distance, 10·i as the delay bound and odd vehicles as emergency braking; it keeps what it
+    /// distance, 10·i as the delay bound, odd vehicles as emergency braking and vehicle 2 as
+    /// guarded; it keeps what it
     /// was given.
     #[derive(Default)]
     struct Probe {
@@ -418,6 +507,7 @@ mod tests {
                 beacon_delays: input.beacon_delays_s.to_vec(),
                 emergency: input.emergency.to_vec(),
                 emergency_delays: input.emergency_delays_s.to_vec(),
+                receive_delays: input.emergency_receive_delays_s.to_vec(),
             });
             let n = input.len();
             Ok(Decision {
@@ -427,7 +517,7 @@ mod tests {
                 safe_distance: (0..n).map(|i| i as f64).collect(),
                 delay_bound: (0..n).map(|i| 10.0 * i as f64).collect(),
                 emergency_braking: (0..n).map(|i| i % 2 == 1).collect(),
-                guard_active: vec![false; n],
+                guard_active: (0..n).map(|i| i == 2).collect(),
             })
         }
         fn reset(&mut self) {
@@ -451,6 +541,9 @@ mod tests {
             conditions: ConditionSeries::constant(cond(2.0)).unwrap(),
             delays: None,
             controller: None,
+            loss: None,
+            outages: vec![],
+            emergency_routing: EmergencyRouting::Follower,
         }
     }
 
@@ -629,6 +722,9 @@ mod tests {
         assert_eq!(&r.safe_distance[..3], &[0.0, 1.0, 2.0]);
         assert_eq!(&r.delay_bound_s[..3], &[0.0, 10.0, 20.0]);
         assert_eq!(&r.emergency_braking[..3], &[false, true, false]);
+        assert_eq!(&r.guard_active[3..6], &[false, false, true]);
+        // No pools: every beacon is delivered at once.
+        assert_eq!(r.beacon_delay_s, vec![0.0; 6]);
         assert_eq!(&r.commanded_speed_mps[..3], &[7.5, 8.5, 8.5]);
         // The second step is within the tolerance of the second piece.
         assert_eq!(r.arrival_rate, vec![1.8, 3.25]);
@@ -674,6 +770,8 @@ mod tests {
         assert!(r.safe_distance.iter().all(|v| v.is_nan()));
         assert!(r.delay_bound_s.iter().all(|v| v.is_nan()));
         assert_eq!(r.emergency_braking, vec![false; 3]);
+        assert_eq!(r.guard_active, vec![false; 3]);
+        assert!(r.beacon_delay_s.iter().all(|d| d.is_nan()));
         assert_eq!(r.gap[1], 10.0);
     }
 
@@ -750,6 +848,153 @@ mod tests {
         }
         // Beacons and emergency messages get different draws.
         assert!(a.iter().any(|s| s.beacon_delays != s.emergency_delays));
+    }
+
+    #[test]
+    fn an_outage_loses_exactly_its_vehicles_messages_in_its_window() {
+        let (probe, controller) = shared_probe();
+        let mut s = setup(4);
+        s.delays = Some(DelayPools::new(vec![vec![0.05, 0.07]], vec![Some(0)], 1).unwrap());
+        s.outages = vec![Outage {
+            start_s: 1.0,
+            duration_s: 0.5,
+            vehicles: Some(vec![0, 2]),
+        }];
+        s.controller = Some(controller);
+        let mut session = PlatoonSession::new(s).unwrap();
+        let st = States::new(4, 7.5);
+        for k in 0..25 {
+            session.step(0.1 * k as f64, &st.view()).unwrap();
+        }
+        let seen = probe.lock().unwrap().seen.clone();
+        let mut silenced_steps = 0;
+        for s in &seen {
+            let inside = s.time_s >= 1.0 - 1e-9 && s.time_s < 1.5 - 1e-9;
+            silenced_steps += usize::from(inside);
+            for i in 0..4 {
+                let lost = inside && (i == 0 || i == 2);
+                for d in [s.beacon_delays[i], s.emergency_delays[i]] {
+                    assert_eq!(d.is_infinite(), lost, "t = {}, vehicle {i}: {d}", s.time_s);
+                }
+            }
+        }
+        assert_eq!(silenced_steps, 5);
+        // The record shows the lost beacons (and the delivered ones' delays).
+        let r = session.record();
+        let lost: usize = r.beacon_delay_s.iter().filter(|d| d.is_infinite()).count();
+        assert_eq!(lost, 2 * 5);
+        // An outage naming a vehicle the platoon does not have is refused, naming the key.
+        let mut bad = setup(2);
+        bad.outages = vec![Outage {
+            start_s: 0.0,
+            duration_s: 1.0,
+            vehicles: Some(vec![2]),
+        }];
+        assert_eq!(
+            name(PlatoonSession::new(bad)).as_deref(),
+            Some("outage vehicles")
+        );
+    }
+
+    #[test]
+    fn the_loss_channel_loses_beacons_and_broadcast_receptions_without_pools() {
+        let run = |routing: EmergencyRouting, seed: u64| {
+            let (probe, controller) = shared_probe();
+            let mut s = setup(3);
+            s.loss = Some(LossChannel::new(
+                crate::control::GilbertElliott::new(0.1, 0.3, 0.0, 1.0).unwrap(),
+                seed,
+            ));
+            s.emergency_routing = routing;
+            s.controller = Some(controller);
+            let mut session = PlatoonSession::new(s).unwrap();
+            for k in 0..2000 {
+                session
+                    .step(0.1 * k as f64, &States::new(3, 7.5).view())
+                    .unwrap();
+            }
+            let seen = probe.lock().unwrap().seen.clone();
+            seen
+        };
+        let seen = run(EmergencyRouting::Broadcast, 5);
+        assert_eq!(seen, run(EmergencyRouting::Broadcast, 5));
+        let beacons: Vec<f64> = seen.iter().flat_map(|s| s.beacon_delays.clone()).collect();
+        // Every delay is 0 (no pools) or lost; the loss share is π_B = 0.25, within five
+        // standard deviations of a correlated chain (loss.rs), here ≈ 0.02.
+        assert!(beacons.iter().all(|&d| d == 0.0 || d.is_infinite()));
+        let share = beacons.iter().filter(|d| d.is_infinite()).count() as f64 / 6000.0;
+        assert!((share - 0.25).abs() < 0.05, "{share}");
+        // Broadcast: the receptions are lost, the transmissions are not; otherwise the reverse.
+        assert!(seen
+            .iter()
+            .all(|s| s.emergency_delays.iter().all(|&d| d == 0.0)));
+        assert!(seen
+            .iter()
+            .any(|s| s.receive_delays.iter().any(|d| d.is_infinite())));
+        let relay = run(EmergencyRouting::Relay, 5);
+        assert!(relay.iter().all(|s| s.receive_delays.is_empty()));
+        assert!(relay
+            .iter()
+            .any(|s| s.emergency_delays.iter().any(|d| d.is_infinite())));
+    }
+
+    /// The step times at which each follower of a real IDC platoon first brakes for an
+    /// emergency after the leader brakes at t = 1 s, every message taking `delay` (one-value
+    /// pools), with far gaps so that only the message makes anyone brake.
+    fn first_emergency_brakes(routing: EmergencyRouting, delay: f64, dt: f64) -> Vec<f64> {
+        use crate::control::{FixedBound, Idc, IdcParams, NoForecast};
+        let n = 6;
+        let idc = Idc::new(
+            IdcParams::default(),
+            Arc::new(FixedBound::new(0.1).unwrap()),
+            Box::new(NoForecast),
+        )
+        .unwrap();
+        let mut s = setup(n);
+        s.dt_s = dt;
+        s.delays = Some(DelayPools::new(vec![vec![delay]], vec![Some(0)], 0).unwrap());
+        s.brake_events = vec![BrakeEvent {
+            time_s: 1.0,
+            decel_mps2: 6.0,
+            emergency_message: true,
+        }];
+        s.emergency_routing = routing;
+        s.controller = Some(Box::new(idc));
+        let mut session = PlatoonSession::new(s).unwrap();
+        let mut st = States::new(n, 10.0);
+        st.speeds = vec![10.0; n];
+        st.accelerations = vec![0.0; n];
+        st.positions = (0..n).map(|i| 5000.0 - 200.0 * i as f64).collect();
+        let steps = (3.0 / dt).round() as usize;
+        for k in 0..steps {
+            session.step(k as f64 * dt, &st.view()).unwrap();
+        }
+        let r = session.record();
+        (1..n)
+            .map(|i| {
+                (0..r.steps)
+                    .find(|&k| r.emergency_braking[k * n + i])
+                    .map_or(f64::NAN, |k| k as f64 * dt)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn broadcast_relay_and_chain_reach_the_platoon_at_their_own_times() {
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+        // Cellular broadcast: every receiver sees it after its own delay (0.25 s), at the first
+        // step at or after 1.25 s.
+        let b = first_emergency_brakes(EmergencyRouting::Broadcast, 0.25, 0.1);
+        assert!(close(&b, &[1.3; 5]), "{b:?}");
+        // mmWave relay: hop by hop inside the step, follower k after k hops.
+        let r = first_emergency_brakes(EmergencyRouting::Relay, 0.25, 0.1);
+        assert!(close(&r, &[1.3, 1.5, 1.8, 2.0, 2.3]), "{r:?}");
+        // The predecessor-following chain waits for each follower's decision.
+        let c = first_emergency_brakes(EmergencyRouting::Follower, 0.25, 0.1);
+        assert!(close(&c, &[1.3, 1.6, 1.9, 2.2, 2.5]), "{c:?}");
+        // At 0.01 s steps with 1 ms hops the whole chain knows at the next step: one step.
+        let fast = first_emergency_brakes(EmergencyRouting::Relay, 0.001, 0.01);
+        assert!(close(&fast, &[1.01; 5]), "{fast:?}");
     }
 
     #[test]

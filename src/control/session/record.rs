@@ -28,6 +28,13 @@ pub struct Record {
     pub commanded_speed_mps: Vec<f64>,
     /// Whether the controller braked the vehicle at its maximum for an emergency.
     pub emergency_braking: Vec<bool>,
+    /// Whether IDC's safety guard overrode the band's command ([`Decision::guard_active`]).
+    ///
+    /// [`Decision::guard_active`]: crate::control::Decision::guard_active
+    pub guard_active: Vec<bool>,
+    /// The delay of the beacon the vehicle sent this step, s, after losses (+inf: lost; 0
+    /// without delay pools; NaN without a controller, when no beacon is sent).
+    pub beacon_delay_s: Vec<f64>,
     /// Mean SNR in force, dB (one per step).
     pub snr_db: Vec<f64>,
     /// Packets/s per vehicle in force (one per step).
@@ -53,6 +60,8 @@ impl Record {
             delay_bound_s: column(),
             commanded_speed_mps: column(),
             emergency_braking: Vec::with_capacity(cells),
+            guard_active: Vec::with_capacity(cells),
+            beacon_delay_s: column(),
             snr_db: Vec::with_capacity(steps),
             arrival_rate: Vec::with_capacity(steps),
             n_vehicles: Vec::with_capacity(steps),
