@@ -29,6 +29,7 @@ def _table_row(printed: str, label: str) -> str:
 SUMO_KEYS = {
     "vehicles",
     "controller",
+    "step_length_s",
     "steps",
     "repeats",
     "bare_step_us",
@@ -53,7 +54,11 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
     assert report["quick"] is True
     assert set(report) == {"quick", "machine", "sumo", "bounds", "batch"}
 
-    assert [c["vehicles"] for c in report["sumo"]] == [6, 100]
+    assert [(c["vehicles"], c["step_length_s"]) for c in report["sumo"]] == [
+        (6, 0.1),
+        (100, 0.1),
+        (6, 0.01),
+    ]
     for case in report["sumo"]:
         assert set(case) == SUMO_KEYS
         assert case["controller"] == "idc"
@@ -76,9 +81,10 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
         assert case["bare_vehicles_at_end"] == case["vehicles"]
         assert case["steps"] >= 2
         assert case["target_ratio"] == bench.TARGET_SUMO_RATIO
-        row = _table_row(printed, f"SUMO step, {case['vehicles']} vehicles")
+        label = f"{case['vehicles']} vehicles, {case['step_length_s']:g} s steps"
+        row = _table_row(printed, f"SUMO step, {label}")
         assert row.endswith(f"<= {bench.TARGET_SUMO_RATIO}x")
-        row = _table_row(printed, f"SUMO whole run, {case['vehicles']} vehicles")
+        row = _table_row(printed, f"SUMO whole run, {label}")
         assert f"{case['steps']} steps" in row
 
     exact = report["bounds"]["exact"]

@@ -53,7 +53,14 @@ def test_aggregate_series_mean_and_spread() -> None:
     assert y["runs"].tolist() == [1]
 
 
-TINY = dict(quick=True, seeds=1, safety_seeds=1, duration_s=8.0)
+TINY = dict(
+    quick=True,
+    seeds=1,
+    safety_seeds=1,
+    duration_s=8.0,
+    violation_probabilities=(0.01,),
+    outage_patterns=("none", "leader-outage"),
+)
 
 
 def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
@@ -73,7 +80,9 @@ def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
     assert len(list((tmp_path / "delay").glob("*.png"))) == 4
     report = (tmp_path / "report.md").read_text()
     claims = [c["claim"] for c in res["claims"]]
-    assert len(claims) == 13
+    # delay 3, stability 2, prediction 1; distances, urgent brake and capacity 2 per network
+    # (cellular and 6G); safety 3.
+    assert len(claims) == 3 + 2 + 1 + 4 + 4 + 4 + 3
     for claim in claims:
         assert claim in report
     assert report.count("| confirmed |") + report.count("| not confirmed |") == len(claims)

@@ -46,8 +46,10 @@ def test_loop_applies_every_command_and_records_sumo_physics(controller: str) ->
     assert (rate[50:] == 3.25).all()
 
 
-def test_urgent_brake_leader_rule_and_emergency_reaction() -> None:
-    with PlatoonRun("urgent-brake", controller="idc", overrides={"duration_s": 20.0}) as run:
+@pytest.mark.parametrize("routing", ["follower", "broadcast"])
+def test_urgent_brake_leader_rule_and_emergency_reaction(routing: str) -> None:
+    overrides = {"duration_s": 20.0, "communication.emergency": routing}
+    with PlatoonRun("urgent-brake", controller="idc", overrides=overrides) as run:
         result = run.run()
     t = result.table
     v, cmd = _grid(t, "speed_mps", 6), _grid(t, "commanded_speed_mps", 6)
@@ -55,15 +57,16 @@ def test_urgent_brake_leader_rule_and_emergency_reaction() -> None:
     assert (cmd[:150, 0] == 15.0).all()
     np.testing.assert_allclose(cmd[150:, 0], np.maximum(0.0, v[150:, 0] - 6.0 * DT), atol=1e-12)
     assert v[-1, 0] == 0.0
-    # The emergency message is relayed down the platoon, one follower after the other, and
-    # reaches the last within a second (sensor-only chains take seconds).
+    # The emergency message reaches the last follower within a second (sensor-only chains take
+    # seconds), and never in the step of the leader's decision: a reaction takes a step.
     braking = _grid(t, "emergency_braking", 6)
-    assert not braking[:150].any()
+    assert not braking[:151].any()
     first = [int(np.argmax(braking[:, i])) for i in range(1, 6)]
     assert braking[:, 1:].any(axis=0).all()
-    assert first == sorted(set(first))
-    assert first[0] > 149
-    assert first[-1] <= 149 + 10
+    assert max(first) <= 149 + 10
+    if routing == "follower":
+        # Passed on by each follower at its own decision: one after the other.
+        assert first == sorted(set(first))
     assert result.summary["collisions"] == 0
 
 

@@ -297,6 +297,8 @@ class Idc(Controller):
     def horizon_s(self) -> float: ...
     @property
     def guard(self) -> str: ...
+    @property
+    def standstill_m(self) -> float: ...
 
 @final
 class Scdc(Controller):
@@ -421,6 +423,9 @@ class PlatoonSession:
         delay_pools: Sequence[_FloatArray | Sequence[float]] | None = None,
         piece_pools: Sequence[int | None] | None = None,
         seed: int | None = None,
+        loss: tuple[float, float, float, float] | None = None,
+        outages: Sequence[tuple[float, float, Sequence[int] | None]] | None = None,
+        emergency_routing: str = "follower",
     ) -> PlatoonSession: ...
     def step(
         self, results: dict[str, dict[int, Any]], time_s: float

@@ -52,9 +52,15 @@ def platoon_overrides(n_vehicles: int, duration_s: float) -> dict[str, Any]:
 
 
 def sumo_overhead(
-    n_vehicles: int, duration_s: float, *, repeats: int = 1, controller: str = "idc"
+    n_vehicles: int,
+    duration_s: float,
+    *,
+    repeats: int = 1,
+    controller: str = "idc",
+    step_length_s: float = 0.1,
 ) -> dict[str, Any]:
-    """The controlled loop against the bare loop, same scenario, vehicles and steps.
+    """The controlled loop against the bare loop, same scenario, vehicles and steps (of
+    ``step_length_s``: the 0.01 s case is the step of the 6G scenarios).
 
     Each repeat runs bare then controlled, each in its own libsumo session (session start
     excluded from both). Two ratios, each of the fastest repeat (the least disturbed by other
@@ -69,7 +75,7 @@ def sumo_overhead(
     """
     from safegap.sumo import PlatoonRun
 
-    overrides = platoon_overrides(n_vehicles, duration_s)
+    overrides = {**platoon_overrides(n_vehicles, duration_s), "step_length_s": step_length_s}
     bare_run: list[float] = []
     bare_step: list[float] = []
     run_s: list[float] = []
@@ -100,6 +106,7 @@ def sumo_overhead(
     return {
         "vehicles": n_vehicles,
         "controller": controller,
+        "step_length_s": step_length_s,
         "steps": steps,
         "repeats": repeats,
         "bare_step_us": min(bare_step) * 1e6,
@@ -294,10 +301,10 @@ def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str
 def run_bench(*, quick: bool = False) -> dict[str, Any]:
     """All three parts; ``quick`` shortens every run (figures then say little)."""
     if quick:
-        sumo_cases = [(6, 3.0), (100, 1.0)]
+        sumo_cases = [(6, 3.0, 0.1), (100, 1.0, 0.1), (6, 0.5, 0.01)]
         repeats, query_time, batch_runs, batch_s, batch_repeats = 1, 0.05, 2, 1.0, 1
     else:
-        sumo_cases = [(6, 60.0), (100, 20.0)]
+        sumo_cases = [(6, 60.0, 0.1), (100, 20.0, 0.1), (6, 30.0, 0.01)]
         repeats, query_time, batch_runs, batch_s, batch_repeats = 3, 2.0, 24, 60.0, 2
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
@@ -308,7 +315,7 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
             "cpu_count": os.cpu_count(),
             "load_average_at_start": load,
         },
-        "sumo": [sumo_overhead(n, d, repeats=repeats) for n, d in sumo_cases],
+        "sumo": [sumo_overhead(n, d, repeats=repeats, step_length_s=dt) for n, d, dt in sumo_cases],
         "bounds": bound_queries(query_time, batch_points=10_000 if quick else 1_000_000),
         "batch": batch_scaling(batch_runs, batch_s, repeats=batch_repeats),
     }
@@ -320,7 +327,8 @@ def format_table(report: dict[str, Any]) -> str:
     for case in report["sumo"]:
         rows.append(
             (
-                f"SUMO step, {case['vehicles']} vehicles, {case['controller']} / bare",
+                f"SUMO step, {case['vehicles']} vehicles, {case['step_length_s']:g} s steps, "
+                f"{case['controller']} / bare",
                 f"{case['step_ratio']:.2f}x ({case['controlled_step_us']:.0f} us / "
                 f"{case['bare_step_us']:.0f} us)",
                 f"<= {case['target_ratio']}x",
@@ -328,7 +336,8 @@ def format_table(report: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                f"SUMO whole run, {case['vehicles']} vehicles, {case['steps']} steps",
+                f"SUMO whole run, {case['vehicles']} vehicles, {case['step_length_s']:g} s "
+                f"steps, {case['steps']} steps",
                 f"{case['run_ratio']:.2f}x ({case['controlled_run_s']:.3f} s / "
                 f"{case['bare_run_s']:.3f} s)",
                 "-",

@@ -61,15 +61,16 @@ class ReproduceConfig:
     out: Path = Path("results")
     quick: bool = False
     seeds: int = 5
-    safety_seeds: int = 40
+    safety_seeds: int = 10
     duration_s: float = 60.0
-    violation_probabilities: tuple[float, ...] = (0.1, 0.01, 0.001)
+    violation_probabilities: tuple[float, ...] = (0.001, 0.01, 0.1, 0.3)
+    outage_patterns: tuple[str, ...] = ("none", "leader-outage", "repeated-outages", "bursts")
 
     @classmethod
     def make(cls, out: Path, *, quick: bool, seeds: int | None) -> ReproduceConfig:
         if quick:
-            return cls(out=out, quick=True, seeds=seeds or 2, safety_seeds=4, duration_s=30.0)
-        return cls(out=out, seeds=seeds or 5, safety_seeds=max(8 * (seeds or 5), 40))
+            return cls(out=out, quick=True, seeds=seeds or 2, safety_seeds=1, duration_s=30.0)
+        return cls(out=out, seeds=seeds or 5, safety_seeds=max(2 * (seeds or 5), 10))
 
 
 def _plan_stability(cfg: ReproduceConfig) -> list[RunSpec]:
@@ -94,24 +95,91 @@ def _plan_prediction(cfg: ReproduceConfig) -> list[RunSpec]:
 COMPARED = ("idc", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg")
 
 
+#: The networks of the distances and urgent-brake experiments: the label suffix and the bundled
+#: scenarios (cellular V2V at 0.1 s steps; the 6G mmWave link at 0.01 s steps).
+NETWORKS = {"": ("straight", "urgent-brake"), " (6G)": ("straight-6g", "urgent-brake-6g")}
+
+
 def _plan_distances(cfg: ReproduceConfig) -> list[RunSpec]:
     dur = {"duration_s": cfg.duration_s}
-    runs = [(c, CONTROLLERS[c].label, dur) for c in COMPARED]
-    return replicate("distances", "straight", runs, cfg.seeds)
+    return [
+        spec
+        for suffix, (scenario, _) in NETWORKS.items()
+        for spec in replicate(
+            "distances",
+            scenario,
+            [(c, CONTROLLERS[c].label + suffix, dur) for c in COMPARED],
+            cfg.seeds,
+        )
+    ]
 
 
 def _plan_urgent_brake(cfg: ReproduceConfig) -> list[RunSpec]:
-    runs = [(c, CONTROLLERS[c].label, {}) for c in COMPARED]
-    return replicate("urgent_brake", "urgent-brake", runs, cfg.seeds)
+    return [
+        spec
+        for suffix, (_, scenario) in NETWORKS.items()
+        for spec in replicate(
+            "urgent_brake",
+            scenario,
+            [(c, CONTROLLERS[c].label + suffix, {}) for c in COMPARED],
+            cfg.seeds,
+        )
+    ]
+
+
+#: The urgent brake of the safety runs (the bundled ``urgent-brake`` scenario's).
+SAFETY_BRAKE_S = 15.0
+
+#: Outage patterns of the safety experiment, as scenario overrides on ``urgent-brake``.
+OUTAGE_PATTERNS: dict[str, dict[str, Any]] = {
+    "none": {},
+    # The leader (vehicle 1's predecessor) silent for 1 s from 0.5 s before its brake: its last
+    # beacons and the first half second of its emergency messages are lost.
+    "leader-outage": {
+        "events": [
+            {"time_s": SAFETY_BRAKE_S, "kind": "urgent_brake", "decel_mps2": 6.0},
+            {"time_s": SAFETY_BRAKE_S - 0.5, "kind": "outage", "duration_s": 1.0, "vehicles": [0]},
+        ]
+    },
+    # Every radio silent for 3 s out of every 6 s from t = 3 s; the brake falls in one.
+    "repeated-outages": {
+        "events": [
+            {"time_s": SAFETY_BRAKE_S, "kind": "urgent_brake", "decel_mps2": 6.0},
+            *[
+                {"time_s": t0, "kind": "outage", "duration_s": 3.0, "vehicles": "all"}
+                for t0 in (3.0, 9.0, 15.0, 21.0, 27.0)
+            ],
+        ]
+    },
+    # Gilbert–Elliott bursts: bad 20 % of the steps in bursts of 0.5 s on average (p_bg = 0.2
+    # per 0.1 s step), 90 % lost when bad and 1 % when good: 18.8 % lost in the long run.
+    "bursts": {
+        "communication.loss": {
+            "p_good_to_bad": 0.05,
+            "p_bad_to_good": 0.2,
+            "loss_good": 0.01,
+            "loss_bad": 0.9,
+        }
+    },
+}
+
+#: The controllers of the safety experiment: IDC and the paper's Algorithm 2 without a guard.
+SAFETY_CONTROLLERS = ("idc", "idc-paper")
 
 
 def _plan_safety(cfg: ReproduceConfig) -> list[RunSpec]:
     runs = [
         (
-            "idc",
-            f"p={p:g}",
-            {"controllers.idc.violation_probability": p, "communication.saturated": True},
+            c,
+            f"{c}|{pattern}|p={p:g}",
+            {
+                "controllers.idc.violation_probability": p,
+                "communication.saturated": True,
+                **OUTAGE_PATTERNS[pattern],
+            },
         )
+        for c in SAFETY_CONTROLLERS
+        for pattern in cfg.outage_patterns
         for p in cfg.violation_probabilities
     ]
     return replicate("safety", "urgent-brake", runs, cfg.safety_seeds)
@@ -249,6 +317,12 @@ def _summaries(out: Path, specs: Sequence[RunSpec]) -> pd.DataFrame:
                     "settled_mean_gap_m": _num(d.get("settled_mean_gap_m")),
                     "min_gap_m": _num(d.get("min_gap_m")),
                     "min_time_to_collision_s": _num(d.get("min_time_to_collision_s")),
+                    "time_below_standstill_s": _num(d.get("time_below_standstill_s")),
+                    "guard_interventions_per_vehicle_hour": _num(
+                        d.get("guard_interventions_per_vehicle_hour")
+                    ),
+                    "beacons_late_share": _num(d.get("beacons_late_share")),
+                    "beacons_lost_share": _num(d.get("beacons_lost_share")),
                     "fuel_g": _num(d.get("fuel_g")),
                     "capacity_veh_per_km_lane": _num(d.get("capacity_veh_per_km_lane")),
                     "last_vehicle_reaction_s": _num(d.get("last_vehicle_reaction_s")),
@@ -431,21 +505,25 @@ def _analyse_distances(
     )
     s = _summaries(out, specs["distances"])
     conv = s.groupby("label")["convergence_time_s"].mean()
-    gap = s.groupby("label")["settled_mean_gap_m"].mean()
-    claims.append(
-        _claim(
-            "IDC converges within about 10 s (Fig. distances)",
-            f"IDC convergence, mean over seeds: {conv.get('IDC', math.nan):.1f} s",
-            conv.get("IDC", math.inf) <= 10.0,
+    for suffix, (scenario, _) in NETWORKS.items():
+        net = "6G mmWave, 0.01 s steps" if suffix else "cellular V2V, 0.1 s steps"
+        idc = f"IDC{suffix}"
+        here = s[s["scenario"] == scenario]
+        gap = here.groupby("label")["settled_mean_gap_m"].mean()
+        claims.append(
+            _claim(
+                f"IDC converges within about 10 s (Fig. distances; {net})",
+                f"{idc} convergence, mean over seeds: {conv.get(idc, math.nan):.1f} s",
+                conv.get(idc, math.inf) <= 10.0,
+            )
         )
-    )
-    claims.append(
-        _claim(
-            "IDC keeps the shortest gap of all controllers (Fig. distances)",
-            "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
-            bool(len(gap)) and gap.idxmin() == "IDC",
+        claims.append(
+            _claim(
+                f"IDC keeps the shortest gap of all controllers at 7.5 m/s (Fig. distances; {net})",
+                "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
+                bool(len(gap)) and gap.idxmin() == idc,
+            )
         )
-    )
     return claims
 
 
@@ -482,23 +560,26 @@ def _analyse_capacity(
         folder / "capacity.png",
     )
     by = dict(zip(cap.index, caps, strict=True))
-    idc_cap = by.get("IDC", math.nan)
-    claims.append(
-        _claim(
-            "About 3× the road capacity of the 30 m manual-driving rule",
-            f"IDC {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: {idc_cap / manual:.2f}×",
-            idc_cap / manual >= 2.7,
+    for suffix in NETWORKS:
+        net = "6G mmWave" if suffix else "cellular V2V"
+        idc_cap = by.get(f"IDC{suffix}", math.nan)
+        claims.append(
+            _claim(
+                f"About 3× the road capacity of the 30 m manual-driving rule ({net})",
+                f"IDC{suffix} {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: "
+                f"{idc_cap / manual:.2f}×",
+                idc_cap / manual >= 2.7,
+            )
         )
-    )
-    sensor = max(by.get("SCDC", math.nan), by.get("VCDC", math.nan))
-    claims.append(
-        _claim(
-            "About 10 % more capacity than sensor-only control (SCDC/VCDC)",
-            f"IDC {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
-            f"{(idc_cap / sensor - 1) * 100:+.0f} %",
-            idc_cap >= 1.05 * sensor,
+        sensor = max(by.get(f"SCDC{suffix}", math.nan), by.get(f"VCDC{suffix}", math.nan))
+        claims.append(
+            _claim(
+                f"About 10 % more capacity than sensor-only control (SCDC/VCDC; {net})",
+                f"IDC{suffix} {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
+                f"{(idc_cap / sensor - 1) * 100:+.0f} %",
+                idc_cap >= 1.05 * sensor,
+            )
         )
-    )
     return claims
 
 
@@ -515,25 +596,43 @@ def _analyse_urgent_brake(
         "speed (m/s)",
     )
     s = _summaries(out, specs["urgent_brake"])
-    react = s.groupby("label")["last_vehicle_reaction_s"].mean()
-    coop = react.get("IDC", math.nan)
-    sensor = min(react.get("SCDC", math.inf), react.get("VCDC", math.inf))
-    claims.append(
-        _claim(
-            "Cooperative urgent-brake reaction far faster than a sensor chain",
-            f"last vehicle starts braking after: IDC {coop:.2f} s, fastest sensor-only "
-            f"{sensor:.2f} s",
-            coop < sensor,
+    react = s.groupby("label")["last_vehicle_reaction_s"].agg(["mean", "max"])
+    collided = s.groupby("label")["collisions"].sum()
+    for suffix in NETWORKS:
+        idc = f"IDC{suffix}"
+        coop = react["mean"].get(idc, math.nan)
+        worst = react["max"].get(idc, math.nan)
+        sensor = min(
+            react["mean"].get(f"SCDC{suffix}", math.inf),
+            react["mean"].get(f"VCDC{suffix}", math.inf),
         )
-    )
-    claims.append(
-        _claim(
-            "Cooperative reaction within milliseconds",
-            f"IDC last-vehicle reaction {coop * 1e3:.0f} ms (emergency messages are relayed "
-            "vehicle to vehicle, one 0.1 s step per hop)",
-            coop < 0.05,
+        how = (
+            "emergency message relayed hop by hop by the mmWave chain inside the 0.01 s step"
+            if suffix
+            else "one cellular broadcast, each receiver with its own drawn delay, 0.1 s steps"
         )
-    )
+        claims.append(
+            _claim(
+                f"Cooperative urgent-brake reaction far faster than a sensor chain{suffix}",
+                f"last vehicle starts braking after: {idc} {coop:.2f} s, fastest sensor-only "
+                f"{sensor:.2f} s",
+                coop < sensor,
+            )
+        )
+        claims.append(
+            _claim(
+                f"Cooperative reaction within milliseconds (≤ 25 ms, 3GPP TS 22.186){suffix}",
+                f"{idc} last-vehicle reaction {coop * 1e3:.0f} ms mean, {worst * 1e3:.0f} ms "
+                f"worst, leader's first hard braking to the last of six ({how}); contacts "
+                "over the runs: "
+                + ", ".join(
+                    f"{k} {int(v)}"
+                    for k, v in collided.items()
+                    if k.endswith(" (6G)") == bool(suffix)
+                ),
+                worst <= 0.025,
+            )
+        )
     return claims
 
 
@@ -542,26 +641,66 @@ def _analyse_safety(
 ) -> list[dict[str, Any]]:
     claims: list[dict[str, Any]] = []
     s = _summaries(out, specs["safety"])
-    s["p"] = s["label"].str.removeprefix("p=").astype(float)
-    s["collided"] = s["collisions"].fillna(0) > 0
-    frac = s.groupby("p")["collided"].agg(["mean", "count"]).reset_index()
+    agg = safety_aggregate(s)
     folder = out / "safety"
-    frac.rename(columns={"mean": "collision_fraction", "count": "runs"}).to_csv(
-        folder / "aggregate.csv", index=False
-    )
-    _safety_figure(frac, folder / "safety.png")
-    ok = bool((frac["mean"] <= frac["p"]).all())
+    agg.to_csv(folder / "aggregate.csv", index=False)
+    _safety_figure(agg, folder / "safety.png")
+    for c in SAFETY_CONTROLLERS:
+        rows = agg[agg["controller"] == c]
+        claims.append(
+            _claim(
+                f"No contact in urgent-brake runs at any p and outage pattern ({c})",
+                f"{int(rows['contacts'].sum())} contacts in {int(rows['runs'].sum())} runs; "
+                + "; ".join(
+                    f"{pat}: {int(g['contacts'].sum())}/{int(g['runs'].sum())}, min gap "
+                    f"{g['min_gap_m'].min():.2f} m, {g['time_below_standstill_s'].mean():.1f} s "
+                    "below s0"
+                    for pat, g in rows.groupby("pattern", sort=False)
+                ),
+                int(rows["contacts"].sum()) == 0,
+            )
+        )
+    idc = agg[(agg["controller"] == "idc") & (agg["pattern"] == "none")]
     claims.append(
         _claim(
-            "Collision probability of urgent-brake runs ≤ the violation probability p",
-            ", ".join(
-                f"p={r.p:g}: {r['mean']:.3f} of {int(r['count'])} runs" for _, r in frac.iterrows()
+            "p is the share of beacons later than D; the guard acts more often as p grows (idc)",
+            "; ".join(
+                f"p={r.p:g}: late {r.beacons_late_share:.4f}, "
+                f"{r.guard_interventions_per_vehicle_hour:.0f} guard interventions/vehicle-h"
+                for r in idc.itertuples()
             )
-            + " (cellular delays with saturated contenders)",
-            ok,
+            + " (cellular, saturated contenders, no outage)",
+            bool(len(idc))
+            and bool((idc["beacons_late_share"] <= idc["p"] + 1e-12).all())
+            and bool(idc["guard_interventions_per_vehicle_hour"].is_monotonic_increasing),
         )
     )
     return claims
+
+
+def safety_aggregate(summaries: pd.DataFrame) -> pd.DataFrame:
+    """Per controller, outage pattern and p (from the safety runs' ``label``
+    ``controller|pattern|p=…``): runs, runs with contact, the smallest gap, and the means of
+    time below the standstill margin, guard interventions per vehicle-hour and late beacons."""
+    cols = ["controller", "pattern", "p"]
+    if summaries.empty:
+        return pd.DataFrame(columns=[*cols, "runs", "contacts", "min_gap_m"])
+    s = summaries.copy()
+    parts = s["label"].str.split("|", expand=True)
+    s["pattern"] = parts[1]
+    s["p"] = parts[2].str.removeprefix("p=").astype(float)
+    s["contact"] = s["collisions"].fillna(0) > 0
+    g = s.groupby(cols, sort=False)
+    out = g.agg(
+        runs=("contact", "size"),
+        contacts=("contact", "sum"),
+        min_gap_m=("min_gap_m", "min"),
+        time_below_standstill_s=("time_below_standstill_s", "mean"),
+        guard_interventions_per_vehicle_hour=("guard_interventions_per_vehicle_hour", "mean"),
+        beacons_late_share=("beacons_late_share", "mean"),
+        beacons_lost_share=("beacons_lost_share", "mean"),
+    )
+    return out.reset_index().sort_values(cols, kind="stable").reset_index(drop=True)
 
 
 @dataclass(frozen=True)
@@ -636,22 +775,36 @@ def reproduce(
     }
 
 
-def _safety_figure(frac: pd.DataFrame, path: Path) -> Path:
+def _safety_figure(agg: pd.DataFrame, path: Path) -> Path:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(6.4, 4.4), layout="constrained")
+    fig = Figure(figsize=(12.0, 4.4), layout="constrained")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    p = frac["p"].to_numpy()
-    ax.plot(p, p, "k--", label="the violation probability p")
-    ax.plot(p, frac["mean"].to_numpy(), "o-", label="fraction of runs with a collision")
-    ax.set_xscale("log")
-    ax.set_title("Safety: urgent-brake runs that collide, IDC at violation probability p")
-    ax.set_xlabel("violation probability p")
-    ax.set_ylabel("fraction of runs")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    axes = fig.subplots(1, 3)
+    styles = {"idc": "-", "idc-paper": ":"}
+    for (c, pattern), rows in agg.groupby(["controller", "pattern"], sort=False):
+        p = rows["p"].to_numpy()
+        label = f"{c}, {pattern}"
+        axes[0].plot(p, rows["contacts"] / rows["runs"], "o" + styles.get(c, "-"), label=label)
+        axes[1].plot(p, rows["min_gap_m"], "o" + styles.get(c, "-"), label=label)
+        if c == "idc":
+            axes[2].plot(p, rows["guard_interventions_per_vehicle_hour"], "o-", label=pattern)
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    titles = (
+        ("share of runs with contact", "runs with contact"),
+        ("smallest gap over the runs", "min gap (m)"),
+        ("idc: guard interventions", "per vehicle-hour"),
+    )
+    for ax, (title, ylabel) in zip(axes, titles, strict=True):
+        ax.set_xscale("log")
+        ax.set_title(title)
+        ax.set_xlabel("violation probability p")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize="x-small")
+    axes[2].legend(fontsize="x-small")
+    fig.suptitle("Safety: urgent brake at 15 s on cellular V2V (saturated), outage patterns")
     fig.savefig(path, dpi=150)
     return path
 

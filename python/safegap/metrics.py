@@ -14,14 +14,24 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
+    "HARD_BRAKE_MPS2",
     "MANUAL_DRIVING_GAP_M",
+    "beacons_late_share",
+    "beacons_lost_share",
     "capacity_veh_per_km",
     "convergence_time_s",
+    "guard_interventions_per_vehicle_hour",
     "reaction_time_s",
     "speed_changes",
     "summarise",
+    "time_below_standstill_s",
     "time_to_collision_min_s",
 ]
+
+#: A vehicle brakes hard (for the reaction time) when it decelerates beyond this (m/s²): half
+#: the bundled urgent brake's 6 m/s², beyond the 2 m/s² comfortable deceleration a controller's
+#: band uses while it follows (IDC's A_d), which must not count as a reaction.
+HARD_BRAKE_MPS2 = 3.0
 
 #: The manual-driving rule the paper compares capacity against (China: keep at least 30 m).
 MANUAL_DRIVING_GAP_M = 30.0
@@ -104,14 +114,76 @@ def capacity_veh_per_km(mean_gap_m: float, length_m: float) -> float:
     return 1000.0 / (mean_gap_m + length_m)
 
 
+def _first_hard_brake(table: pd.DataFrame, index: int, from_s: float) -> float:
+    rows = table[(table["index"] == index) & (table["time_s"] >= from_s - 1e-9)]
+    hard = rows[rows["acceleration"] < -HARD_BRAKE_MPS2]
+    return float(hard["time_s"].iloc[0]) if len(hard) else math.nan
+
+
 def reaction_time_s(table: pd.DataFrame, brake_time_s: float) -> float:
-    """Time from the leader's urgent brake until the last vehicle starts to brake hard
-    (deceleration beyond 1 m/s²). NaN if it never does."""
-    last = table[table["index"] == table["index"].max()]
-    after = last[(last["time_s"] >= brake_time_s) & (last["acceleration"] < -1.0)]
-    if after.empty:
+    """Simulated time from the leader's first hard braking (deceleration beyond
+    :data:`HARD_BRAKE_MPS2`) at or after the urgent brake's ``brake_time_s`` to the last
+    vehicle's first: both read from the table, on its one clock (SUMO's state times, so a
+    command given at t shows as an acceleration at t + dt for every vehicle alike). NaN if
+    either never brakes hard."""
+    last = int(table["index"].max())
+    lead = _first_hard_brake(table, 0, brake_time_s)
+    if math.isnan(lead):
         return math.nan
-    return float(after["time_s"].iloc[0] - brake_time_s)
+    return _first_hard_brake(table, last, brake_time_s) - lead
+
+
+def _grid(table: pd.DataFrame, column: str) -> np.ndarray:
+    """``column`` as a (steps, vehicles) array, vehicles in platoon order."""
+    t = table.sort_values(["step", "index"], kind="stable")
+    n = int(t["index"].max()) + 1
+    return t[column].to_numpy().reshape(-1, n)
+
+
+def time_below_standstill_s(table: pd.DataFrame, standstill_m: float) -> float:
+    """Simulated time during which at least one follower's bumper-to-bumper gap is below the
+    standstill margin s0 = ``standstill_m`` (steps × step length)."""
+    f = _followers(table)
+    if f.empty:
+        return 0.0
+    below = f[f["gap"] < standstill_m]["step"].nunique()
+    return float(below * _dt(table))
+
+
+def guard_interventions_per_vehicle_hour(table: pd.DataFrame) -> float:
+    """How often IDC's guard took over, per follower-hour: an intervention is a run of
+    consecutive steps with ``guard_active`` (its onset counts once). NaN without followers or
+    time."""
+    if "guard_active" not in table or table["index"].max() < 1:
+        return math.nan
+    g = _grid(table, "guard_active")[:, 1:].astype(bool)
+    onsets = int(g[0].sum() + (g[1:] & ~g[:-1]).sum())
+    hours = g.shape[0] * g.shape[1] * _dt(table) / 3600.0
+    return onsets / hours if hours > 0 else math.nan
+
+
+def beacons_late_share(table: pd.DataFrame) -> float:
+    """The share of delivered beacons (finite delay) later than the bound D their receiver
+    planned with (the follower's ``delay_bound_s`` at the sending step): what the violation
+    probability p stands for. Beacons without a listener (the last vehicle's) and the
+    formation step are left out. NaN without a planned D (sensor-only controllers)."""
+    if "beacon_delay_s" not in table or table["index"].max() < 1:
+        return math.nan
+    delay = _grid(table, "beacon_delay_s")[1:, :-1]
+    bound = _grid(table, "delay_bound_s")[1:, 1:]
+    delivered = np.isfinite(delay) & np.isfinite(bound)
+    if not delivered.any():
+        return math.nan
+    return float((delay[delivered] > bound[delivered]).mean())
+
+
+def beacons_lost_share(table: pd.DataFrame) -> float:
+    """The share of beacons with a listener that were lost (delay +inf), formation step out."""
+    if "beacon_delay_s" not in table or table["index"].max() < 1:
+        return math.nan
+    delay = _grid(table, "beacon_delay_s")[1:, :-1]
+    sent = ~np.isnan(delay)
+    return float(np.isinf(delay[sent]).mean()) if sent.any() else math.nan
 
 
 def summarise(
@@ -121,9 +193,11 @@ def summarise(
     band: tuple[float, float] | None = None,
     brake_time_s: float | None = None,
     length_m: float,
+    standstill_m: float,
 ) -> dict[str, Any]:
     """Summary metrics of one run: convergence time, speed changes, gaps, time-to-collision,
-    energy, capacity and (with ``brake_time_s``) the last vehicle's reaction time."""
+    time below the standstill margin ``standstill_m``, guard interventions, late and lost
+    beacons, energy, capacity and (with ``brake_time_s``) the last vehicle's reaction time."""
     f = _followers(table)
     settled = f if settle_from_s is None else f[f["time_s"] >= settle_from_s]
     mean_gap = float(settled["gap"].mean()) if len(settled) else math.nan
@@ -135,6 +209,11 @@ def summarise(
         "settled_mean_gap_m": mean_gap,
         "min_gap_m": float(f["gap"].min()) if len(f) else math.nan,
         "min_time_to_collision_s": time_to_collision_min_s(table),
+        "standstill_m": standstill_m,
+        "time_below_standstill_s": time_below_standstill_s(table, standstill_m),
+        "guard_interventions_per_vehicle_hour": guard_interventions_per_vehicle_hour(table),
+        "beacons_late_share": beacons_late_share(table),
+        "beacons_lost_share": beacons_lost_share(table),
         "fuel_g": float(table["fuel_mg_per_s"].sum() * _dt(table) / 1000.0),
         "capacity_veh_per_km_lane": capacity_veh_per_km(mean_gap, length_m),
         "manual_capacity_veh_per_km_lane": capacity_veh_per_km(MANUAL_DRIVING_GAP_M, length_m),

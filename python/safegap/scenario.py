@@ -30,6 +30,7 @@ __all__ = [
     "Conditions",
     "Event",
     "Leader",
+    "Loss",
     "Network",
     "Platoon",
     "Scenario",
@@ -126,6 +127,33 @@ class Network:
 
 
 @dataclass(frozen=True)
+class Loss:
+    """A two-state Gilbert–Elliott loss channel on top of the drawn delays, one chain per
+    vehicle advanced once per step (docs/model.md): per-step transition probabilities between
+    the good and the bad state and the loss probability of a message in each state."""
+
+    p_good_to_bad: float
+    p_bad_to_good: float
+    loss_good: float = 0.0
+    loss_bad: float = 1.0
+
+    @property
+    def stationary_loss(self) -> float:
+        """The long-run share of lost messages."""
+        total = self.p_good_to_bad + self.p_bad_to_good
+        bad = self.p_good_to_bad / total if total > 0 else 0.0
+        return (1 - bad) * self.loss_good + bad * self.loss_bad
+
+
+#: How emergency-brake messages travel, by name; ``"auto"`` lets the network kind decide.
+EMERGENCY_ROUTINGS = ("auto", "broadcast", "relay", "follower")
+
+#: The routing ``"auto"`` stands for, per network kind: one cellular transmission reaches every
+#: platoon member; the mmWave chain relays hop by hop; a hybrid broadcasts on its cellular part.
+AUTO_ROUTING = {"cellular": "broadcast", "mmwave": "relay", "hybrid": "broadcast"}
+
+
+@dataclass(frozen=True)
 class Communication:
     """Messaging: every vehicle broadcasts its state once per simulation step; how the message
     delays are drawn.
@@ -133,23 +161,36 @@ class Communication:
     ``delays``: ``"simulated"`` (drawn from the Monte Carlo simulator for the current conditions),
     ``"within_bound"`` (the same, redrawn until at or below the delay bound: the bound's premise
     made true), or ``"none"`` (instant delivery). ``saturated``: simulate the cellular channel
-    with the other stations always backlogged (the worst case the bound assumes).
+    with the other stations always backlogged (the worst case the bound assumes). ``loss``: a
+    Gilbert–Elliott loss channel (``None``: no random loss). ``emergency``: how emergency-brake
+    messages travel (:data:`EMERGENCY_ROUTINGS`; ``"auto"``: :data:`AUTO_ROUTING` of the
+    network kind).
     """
 
     delays: str = "simulated"
     delay_samples: int = 20000
     saturated: bool = False
+    loss: Loss | None = None
+    emergency: str = "auto"
+
+    def routing(self, network_kind: str) -> str:
+        """The emergency routing in force on a network of ``network_kind``."""
+        return AUTO_ROUTING[network_kind] if self.emergency == "auto" else self.emergency
 
 
 @dataclass(frozen=True)
 class Event:
     """A timed event. ``kind = "urgent_brake"``: the leader brakes at ``decel_mps2`` from
-    ``time_s`` to a stop and, if ``emergency_message``, broadcasts an emergency-brake message."""
+    ``time_s`` to a stop and, if ``emergency_message``, broadcasts an emergency-brake message.
+    ``kind = "outage"``: from ``time_s`` for ``duration_s`` every message sent by ``vehicles``
+    (platoon indices, leader 0; ``None``: all) is lost."""
 
     time_s: float
     kind: str
     decel_mps2: float = 6.0
     emergency_message: bool = True
+    duration_s: float = 0.0
+    vehicles: tuple[int, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -378,10 +419,22 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
     conditions = _conditions(r.table_of("conditions"), folder)
 
     cr = r.table_of("communication")
+    loss = None
+    if "loss" in cr.table:
+        lr = cr.table_of("loss")
+        loss = Loss(
+            p_good_to_bad=lr.number("p_good_to_bad", lo=0.0, hi=1.0),
+            p_bad_to_good=lr.number("p_bad_to_good", lo=0.0, hi=1.0),
+            loss_good=lr.number("loss_good", 0.0, lo=0.0, hi=1.0),
+            loss_bad=lr.number("loss_bad", 1.0, lo=0.0, hi=1.0),
+        )
+        lr.finish()
     communication = Communication(
         delays=cr.string("delays", "simulated", choices=("simulated", "within_bound", "none")),
         delay_samples=cr.integer("delay_samples", 20000, lo=100),
         saturated=cr.boolean("saturated", False),
+        loss=loss,
+        emergency=cr.string("emergency", "auto", choices=EMERGENCY_ROUTINGS),
     )
     cr.finish()
 
@@ -391,14 +444,23 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
     events = []
     for i, ev in enumerate(events_raw):
         er = _Reader(ev, file, f"events[{i}].")
-        events.append(
-            Event(
-                time_s=er.number("time_s", lo=0.0),
-                kind=er.string("kind", choices=("urgent_brake",)),
+        time_s = er.number("time_s", lo=0.0)
+        kind = er.string("kind", choices=("urgent_brake", "outage"))
+        if kind == "urgent_brake":
+            event = Event(
+                time_s=time_s,
+                kind=kind,
                 decel_mps2=er.number("decel_mps2", 6.0, lo=0.0, lo_open=True),
                 emergency_message=er.boolean("emergency_message", True),
             )
-        )
+        else:
+            event = Event(
+                time_s=time_s,
+                kind=kind,
+                duration_s=er.number("duration_s", lo=0.0, lo_open=True),
+                vehicles=_outage_vehicles(er, len(platoon.vehicles)),
+            )
+        events.append(event)
         er.finish()
 
     ctl = r.get("controllers", {})
@@ -428,6 +490,27 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         controllers={k: dict(v) for k, v in ctl.items()},
         raw=raw,
     )
+
+
+def _outage_vehicles(r: _Reader, n: int) -> tuple[int, ...] | None:
+    """An outage's ``vehicles``: ``"all"`` (None) or a non-empty list of platoon indices in
+    [0, n)."""
+    value = r.get("vehicles")
+    if value == "all":
+        return None
+    ok = (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    )
+    if not ok:
+        raise r.fail(
+            "vehicles", f'must be "all" or a non-empty list of platoon indices, got {value!r}'
+        )
+    bad = [v for v in value if not 0 <= v < n]
+    if bad:
+        raise r.fail("vehicles", f"indices must be in [0, {n}) (0 is the leader), got {bad}")
+    return tuple(sorted(set(value)))
 
 
 def _points(r: _Reader, name: str, value: Any) -> tuple[tuple[float, float], ...]:

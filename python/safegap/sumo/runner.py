@@ -361,12 +361,14 @@ class PlatoonRun:
 
         table = self._table(ids, session.record(), np.asarray(times[:steps_done]))
         band = (controller.k1, controller.k2) if isinstance(controller, _core.Idc) else None
+        brakes = [e.time_s for e in sc.events if e.kind == "urgent_brake"]
         summary = metrics.summarise(
             table,
             band=band,
-            brake_time_s=sc.events[0].time_s if sc.events else None,
+            brake_time_s=brakes[0] if brakes else None,
             length_m=float(np.mean(lengths)),
             settle_from_s=sc.duration_s / 2,
+            standstill_m=self._standstill_m(controller),
         )
         summary.update(
             {
@@ -392,6 +394,15 @@ class PlatoonRun:
             "command": self.command(),
         }
         return RunResult(table, summary, sc, self.controller_name, self.seed, config)
+
+    def _standstill_m(self, controller: Any) -> float:
+        """The standstill margin s0 the time below it is measured against: IDC's own, else the
+        s0 IDC would use in this scenario (its ``[controllers.idc]`` table, else the core's
+        default), so every controller is measured against the same margin."""
+        if isinstance(controller, _core.Idc):
+            return float(controller.standstill_m)
+        params = self.scenario.controller_params("idc")
+        return float(params.get("standstill_m", _core.Idc.defaults()["standstill_m"]))
 
     def _vtypes(self) -> list[str]:
         """Each platoon vehicle's vType under this run's controller, leader first."""
@@ -454,7 +465,8 @@ class PlatoonRun:
         source = ConditionSource(sc, seed=self.seed)
         pools: list[np.ndarray] | None = None
         piece_pools: list[int | None] | None = None
-        if controller is not None and sc.communication.delays != "none":
+        com = sc.communication
+        if controller is not None and com.delays != "none":
             # IDC's own p; for the other controllers the p IDC would plan with here (the
             # scenario's, else the core's default), so every controller meets the same pools.
             if isinstance(controller, _core.Idc):
@@ -490,6 +502,20 @@ class PlatoonRun:
             delay_pools=pools,
             piece_pools=piece_pools,
             seed=self.seed,
+            loss=None
+            if com.loss is None
+            else (
+                com.loss.p_good_to_bad,
+                com.loss.p_bad_to_good,
+                com.loss.loss_good,
+                com.loss.loss_bad,
+            ),
+            outages=[
+                (e.time_s, e.duration_s, None if e.vehicles is None else list(e.vehicles))
+                for e in sc.events
+                if e.kind == "outage"
+            ],
+            emergency_routing=com.routing(sc.network.kind),
         )
 
     def _table(
