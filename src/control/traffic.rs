@@ -54,7 +54,7 @@ use std::collections::HashMap;
 use rand::Rng as _;
 
 use super::session::{ConditionSeries, TIME_TOLERANCE_S};
-use super::{Conditions, Controller, StepInput};
+use super::{Conditions, Controller, EmergencyRouting, StepInput};
 use crate::error::{check, Error, Result};
 use crate::montecarlo;
 use crate::network::profile::{NetworkModel, NetworkProfile};
@@ -589,6 +589,10 @@ impl TrafficSession {
                     beacon_delays_s: &beacons,
                     emergency: &[],
                     emergency_delays_s: &urgent,
+                    // Emergencies in traffic platoons go follower to follower (the closed
+                    // runner's broadcast and relay need a routing per network kind here too).
+                    emergency_routing: EmergencyRouting::Follower,
+                    emergency_receive_delays_s: &[],
                 };
                 match controller.step(&input) {
                     Ok(decision)
