@@ -145,6 +145,47 @@ fn surrogate_serves_as_bound_provider() {
 }
 
 #[test]
+fn the_surrogate_provider_cache_returns_exactly_the_uncached_answers() {
+    // Far more distinct queries than the cache holds, each asked twice in a row and again
+    // after the others: every answer equals the surrogate's own, uncached.
+    for kind in ["cellular", "mmwave"] {
+        let p = SurrogateBound::new(shipped(kind), 0.5).unwrap();
+        let direct = shipped(kind);
+        let queries: Vec<(Conditions, f64)> = (0..40)
+            .map(|i| {
+                let c = Conditions::new(
+                    10.0 + f64::from(i % 7),
+                    1.0 + f64::from(i % 5),
+                    3 + (i % 6) as usize,
+                )
+                .unwrap();
+                (c, [1e-2, 1e-3][i as usize % 2])
+            })
+            .collect();
+        for round in 0..2 {
+            for (c, eps) in &queries {
+                let q = _core::surrogate::Query {
+                    epsilon: *eps,
+                    arrival_rate: c.arrival_rate,
+                    n_vehicles: c.n_vehicles,
+                    snr_db: Some(c.snr_db),
+                    mmwave_share: Some(0.5),
+                };
+                let want = direct.delay_bound(kind, &q).unwrap();
+                for _ in 0..2 {
+                    let got = p.delay_bound(c, *eps).unwrap();
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{kind} round {round} {c:?} {eps}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn model_files_with_a_bad_slot_target_or_load_table_are_refused() {
     use _core::model_file::ModelFile;
     let path = |kind: &str| {

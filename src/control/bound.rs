@@ -63,9 +63,43 @@ impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<
     }
 }
 
-/// Number of recent queries [`ExactBound`] keeps: conditions repeat step after step and change
-/// among a few levels, so a handful of entries catches almost every query.
+/// Number of recent queries [`ExactBound`] and [`SurrogateBound`] keep: conditions repeat step
+/// after step and change among a few levels, so a handful of entries catches almost every
+/// query.
 pub const BOUND_CACHE_ENTRIES: usize = 16;
+
+/// The last [`BOUND_CACHE_ENTRIES`] (conditions, ε) → bound answers of a provider. A hit returns
+/// exactly the value computed before (the providers are deterministic functions of their
+/// query), so caching changes the cost of a query, never its answer.
+struct BoundCache(Mutex<Vec<(Conditions, f64, f64)>>);
+
+impl BoundCache {
+    fn new() -> Self {
+        BoundCache(Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)))
+    }
+
+    /// The cached bound of (c, ε), or `compute()` remembered (oldest entry out when full).
+    fn get_or(
+        &self,
+        c: &Conditions,
+        epsilon: f64,
+        compute: impl FnOnce() -> Result<f64>,
+    ) -> Result<f64> {
+        {
+            let cache = self.0.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
+                return Ok(d);
+            }
+        }
+        let d = compute()?;
+        let mut cache = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if cache.len() == BOUND_CACHE_ENTRIES {
+            cache.remove(0);
+        }
+        cache.push((*c, epsilon, d));
+        Ok(d)
+    }
+}
 
 /// The exact SNC bound of a network profile, with a small cache of recent queries.
 ///
@@ -74,7 +108,7 @@ pub const BOUND_CACHE_ENTRIES: usize = 16;
 /// before costs a short linear scan.
 pub struct ExactBound {
     build: Box<BuildModel>,
-    cache: Mutex<Vec<(Conditions, f64, f64)>>,
+    cache: BoundCache,
 }
 
 type BuildModel = dyn Fn(&Conditions) -> Result<Box<dyn DelayModel>> + Send + Sync + 'static;
@@ -86,7 +120,7 @@ impl ExactBound {
     ) -> Self {
         ExactBound {
             build: Box::new(build),
-            cache: Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)),
+            cache: BoundCache::new(),
         }
     }
 }
@@ -102,26 +136,18 @@ impl BoundProvider for ExactBound {
     fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
         c.validate()?;
         check::open_probability("violation_probability", epsilon)?;
-        {
-            let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
-                return Ok(d);
-            }
-        }
-        let d = (self.build)(c)?.delay_bound(epsilon)?;
-        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        if cache.len() == BOUND_CACHE_ENTRIES {
-            cache.remove(0);
-        }
-        cache.push((*c, epsilon, d));
-        Ok(d)
+        self.cache
+            .get_or(c, epsilon, || (self.build)(c)?.delay_bound(epsilon))
     }
 }
 
-/// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share).
+/// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share),
+/// with the same small cache of recent queries as [`ExactBound`] (a query outside the
+/// surrogate's domain falls back to the exact model, which is worth not repeating every step).
 pub struct SurrogateBound {
     surrogate: Surrogate,
     mmwave_share: f64,
+    cache: BoundCache,
 }
 
 impl SurrogateBound {
@@ -134,6 +160,7 @@ impl SurrogateBound {
         Ok(SurrogateBound {
             surrogate,
             mmwave_share,
+            cache: BoundCache::new(),
         })
     }
 }
@@ -148,7 +175,9 @@ impl BoundProvider for SurrogateBound {
             snr_db: Some(c.snr_db),
             mmwave_share: Some(self.mmwave_share),
         };
-        self.surrogate.delay_bound(self.surrogate.kind(), &q)
+        self.cache.get_or(c, epsilon, || {
+            self.surrogate.delay_bound(self.surrogate.kind(), &q)
+        })
     }
 }
 
