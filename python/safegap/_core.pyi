@@ -21,6 +21,7 @@ __all__ = [
     "PointMassPlatoon",
     "Scdc",
     "Surrogate",
+    "TrafficSession",
     "Vcdc",
     "__version__",
     "network_model",
@@ -676,9 +677,12 @@ def train_surrogate(
 
 @final
 class TrafficSession:
+    """The per-step work of the SUMO plugin: platoons formed from the traffic, one call per
+    step for every controlled vehicle (``safegap.sumo.PlatoonControl`` drives it)."""
+
     MODES: ClassVar[list[str]]
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         variables: tuple[Any, Any, Any, Any, Any, Any] | Sequence[Any],
         dt_s: float,
@@ -698,10 +702,10 @@ class TrafficSession:
         saturated: bool = False,
         seed: int | None = None,
         record: bool = True,
-    ) -> None: ...
+    ) -> TrafficSession: ...
     def add(self, vehicle: str, length_m: float, min_gap_m: float) -> None: ...
     def remove(self, vehicle: str) -> bool: ...
-    def __contains__(self, vehicle: str) -> bool: ...
+    def __contains__(self, vehicle: str, /) -> bool: ...
     def __len__(self) -> int: ...
     def step(
         self, results: Mapping[str, Mapping[int, Any]], time_s: float
