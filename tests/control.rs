@@ -512,9 +512,10 @@ fn predictor_forecast_lengthens_the_bound_ahead_of_learnt_dips() {
     eprintln!("forecast lengthened the bound in {longer} of 200 steps");
 }
 
-/// The forecaster keeps its last roll-out while the recent conditions stay the same: on a
-/// history that holds, changes, returns to earlier values and changes horizon, every answer
-/// equals that of a fresh forecaster (which has nothing kept).
+/// The forecaster remembers its roll-outs by their inputs, in a memo shared with its copies
+/// (the per-platoon controllers of the SUMO plugin): on a history that holds, changes, returns
+/// to earlier values and changes horizon, every answer of the forecaster and of a copy that
+/// sees another, shifted history equals that of a fresh forecaster (which has nothing kept).
 #[test]
 fn predictor_forecast_kept_answer_equals_a_fresh_roll_out() {
     use _core::control::{ConditionForecast, PredictorForecast};
@@ -538,15 +539,22 @@ fn predictor_forecast_kept_answer_equals_a_fresh_roll_out() {
         ConditionPredictors::new(small(0.0, 30.0), small(0.0, 20.0), small(1.0, 9.0)).unwrap();
     predictors.fit_series(&snr, &rate, &n).unwrap();
     let kept = PredictorForecast::new(predictors.clone(), 0.05).unwrap();
+    let copy = kept.boxed_clone();
     let mut history = Vec::new();
+    let mut shifted = Vec::new();
     let mut differing = 0;
     for k in 0..300 {
         history.push(Conditions::new(snr_at(k), rate_at(k), n_at(k) as usize).unwrap());
+        shifted
+            .push(Conditions::new(snr_at(k + 13), rate_at(k + 7), n_at(k + 3) as usize).unwrap());
         let horizon = if k % 97 < 60 { 1.0 } else { 2.5 };
         let fresh = PredictorForecast::new(predictors.clone(), 0.05).unwrap();
         let a = kept.worst(&history, DT, horizon).unwrap();
         let b = fresh.worst(&history, DT, horizon).unwrap();
         assert_eq!(a, b, "step {k}");
+        let c = copy.worst(&shifted, DT, horizon).unwrap();
+        let d = fresh.worst(&shifted, DT, horizon).unwrap();
+        assert_eq!(c, d, "step {k}, the copy");
         if b != *history.last().unwrap() {
             differing += 1;
         }

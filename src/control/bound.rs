@@ -2,6 +2,7 @@
 //! a prescribed bound ([`FixedBound`], [`FnBound`]), the exact SNC model of a network profile
 //! ([`ExactBound`]) and the shipped neural surrogate ([`SurrogateBound`]).
 
+use std::collections::HashMap;
 use std::sync::Mutex;
 
 use super::Conditions;
@@ -63,18 +64,47 @@ impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<
     }
 }
 
-/// Number of recent queries [`ExactBound`] keeps: conditions repeat step after step and change
-/// among a few levels, so a handful of entries catches almost every query.
-pub const BOUND_CACHE_ENTRIES: usize = 16;
+/// Entries a bound memo ([`ExactBound`], [`SurrogateBound`]) holds before it starts afresh:
+/// conditions repeat step after step, and in traffic (the SUMO plugin) every platoon asks for
+/// its own n, so a few dozen distinct conditions are live at once (a small FIFO thrashed on
+/// them). Bounded so that a trace with ever-new SNR values cannot grow it without end.
+pub const BOUND_CACHE_ENTRIES: usize = 4096;
 
-/// The exact SNC bound of a network profile, with a small cache of recent queries.
+/// The answers of a provider by (conditions, ε), exact bit patterns as the key: a hit returns
+/// exactly what recomputing would (the providers are pure functions of the query). Errors
+/// (an unstable load, an invalid query) are not kept.
+#[derive(Default)]
+struct BoundMemo(Mutex<HashMap<[u64; 4], f64>>);
+
+impl BoundMemo {
+    fn get_or(&self, c: &Conditions, epsilon: f64, f: impl FnOnce() -> Result<f64>) -> Result<f64> {
+        let key = [
+            c.snr_db.to_bits(),
+            c.arrival_rate.to_bits(),
+            c.n_vehicles as u64,
+            epsilon.to_bits(),
+        ];
+        if let Some(&d) = self.0.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+            return Ok(d);
+        }
+        let d = f()?;
+        let mut memo = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if memo.len() >= BOUND_CACHE_ENTRIES {
+            memo.clear();
+        }
+        memo.insert(key, d);
+        Ok(d)
+    }
+}
+
+/// The exact SNC bound of a network profile, with a memo of the queries seen.
 ///
 /// The model is built for each new (conditions, ε) from a `Fn(&Conditions) -> Result<model>`
-/// factory (normally a network profile's `model`), and the bound is remembered; a query seen
-/// before costs a short linear scan.
+/// factory (normally a network profile's `model`), and the bound is remembered
+/// ([`BOUND_CACHE_ENTRIES`]); a query seen before costs one hash lookup.
 pub struct ExactBound {
     build: Box<BuildModel>,
-    cache: Mutex<Vec<(Conditions, f64, f64)>>,
+    cache: BoundMemo,
 }
 
 type BuildModel = dyn Fn(&Conditions) -> Result<Box<dyn DelayModel>> + Send + Sync + 'static;
@@ -86,7 +116,7 @@ impl ExactBound {
     ) -> Self {
         ExactBound {
             build: Box::new(build),
-            cache: Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)),
+            cache: BoundMemo::default(),
         }
     }
 }
@@ -102,26 +132,20 @@ impl BoundProvider for ExactBound {
     fn delay_bound(&self, c: &Conditions, epsilon: f64) -> Result<f64> {
         c.validate()?;
         check::open_probability("violation_probability", epsilon)?;
-        {
-            let cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
-                return Ok(d);
-            }
-        }
-        let d = (self.build)(c)?.delay_bound(epsilon)?;
-        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
-        if cache.len() == BOUND_CACHE_ENTRIES {
-            cache.remove(0);
-        }
-        cache.push((*c, epsilon, d));
-        Ok(d)
+        self.cache
+            .get_or(c, epsilon, || (self.build)(c)?.delay_bound(epsilon))
     }
 }
 
 /// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share).
+///
+/// Answers are remembered by (conditions, ε) ([`BOUND_CACHE_ENTRIES`]): outside the
+/// surrogate's domain (e.g. n above the trained range, common in dense traffic) the answer is
+/// the exact bound, ≈ 10–100 µs a query, and every platoon of the SUMO plugin asks each step.
 pub struct SurrogateBound {
     surrogate: Surrogate,
     mmwave_share: f64,
+    memo: BoundMemo,
 }
 
 impl SurrogateBound {
@@ -134,6 +158,7 @@ impl SurrogateBound {
         Ok(SurrogateBound {
             surrogate,
             mmwave_share,
+            memo: BoundMemo::default(),
         })
     }
 }
@@ -148,7 +173,9 @@ impl BoundProvider for SurrogateBound {
             snr_db: Some(c.snr_db),
             mmwave_share: Some(self.mmwave_share),
         };
-        self.surrogate.delay_bound(self.surrogate.kind(), &q)
+        self.memo.get_or(c, epsilon, || {
+            self.surrogate.delay_bound(self.surrogate.kind(), &q)
+        })
     }
 }
 
@@ -226,5 +253,52 @@ mod tests {
         assert_eq!(calls.load(Ordering::SeqCst), 1);
         assert!(provider.delay_bound(&c, 1.0).is_err());
         assert!(FixedBound::new(-1.0).is_err());
+        // More distinct conditions than the old 16-entry FIFO held (every platoon's own n in
+        // traffic): each is built once, however they interleave.
+        calls.store(0, Ordering::SeqCst);
+        for _ in 0..3 {
+            for n in 2..30 {
+                let c = Conditions::new(20.0, 2.0, n).unwrap();
+                provider.delay_bound(&c, 0.01).unwrap();
+            }
+        }
+        assert_eq!(calls.load(Ordering::SeqCst), 28);
+    }
+
+    /// The memo gives exactly what the surrogate (and its exact fallback outside the domain,
+    /// n > 12 for the shipped cellular model) answers without it; an unstable load stays an
+    /// error every time.
+    #[test]
+    fn surrogate_bound_memo_equals_recomputing() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("python/safegap/data/surrogate_cellular.json");
+        let bare = Surrogate::load(&path).unwrap();
+        let provider = SurrogateBound::new(Surrogate::load(&path).unwrap(), 0.5).unwrap();
+        let mut outside = 0;
+        for round in 0..2 {
+            for n in 2..60 {
+                for (snr, rate) in [(20.0, 2.0), (5.0, 0.5), (20.0, 4.0)] {
+                    let c = Conditions::new(snr, rate, n).unwrap();
+                    let q = Query {
+                        epsilon: 1e-3,
+                        arrival_rate: rate,
+                        n_vehicles: n,
+                        snr_db: Some(snr),
+                        mmwave_share: Some(0.5),
+                    };
+                    let direct = bare.delay_bound("cellular", &q);
+                    let memo = provider.delay_bound(&c, 1e-3);
+                    match (direct, memo) {
+                        (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{c:?} {round}"),
+                        (Err(_), Err(_)) => {}
+                        (a, b) => panic!("{c:?}: {a:?} without the memo, {b:?} with it"),
+                    }
+                    if round == 0 && !bare.domain().contains(&q) {
+                        outside += 1;
+                    }
+                }
+            }
+        }
+        assert!(outside > 0, "the test must reach the exact fallback");
     }
 }

@@ -65,9 +65,8 @@
 //! `tests/idc_safety.rs`). [`Guard::None`] is the paper's Algorithm 2 as published (band and
 //! emergency messages only), the baseline for what the guard adds.
 
-use std::cell::RefCell;
-use std::collections::VecDeque;
-use std::sync::Arc;
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Arc, Mutex};
 
 use super::comm::{Beacon, Channel};
 use super::safe_distance::safe_distance_unchecked;
@@ -117,24 +116,30 @@ impl ConditionForecast for NoForecast {
 /// Until the history holds `order` steps the forecast is the current conditions.
 ///
 /// The forecast is a pure function of the last `order` conditions and the horizon, and in a
-/// run those stay the same for many steps: the last answer is kept and returned while they do
-/// (the roll-out over a 2 s horizon at 0.1 s steps costs ≈ 150 µs for the three predictors,
-/// the controller step without it ≈ 3 µs; docs/performance.md).
+/// run those stay the same for many steps (the roll-out over a 2 s horizon at 0.1 s steps
+/// costs ≈ 150 µs for the three predictors, the controller step without it ≈ 3 µs;
+/// docs/performance.md): answers are remembered by those inputs (exact bit patterns, at most
+/// [`FORECAST_MEMO_ENTRIES`]), in a memo shared by every copy ([`Clone`],
+/// [`ConditionForecast::boxed_clone`]: the per-platoon controllers of the SUMO plugin, which
+/// see the same few histories, and a platoon formed anew keeps the answers of before).
 #[derive(Debug, Clone)]
 pub struct PredictorForecast {
-    predictors: ConditionPredictors,
+    /// Shared by every copy: read only, and a copy per platoon formation (the SUMO plugin)
+    /// cloned the trained tables each time.
+    predictors: Arc<ConditionPredictors>,
     threshold: f64,
-    last: RefCell<Option<ForecastMemo>>,
+    memo: Arc<ForecastMemo>,
 }
 
-/// The inputs and answer of the last forecast roll-out (see [`PredictorForecast`]).
-#[derive(Debug, Clone)]
-struct ForecastMemo {
-    /// The last `order` SNR values, then arrival rates, then vehicle counts.
-    recent: Vec<f64>,
-    steps: usize,
-    answer: Conditions,
-}
+/// A [`PredictorForecast`]'s answers by their inputs.
+type ForecastMemo = Mutex<HashMap<ForecastKey, Conditions>>;
+
+/// Entries of a [`PredictorForecast`]'s memo before it starts afresh.
+pub const FORECAST_MEMO_ENTRIES: usize = 4096;
+
+/// The inputs of a roll-out: the bits of the last `order` SNR values, then arrival rates, then
+/// vehicle counts, and the steps of the horizon.
+type ForecastKey = (Vec<u64>, usize);
 
 impl PredictorForecast {
     /// A forecaster from trained (or empty) predictors and a probability threshold in (0, 1).
@@ -144,9 +149,9 @@ impl PredictorForecast {
     pub fn new(predictors: ConditionPredictors, threshold: f64) -> Result<Self> {
         check::open_probability("prediction_threshold", threshold)?;
         Ok(PredictorForecast {
-            predictors,
+            predictors: Arc::new(predictors),
             threshold,
-            last: RefCell::new(None),
+            memo: Arc::default(),
         })
     }
 }
@@ -164,33 +169,36 @@ impl ConditionForecast for PredictorForecast {
             return Ok(now);
         }
         let recent = &history[history.len() - order..];
-        let key: Vec<f64> = recent
-            .iter()
-            .map(|c| c.snr_db)
-            .chain(recent.iter().map(|c| c.arrival_rate))
-            .chain(recent.iter().map(|c| c.n_vehicles as f64))
-            .collect();
         let steps = ((horizon_s / dt_s).ceil() as usize).clamp(1, 100_000);
-        if let Some(m) = self.last.borrow().as_ref() {
-            // Exact equality: the same inputs give the same roll-out (a NaN never matches).
-            if m.steps == steps && m.recent == key {
-                return Ok(m.answer.worst(&now));
-            }
+        let bits: Vec<u64> = recent
+            .iter()
+            .map(|c| c.snr_db.to_bits())
+            .chain(recent.iter().map(|c| c.arrival_rate.to_bits()))
+            .chain(recent.iter().map(|c| c.n_vehicles as u64))
+            .collect();
+        let key = (bits, steps);
+        fn memo(m: &ForecastMemo) -> std::sync::MutexGuard<'_, HashMap<ForecastKey, Conditions>> {
+            m.lock().unwrap_or_else(|e| e.into_inner())
         }
-        let (snr, rest) = key.split_at(order);
-        let (rate, n) = rest.split_at(order);
-        let w = p.worst_conditions(snr, rate, n, steps, self.threshold)?;
+        // Exact equality of the inputs: the same roll-out, the same answer.
+        if let Some(answer) = memo(&self.memo).get(&key) {
+            return Ok(answer.worst(&now));
+        }
+        let snr: Vec<f64> = recent.iter().map(|c| c.snr_db).collect();
+        let rate: Vec<f64> = recent.iter().map(|c| c.arrival_rate).collect();
+        let n: Vec<f64> = recent.iter().map(|c| c.n_vehicles as f64).collect();
+        let w = p.worst_conditions(&snr, &rate, &n, steps, self.threshold)?;
         let predicted = Conditions {
             snr_db: w.snr_db,
             arrival_rate: w.arrival_rate.max(0.0),
             // The predictor rounds vehicle counts up already; a count is at least 1.
             n_vehicles: w.n_vehicles.max(1.0) as usize,
         };
-        *self.last.borrow_mut() = Some(ForecastMemo {
-            recent: key,
-            steps,
-            answer: predicted,
-        });
+        let mut m = memo(&self.memo);
+        if m.len() >= FORECAST_MEMO_ENTRIES {
+            m.clear();
+        }
+        m.insert(key, predicted);
         Ok(predicted.worst(&now))
     }
 
