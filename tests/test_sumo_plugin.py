@@ -125,7 +125,7 @@ def _gap_beside(api: Any) -> str | None:
     return None
 
 
-def _run(api: Any, cfg: Path) -> dict[str, Any]:
+def _run(api: Any, cfg: Path, **control_options: Any) -> dict[str, Any]:
     """The scenario under IDC in the user's loop with ``api`` (libsumo or traci): h_cut overtakes
     the platoon on lane 1 and is forced into the first gap it is beside, p3 is removed at
     REMOVE_AT_S; SUMO's collisions are counted every step."""
@@ -136,9 +136,14 @@ def _run(api: Any, cfg: Path) -> dict[str, Any]:
     try:
         api.simulationStep()  # the platoon departs at t = 0
         control = PlatoonControl(
-            api, vtypes=["cav"], controller="idc", delay_samples=2000, keep_lane=True
+            api,
+            vtypes=["cav"],
+            controller="idc",
+            delay_samples=2000,
+            keep_lane=True,
+            **control_options,
         )
-        api.addStepListener(control)
+        listener = api.addStepListener(control)
         contacts: list[tuple[str, str]] = []
         cut_at = 0.0
         removed = False
@@ -160,6 +165,8 @@ def _run(api: Any, cfg: Path) -> dict[str, Any]:
             api.simulationStep()
             contacts.extend((c.collider, c.victim) for c in api.simulation.getCollisions())
         result = control.result()
+        # libsumo keeps step listeners across sessions: another run would call this one.
+        api.removeStepListener(listener)
     finally:
         api.close()
     return {
@@ -277,3 +284,18 @@ def test_unknown_vtype_is_a_clear_error(scenario: Path) -> None:
             PlatoonControl(libsumo, vtypes=["cav"], controller="sumo-cacc")
     finally:
         libsumo.close()
+
+
+def test_asking_for_sensed_speeds_gives_the_table_of_subscribing_them(
+    scenario: Path, local: dict[str, Any]
+) -> None:
+    """libsumo asks for a sensed leader's speed instead of subscribing every other vehicle (for
+    speed): the same run, row for row, as with the subscriptions."""
+    import libsumo
+
+    subscribed = _run(libsumo, scenario, subscribe_others=True)
+    assert subscribed["result"].config["plugin"]["subscribe_others"] is True
+    assert local["result"].config["plugin"]["subscribe_others"] is False
+    sensed = local["result"].table["mode"] == "sensor"
+    assert sensed.any()
+    pd.testing.assert_frame_equal(subscribed["result"].table, local["result"].table)

@@ -1,6 +1,6 @@
 """Type stubs of the compiled core, checked with ``python -m mypy.stubtest safegap._core``."""
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from os import PathLike
 from typing import Any, ClassVar, Literal, final, overload
 
@@ -655,7 +655,10 @@ class TrafficSession:
     def __contains__(self, vehicle: str) -> bool: ...
     def __len__(self) -> int: ...
     def step(
-        self, results: Mapping[str, Mapping[int, Any]], time_s: float
+        self,
+        results: Mapping[str, Mapping[int, Any]],
+        time_s: float,
+        speed_of: Callable[[str], float] | None = None,
     ) -> tuple[list[tuple[str, float]], list[str], list[tuple[str, str]], list[str]]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...

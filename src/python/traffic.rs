@@ -220,16 +220,20 @@ impl PyTrafficSession {
     }
 
     /// One step at `time_s` from SUMO's subscription `results` (every controlled vehicle with
-    /// the six `variables`; any other vehicle with at least the speed). Returns `(set, release,
+    /// the six `variables`; any other vehicle with at least the speed, or, with `speed_of`, a
+    /// callable `speed_of(id)` asked for the speed of each sensed leader not in `results`, so
+    /// that libsumo users need not subscribe every other vehicle). Returns `(set, release,
     /// modes, missing)`: `(id, speed)` commands that changed, ids to hand back to SUMO, `(id,
     /// mode)` for vehicles whose mode changed, and the controlled ids missing from `results`
     /// (skipped: they left the simulation).
     #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (results, time_s, speed_of=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         results: &Bound<'py, PyDict>,
         time_s: f64,
+        speed_of: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -310,12 +314,17 @@ impl PyTrafficSession {
                     _ => {
                         let key = sensed_key(id);
                         names.entry(key).or_insert_with(|| id.clone());
-                        let speed_mps = match results.get_item(id.as_str())? {
-                            Some(d) => match d.cast_into::<PyDict>() {
+                        let speed_mps = match (results.get_item(id.as_str())?, speed_of) {
+                            (Some(d), _) => match d.cast_into::<PyDict>() {
                                 Ok(d) => get(&d, speed_c)?,
                                 Err(_) => f64::NAN,
                             },
-                            None => f64::NAN,
+                            // A vehicle that cannot be asked (gone): unknown speed.
+                            (None, Some(f)) => f
+                                .call1((id.as_str(),))
+                                .and_then(|s| s.extract::<f64>())
+                                .unwrap_or(f64::NAN),
+                            (None, None) => f64::NAN,
                         };
                         Leader::Sensed {
                             key,

@@ -105,6 +105,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     condition), ``"none"`` delivers at once. A leader further than ``sensor_range_m`` is not
     followed (the vehicle is left to SUMO). ``keep_lane`` disables SUMO's lane changes of
     controlled vehicles; ``colour_by_mode`` colours them by mode (for sumo-gui).
+    ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
+    speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
+    when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
+    trip).
     """
 
     def __init__(
@@ -127,6 +131,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         colour_by_mode: bool = False,
         record: bool = True,
         seed: int = 0,
+        subscribe_others: bool | None = None,
     ) -> None:
         self.traci = traci_module
         self.tc = traci_module.constants
@@ -247,6 +252,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             **series,
         )
         self.sensor_range_m = float(sensor_range_m)
+        # libsumo: the speed of a sensed leader (a vehicle not controlled) is asked for when it
+        # is one, a direct call; subscribing every other vehicle to its speed cost more than
+        # the whole control (≈ 1,000 human drivers: +25 % on SUMO's step and the fetch). Over
+        # TraCI each call is a round trip, so there every other vehicle is subscribed.
+        if subscribe_others is None:
+            subscribe_others = getattr(traci_module, "__name__", "").split(".")[0] != "libsumo"
+        self._speed_of = None if subscribe_others else traci_module.vehicle.getSpeed
         self.config = {
             "vtypes": sorted(self.vtypes),
             "select": getattr(select, "__name__", None) if select else None,
@@ -261,6 +273,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "delay_samples": delay_samples,
             "params": dict(params or {}),
             "keep_lane": keep_lane,
+            "subscribe_others": bool(subscribe_others),
             "seed": self.seed,
             "step_length_s": self.dt,
         }
@@ -290,7 +303,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = round(sim.getTime() - self.dt, 6)
         results = traci.vehicle.getAllSubscriptionResults()
-        set_cmds, release, modes, missing = self.session.step(results, now)
+        set_cmds, release, modes, missing = self.session.step(results, now, self._speed_of)
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
             self.session.remove(v)
@@ -331,15 +344,17 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         return True
 
     def _register(self, ids: Iterable[str]) -> None:
-        """Subscribes newly departed vehicles: the controlled ones to their state and leader,
-        every other one to its speed (the sensed speed of a leader)."""
+        """Subscribes newly departed vehicles: the controlled ones to their state and leader;
+        over TraCI every other one to its speed (the sensed speed of a leader; libsumo asks
+        for it when needed)."""
         vehicle = self.traci.vehicle
         tc = self.tc
         for v in ids:
             vtype = vehicle.getTypeID(v)
             chosen = vtype in self.vtypes or (self.select is not None and self.select(v, vtype))
             if not chosen:
-                vehicle.subscribe(v, (tc.VAR_SPEED,))
+                if self._speed_of is None:
+                    vehicle.subscribe(v, (tc.VAR_SPEED,))
                 continue
             vehicle.subscribe(v, self._variables[:-1])
             vehicle.subscribeLeader(v, self.sensor_range_m)
@@ -498,9 +513,10 @@ def attach(
     else:
         import libsumo as sumo_api
     sumo_api.start(sumo_command(path, gui=gui, seed=seed, extra=sumo_args))
+    listener_id = None
     try:
         listener = PlatoonControl(sumo_api, seed=seed, **control)
-        sumo_api.addStepListener(listener)
+        listener_id = sumo_api.addStepListener(listener)
         end = math.inf if duration_s is None else sumo_api.simulation.getTime() + duration_s
         while (
             sumo_api.simulation.getMinExpectedNumber() > 0
@@ -512,4 +528,8 @@ def attach(
         result.config["sumocfg"] = str(path.resolve())
         return result
     finally:
+        if listener_id is not None:
+            # libsumo keeps step listeners across sessions: a second attach() in this process
+            # would otherwise call this one too.
+            sumo_api.removeStepListener(listener_id)
         sumo_api.close()
