@@ -274,6 +274,18 @@ pub struct TrafficSession {
     set: Vec<(usize, f64)>,
     release: Vec<usize>,
     modes: Vec<(usize, Mode)>,
+    scratch: Scratch,
+}
+
+/// A platoon's controller input, kept between platoons and steps (no allocation per platoon).
+#[derive(Default)]
+struct Scratch {
+    positions: Vec<f64>,
+    speeds: Vec<f64>,
+    accelerations: Vec<f64>,
+    lengths: Vec<f64>,
+    beacons: Vec<f64>,
+    urgent: Vec<f64>,
 }
 
 impl TrafficSession {
@@ -328,6 +340,7 @@ impl TrafficSession {
             set: Vec::new(),
             release: Vec::new(),
             modes: Vec::new(),
+            scratch: Scratch::default(),
         })
     }
 
@@ -551,10 +564,23 @@ impl TrafficSession {
                 };
                 let offset = usize::from(sensed.is_some());
                 let m = chain.len() + offset;
-                let mut positions = Vec::with_capacity(m);
-                let mut speeds = Vec::with_capacity(m);
-                let mut accelerations = Vec::with_capacity(m);
-                let mut lengths = Vec::with_capacity(m);
+                let mut sc = std::mem::take(&mut self.scratch);
+                let Scratch {
+                    positions,
+                    speeds,
+                    accelerations,
+                    lengths,
+                    beacons,
+                    urgent,
+                } = &mut sc;
+                for v in [
+                    &mut *positions,
+                    &mut *speeds,
+                    &mut *accelerations,
+                    &mut *lengths,
+                ] {
+                    v.clear();
+                }
                 let anchor = state.odometer_m[head];
                 if let Some((_, gap, v)) = sensed {
                     positions.push(anchor + gap + SENSED_LENGTH_M);
@@ -573,24 +599,28 @@ impl TrafficSession {
                     accelerations.push(state.accelerations[i]);
                     lengths.push(state.lengths[i]);
                 }
-                let (mut beacons, mut urgent) = (vec![0.0; m], vec![0.0; m]);
+                beacons.clear();
+                beacons.resize(m, 0.0);
+                urgent.clear();
+                urgent.resize(m, 0.0);
                 if self.delays.is_some() {
-                    self.draw_delays(&conditions, &mut beacons[offset..])?;
-                    self.draw_delays(&conditions, &mut urgent[offset..])?;
+                    self.draw_delays(&conditions, &mut beacons[offset..], &mut urgent[offset..])?;
                 }
                 let input = StepInput {
-                    positions: &positions,
-                    speeds: &speeds,
-                    accelerations: &accelerations,
-                    lengths: &lengths,
+                    positions,
+                    speeds,
+                    accelerations,
+                    lengths,
                     time_s,
                     dt_s: self.dt_s,
                     conditions,
-                    beacon_delays_s: &beacons,
+                    beacon_delays_s: beacons,
                     emergency: &[],
-                    emergency_delays_s: &urgent,
+                    emergency_delays_s: urgent,
                 };
-                match controller.step(&input) {
+                let outcome = controller.step(&input);
+                self.scratch = sc;
+                match outcome {
                     Ok(decision)
                         if decision.speed.len() == m && decision.guard_active.len() == m =>
                     {
@@ -735,8 +765,14 @@ impl TrafficSession {
         }
     }
 
-    /// Fills `out` with delays drawn from the pool of `c` (built on first use).
-    fn draw_delays(&mut self, c: &Conditions, out: &mut [f64]) -> Result<()> {
+    /// Fills `beacons`, then `urgent`, with delays drawn from the pool of `c` (built on first
+    /// use).
+    fn draw_delays(
+        &mut self,
+        c: &Conditions,
+        beacons: &mut [f64],
+        urgent: &mut [f64],
+    ) -> Result<()> {
         let Some(delays) = &self.delays else {
             return Ok(());
         };
@@ -757,7 +793,7 @@ impl TrafficSession {
             self.pools.insert(key, pool);
         }
         let pool = &self.pools[&key];
-        for d in out.iter_mut() {
+        for d in beacons.iter_mut().chain(urgent.iter_mut()) {
             *d = pool[self.draws.random_range(0..pool.len())];
         }
         Ok(())
