@@ -13,6 +13,7 @@ from safegap import bench, cli
 from safegap.bench import platoon_overrides
 from safegap.scenario import load_scenario
 from safegap.sumo import PlatoonRun
+from safegap.sumo.plugin_bench import TARGET_PLUGIN_RATIO
 
 
 def _positive(x: object) -> bool:
@@ -51,7 +52,7 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
     printed = capsys.readouterr().out
     report = json.loads(out.read_text())
     assert report["quick"] is True
-    assert set(report) == {"quick", "machine", "sumo", "bounds", "batch"}
+    assert set(report) == {"quick", "machine", "sumo", "bounds", "batch", "plugin"}
 
     assert [c["vehicles"] for c in report["sumo"]] == [6, 100]
     for case in report["sumo"]:
@@ -111,6 +112,15 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
     assert batch["target_speedup"] == bench.TARGET_BATCH_SPEEDUP
     row = _table_row(printed, f"batch, {batch['runs']} runs, 2 workers / 1 worker")
     assert row.endswith(f">= {bench.TARGET_BATCH_SPEEDUP}x")
+    plugin = report["plugin"]
+    # Every vehicle was in before the timing, every cav under control.
+    assert (plugin["controlled"], plugin["vehicles"]) == (100, 200)
+    for key in ("sumo_step_s", "plugin_step_s", "ratio", "cpu_ratio"):
+        assert _positive(plugin[key]), (key, plugin[key])
+    assert plugin["ratio"] == pytest.approx(plugin["plugin_step_s"] / plugin["sumo_step_s"])
+    assert plugin["target_ratio"] == TARGET_PLUGIN_RATIO
+    row = _table_row(printed, "SUMO plugin step, 100 controlled of 200 vehicles")
+    assert row.endswith(f"<= {TARGET_PLUGIN_RATIO}x")
     assert f"wrote {out}" in printed
 
 

@@ -9,7 +9,10 @@ Three parts, each a ratio of two measurements taken by this command on this mach
     (single queries and a numpy batch), and the exact per-query times of the models of the
     criterion benches;
 (c) batch throughput (``batch.open_executor("local")``) with 2 workers against 1 worker on the
-    same set of runs, on warmed pools and from a cold start.
+    same set of runs, on warmed pools and from a cold start;
+(d) the SUMO plugin (:class:`safegap.sumo.PlatoonControl`) on 1,000 controlled vehicles among
+    1,000 human drivers against the same scenario without it
+    (:func:`safegap.sumo.plugin_bench.bench_plugin`).
 
 Writes JSON (``--out``) and prints a table. ``--quick`` shortens every part (for tests: the
 structure of the output, not its figures).
@@ -25,7 +28,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["batch_scaling", "bound_queries", "run_bench", "sumo_overhead"]
+__all__ = ["batch_scaling", "bound_queries", "plugin_overhead", "run_bench", "sumo_overhead"]
 
 #: Targets of DESIGN §12 used by this command.
 TARGET_SUMO_RATIO = 1.5
@@ -311,7 +314,18 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
         "sumo": [sumo_overhead(n, d, repeats=repeats) for n, d in sumo_cases],
         "bounds": bound_queries(query_time, batch_points=10_000 if quick else 1_000_000),
         "batch": batch_scaling(batch_runs, batch_s, repeats=batch_repeats),
+        "plugin": plugin_overhead(quick=quick),
     }
+
+
+def plugin_overhead(*, quick: bool = False) -> dict[str, Any]:
+    """Part (d): the plugin's step against the bare step (``bench_plugin``); ``quick``: 100
+    controlled among 100 humans, 20 steps, one repeat."""
+    from safegap.sumo.plugin_bench import bench_plugin
+
+    if quick:
+        return bench_plugin(controlled=100, humans=100, steps=20, repeats=1)
+    return bench_plugin(controlled=1000, humans=1000, steps=200, repeats=3)
 
 
 def format_table(report: dict[str, Any]) -> str:
@@ -369,6 +383,17 @@ def format_table(report: dict[str, Any]) -> str:
             "-",
         )
     )
+    plugin = report.get("plugin")
+    if plugin is not None:
+        rows.append(
+            (
+                f"SUMO plugin step, {plugin['controlled']} controlled of {plugin['vehicles']} "
+                "vehicles / bare",
+                f"{plugin['ratio']:.2f}x ({plugin['plugin_step_s'] * 1e3:.2f} ms / "
+                f"{plugin['sumo_step_s'] * 1e3:.2f} ms; CPU {plugin['cpu_ratio']:.2f}x)",
+                f"<= {plugin['target_ratio']}x",
+            )
+        )
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))

@@ -1,4 +1,5 @@
-"""``safegap bench``: the SUMO loop, bound queries and batch scaling, measured as ratios."""
+"""``safegap bench``: the SUMO loop, bound queries, batch scaling and the SUMO plugin, measured
+as ratios."""
 
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     """Adds ``safegap bench``."""
     p = subparsers.add_parser(
         "bench",
-        help="measure the SUMO loop, bound queries and batch scaling as ratios",
+        help="measure the SUMO loop, bound queries, batch scaling and the plugin as ratios",
         description=(
             "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
             "(6 and 100 vehicles), (b) the surrogate against the exact bound, "
-            "(c) batch throughput with 2 workers against 1. Prints a table and writes JSON."
+            "(c) batch throughput with 2 workers against 1, (d) the SUMO plugin on 1,000 "
+            "controlled vehicles among 1,000 others against the same scenario without it. "
+            "Prints a table and writes JSON."
         ),
     )
     p.add_argument("--out", type=Path, default=None, help="JSON file to write")
