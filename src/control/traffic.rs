@@ -813,7 +813,8 @@ fn simulate_pool(delays: &TrafficDelays, c: &Conditions, seed: u64) -> Result<Ve
 }
 
 /// For each valid vehicle, the valid vehicles within `range` of it in the plane, itself
-/// included (a grid of `range`-sized cells: each vehicle looks at its 3 × 3 neighbourhood).
+/// included (a grid of `range`-sized cells: each vehicle looks at its 3 × 3 neighbourhood,
+/// gathered once per occupied cell rather than looked up per vehicle).
 fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usize> {
     let cell = |v: f64| (v / range).floor() as i64;
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
@@ -821,29 +822,29 @@ fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usi
         grid.entry((cell(x[i]), cell(y[i]))).or_default().push(i);
     }
     let r2 = range * range;
-    (0..x.len())
-        .map(|i| {
-            if !valid[i] {
-                return 0;
-            }
-            let (cx, cy) = (cell(x[i]), cell(y[i]));
-            let mut count = 0;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    if let Some(members) = grid.get(&(cx + dx, cy + dy)) {
-                        count += members
-                            .iter()
-                            .filter(|&&j| {
-                                let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
-                                ex * ex + ey * ey <= r2
-                            })
-                            .count();
-                    }
+    let mut counts = vec![0; x.len()];
+    let mut around: Vec<&[usize]> = Vec::with_capacity(9);
+    for (&(cx, cy), members) in &grid {
+        around.clear();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                if let Some(m) = grid.get(&(cx + dx, cy + dy)) {
+                    around.push(m);
                 }
             }
-            count
-        })
-        .collect()
+        }
+        for &i in members {
+            counts[i] = around
+                .iter()
+                .flat_map(|m| m.iter())
+                .filter(|&&j| {
+                    let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
+                    ex * ex + ey * ey <= r2
+                })
+                .count();
+        }
+    }
+    counts
 }
 
 #[cfg(test)]
@@ -1041,6 +1042,35 @@ mod tests {
         assert!(e.to_string().contains("speeds"), "{e}");
         let back = s.step(0.05, &w.state()).unwrap_err();
         assert!(back.to_string().contains("time_s"), "{back}");
+    }
+
+    /// The grid counts exactly what comparing every pair counts (vehicles on cell borders,
+    /// negative coordinates, invalid vehicles excluded).
+    #[test]
+    fn neighbour_counts_equal_the_pairwise_count() {
+        let mut r = rng(5);
+        let n = 400;
+        let x: Vec<f64> = (0..n).map(|_| r.random_range(-2000.0..2000.0)).collect();
+        let mut y: Vec<f64> = (0..n).map(|_| r.random_range(-700.0..700.0)).collect();
+        y[0] = 300.0;
+        y[1] = 0.0;
+        let valid: Vec<bool> = (0..n).map(|i| i % 7 != 3).collect();
+        let range = 300.0;
+        let pairwise: Vec<usize> = (0..n)
+            .map(|i| {
+                if !valid[i] {
+                    return 0;
+                }
+                (0..n)
+                    .filter(|&j| {
+                        let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
+                        valid[j] && ex * ex + ey * ey <= range * range
+                    })
+                    .count()
+            })
+            .collect();
+        assert_eq!(neighbour_counts(&x, &y, &valid, range), pairwise);
+        assert!(pairwise.iter().any(|&c| c > 3));
     }
 
     #[test]
