@@ -2,6 +2,7 @@
 //! a prescribed bound ([`FixedBound`], [`FnBound`]), the exact SNC model of a network profile
 //! ([`ExactBound`]) and the shipped neural surrogate ([`SurrogateBound`]).
 
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use super::Conditions;
@@ -63,52 +64,47 @@ impl<F: Fn(&Conditions) -> Result<f64> + Send + Sync> BoundProvider for FnBound<
     }
 }
 
-/// Number of recent queries [`ExactBound`] and [`SurrogateBound`] keep: conditions repeat step
-/// after step and change among a few levels, so a handful of entries catches almost every
-/// query.
-pub const BOUND_CACHE_ENTRIES: usize = 16;
+/// Entries a bound memo ([`ExactBound`], [`SurrogateBound`]) holds before it starts afresh:
+/// conditions repeat step after step, and in traffic (the SUMO plugin) every platoon asks for
+/// its own n, so a few dozen distinct conditions are live at once (a small FIFO thrashed on
+/// them). Bounded so that a trace with ever-new SNR values cannot grow it without end.
+pub const BOUND_CACHE_ENTRIES: usize = 4096;
 
-/// The last [`BOUND_CACHE_ENTRIES`] (conditions, ε) → bound answers of a provider. A hit returns
-/// exactly the value computed before (the providers are deterministic functions of their
-/// query), so caching changes the cost of a query, never its answer.
-struct BoundCache(Mutex<Vec<(Conditions, f64, f64)>>);
+/// The answers of a provider by (conditions, ε), exact bit patterns as the key: a hit returns
+/// exactly what recomputing would (the providers are pure functions of the query). Errors
+/// (an unstable load, an invalid query) are not kept.
+#[derive(Default)]
+struct BoundMemo(Mutex<HashMap<[u64; 4], f64>>);
 
-impl BoundCache {
-    fn new() -> Self {
-        BoundCache(Mutex::new(Vec::with_capacity(BOUND_CACHE_ENTRIES)))
-    }
-
-    /// The cached bound of (c, ε), or `compute()` remembered (oldest entry out when full).
-    fn get_or(
-        &self,
-        c: &Conditions,
-        epsilon: f64,
-        compute: impl FnOnce() -> Result<f64>,
-    ) -> Result<f64> {
-        {
-            let cache = self.0.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some(&(_, _, d)) = cache.iter().find(|(k, e, _)| k == c && *e == epsilon) {
-                return Ok(d);
-            }
+impl BoundMemo {
+    fn get_or(&self, c: &Conditions, epsilon: f64, f: impl FnOnce() -> Result<f64>) -> Result<f64> {
+        let key = [
+            c.snr_db.to_bits(),
+            c.arrival_rate.to_bits(),
+            c.n_vehicles as u64,
+            epsilon.to_bits(),
+        ];
+        if let Some(&d) = self.0.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+            return Ok(d);
         }
-        let d = compute()?;
-        let mut cache = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        if cache.len() == BOUND_CACHE_ENTRIES {
-            cache.remove(0);
+        let d = f()?;
+        let mut memo = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if memo.len() >= BOUND_CACHE_ENTRIES {
+            memo.clear();
         }
-        cache.push((*c, epsilon, d));
+        memo.insert(key, d);
         Ok(d)
     }
 }
 
-/// The exact SNC bound of a network profile, with a small cache of recent queries.
+/// The exact SNC bound of a network profile, with a memo of the queries seen.
 ///
 /// The model is built for each new (conditions, ε) from a `Fn(&Conditions) -> Result<model>`
-/// factory (normally a network profile's `model`), and the bound is remembered; a query seen
-/// before costs a short linear scan.
+/// factory (normally a network profile's `model`), and the bound is remembered
+/// ([`BOUND_CACHE_ENTRIES`]); a query seen before costs one hash lookup.
 pub struct ExactBound {
     build: Box<BuildModel>,
-    cache: BoundCache,
+    cache: BoundMemo,
 }
 
 type BuildModel = dyn Fn(&Conditions) -> Result<Box<dyn DelayModel>> + Send + Sync + 'static;
@@ -120,7 +116,7 @@ impl ExactBound {
     ) -> Self {
         ExactBound {
             build: Box::new(build),
-            cache: BoundCache::new(),
+            cache: BoundMemo::default(),
         }
     }
 }
@@ -141,13 +137,15 @@ impl BoundProvider for ExactBound {
     }
 }
 
-/// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share),
-/// with the same small cache of recent queries as [`ExactBound`] (a query outside the
-/// surrogate's domain falls back to the exact model, which is worth not repeating every step).
+/// The surrogate as IDC's bound provider: conditions → query (hybrid: the given mmWave share).
+///
+/// Answers are remembered by (conditions, ε) ([`BOUND_CACHE_ENTRIES`]): outside the
+/// surrogate's domain (e.g. n above the trained range, common in dense traffic) the answer is
+/// the exact bound, ≈ 10–100 µs a query, and every platoon of the SUMO plugin asks each step.
 pub struct SurrogateBound {
     surrogate: Surrogate,
     mmwave_share: f64,
-    cache: BoundCache,
+    memo: BoundMemo,
 }
 
 impl SurrogateBound {
@@ -160,7 +158,7 @@ impl SurrogateBound {
         Ok(SurrogateBound {
             surrogate,
             mmwave_share,
-            cache: BoundCache::new(),
+            memo: BoundMemo::default(),
         })
     }
 }
@@ -175,7 +173,7 @@ impl BoundProvider for SurrogateBound {
             snr_db: Some(c.snr_db),
             mmwave_share: Some(self.mmwave_share),
         };
-        self.cache.get_or(c, epsilon, || {
+        self.memo.get_or(c, epsilon, || {
             self.surrogate.delay_bound(self.surrogate.kind(), &q)
         })
     }
@@ -356,6 +354,53 @@ mod tests {
         assert_eq!(calls.load(Ordering::SeqCst), 1);
         assert!(provider.delay_bound(&c, 1.0).is_err());
         assert!(FixedBound::new(-1.0).is_err());
+        // More distinct conditions than the old 16-entry FIFO held (every platoon's own n in
+        // traffic): each is built once, however they interleave.
+        calls.store(0, Ordering::SeqCst);
+        for _ in 0..3 {
+            for n in 2..30 {
+                let c = Conditions::new(20.0, 2.0, n).unwrap();
+                provider.delay_bound(&c, 0.01).unwrap();
+            }
+        }
+        assert_eq!(calls.load(Ordering::SeqCst), 28);
+    }
+
+    /// The memo gives exactly what the surrogate (and its exact fallback outside the domain,
+    /// n > 12 for the shipped cellular model) answers without it; an unstable load stays an
+    /// error every time.
+    #[test]
+    fn surrogate_bound_memo_equals_recomputing() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("python/safegap/data/surrogate_cellular.json");
+        let bare = Surrogate::load(&path).unwrap();
+        let provider = SurrogateBound::new(Surrogate::load(&path).unwrap(), 0.5).unwrap();
+        let mut outside = 0;
+        for round in 0..2 {
+            for n in 2..60 {
+                for (snr, rate) in [(20.0, 2.0), (5.0, 0.5), (20.0, 4.0)] {
+                    let c = Conditions::new(snr, rate, n).unwrap();
+                    let q = Query {
+                        epsilon: 1e-3,
+                        arrival_rate: rate,
+                        n_vehicles: n,
+                        snr_db: Some(snr),
+                        mmwave_share: Some(0.5),
+                    };
+                    let direct = bare.delay_bound("cellular", &q);
+                    let memo = provider.delay_bound(&c, 1e-3);
+                    match (direct, memo) {
+                        (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{c:?} {round}"),
+                        (Err(_), Err(_)) => {}
+                        (a, b) => panic!("{c:?}: {a:?} without the memo, {b:?} with it"),
+                    }
+                    if round == 0 && !bare.domain().contains(&q) {
+                        outside += 1;
+                    }
+                }
+            }
+        }
+        assert!(outside > 0, "the test must reach the exact fallback");
     }
 
     #[test]

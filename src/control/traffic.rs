@@ -274,6 +274,18 @@ pub struct TrafficSession {
     set: Vec<(usize, f64)>,
     release: Vec<usize>,
     modes: Vec<(usize, Mode)>,
+    scratch: Scratch,
+}
+
+/// A platoon's controller input, kept between platoons and steps (no allocation per platoon).
+#[derive(Default)]
+struct Scratch {
+    positions: Vec<f64>,
+    speeds: Vec<f64>,
+    accelerations: Vec<f64>,
+    lengths: Vec<f64>,
+    beacons: Vec<f64>,
+    urgent: Vec<f64>,
 }
 
 impl TrafficSession {
@@ -328,6 +340,7 @@ impl TrafficSession {
             set: Vec::new(),
             release: Vec::new(),
             modes: Vec::new(),
+            scratch: Scratch::default(),
         })
     }
 
@@ -551,10 +564,23 @@ impl TrafficSession {
                 };
                 let offset = usize::from(sensed.is_some());
                 let m = chain.len() + offset;
-                let mut positions = Vec::with_capacity(m);
-                let mut speeds = Vec::with_capacity(m);
-                let mut accelerations = Vec::with_capacity(m);
-                let mut lengths = Vec::with_capacity(m);
+                let mut sc = std::mem::take(&mut self.scratch);
+                let Scratch {
+                    positions,
+                    speeds,
+                    accelerations,
+                    lengths,
+                    beacons,
+                    urgent,
+                } = &mut sc;
+                for v in [
+                    &mut *positions,
+                    &mut *speeds,
+                    &mut *accelerations,
+                    &mut *lengths,
+                ] {
+                    v.clear();
+                }
                 let anchor = state.odometer_m[head];
                 if let Some((_, gap, v)) = sensed {
                     positions.push(anchor + gap + SENSED_LENGTH_M);
@@ -573,28 +599,32 @@ impl TrafficSession {
                     accelerations.push(state.accelerations[i]);
                     lengths.push(state.lengths[i]);
                 }
-                let (mut beacons, mut urgent) = (vec![0.0; m], vec![0.0; m]);
+                beacons.clear();
+                beacons.resize(m, 0.0);
+                urgent.clear();
+                urgent.resize(m, 0.0);
                 if self.delays.is_some() {
-                    self.draw_delays(&conditions, &mut beacons[offset..])?;
-                    self.draw_delays(&conditions, &mut urgent[offset..])?;
+                    self.draw_delays(&conditions, &mut beacons[offset..], &mut urgent[offset..])?;
                 }
                 let input = StepInput {
-                    positions: &positions,
-                    speeds: &speeds,
-                    accelerations: &accelerations,
-                    lengths: &lengths,
+                    positions,
+                    speeds,
+                    accelerations,
+                    lengths,
                     time_s,
                     dt_s: self.dt_s,
                     conditions,
-                    beacon_delays_s: &beacons,
+                    beacon_delays_s: beacons,
                     emergency: &[],
-                    emergency_delays_s: &urgent,
+                    emergency_delays_s: urgent,
                     // Emergencies in traffic platoons go follower to follower (the closed
                     // runner's broadcast and relay need a routing per network kind here too).
                     emergency_routing: EmergencyRouting::Follower,
                     emergency_receive_delays_s: &[],
                 };
-                match controller.step(&input) {
+                let outcome = controller.step(&input);
+                self.scratch = sc;
+                match outcome {
                     Ok(decision)
                         if decision.speed.len() == m && decision.guard_active.len() == m =>
                     {
@@ -739,8 +769,14 @@ impl TrafficSession {
         }
     }
 
-    /// Fills `out` with delays drawn from the pool of `c` (built on first use).
-    fn draw_delays(&mut self, c: &Conditions, out: &mut [f64]) -> Result<()> {
+    /// Fills `beacons`, then `urgent`, with delays drawn from the pool of `c` (built on first
+    /// use).
+    fn draw_delays(
+        &mut self,
+        c: &Conditions,
+        beacons: &mut [f64],
+        urgent: &mut [f64],
+    ) -> Result<()> {
         let Some(delays) = &self.delays else {
             return Ok(());
         };
@@ -761,7 +797,7 @@ impl TrafficSession {
             self.pools.insert(key, pool);
         }
         let pool = &self.pools[&key];
-        for d in out.iter_mut() {
+        for d in beacons.iter_mut().chain(urgent.iter_mut()) {
             *d = pool[self.draws.random_range(0..pool.len())];
         }
         Ok(())
@@ -781,7 +817,8 @@ fn simulate_pool(delays: &TrafficDelays, c: &Conditions, seed: u64) -> Result<Ve
 }
 
 /// For each valid vehicle, the valid vehicles within `range` of it in the plane, itself
-/// included (a grid of `range`-sized cells: each vehicle looks at its 3 × 3 neighbourhood).
+/// included (a grid of `range`-sized cells: each vehicle looks at its 3 × 3 neighbourhood,
+/// gathered once per occupied cell rather than looked up per vehicle).
 fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usize> {
     let cell = |v: f64| (v / range).floor() as i64;
     let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
@@ -789,29 +826,29 @@ fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usi
         grid.entry((cell(x[i]), cell(y[i]))).or_default().push(i);
     }
     let r2 = range * range;
-    (0..x.len())
-        .map(|i| {
-            if !valid[i] {
-                return 0;
-            }
-            let (cx, cy) = (cell(x[i]), cell(y[i]));
-            let mut count = 0;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    if let Some(members) = grid.get(&(cx + dx, cy + dy)) {
-                        count += members
-                            .iter()
-                            .filter(|&&j| {
-                                let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
-                                ex * ex + ey * ey <= r2
-                            })
-                            .count();
-                    }
+    let mut counts = vec![0; x.len()];
+    let mut around: Vec<&[usize]> = Vec::with_capacity(9);
+    for (&(cx, cy), members) in &grid {
+        around.clear();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                if let Some(m) = grid.get(&(cx + dx, cy + dy)) {
+                    around.push(m);
                 }
             }
-            count
-        })
-        .collect()
+        }
+        for &i in members {
+            counts[i] = around
+                .iter()
+                .flat_map(|m| m.iter())
+                .filter(|&&j| {
+                    let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
+                    ex * ex + ey * ey <= r2
+                })
+                .count();
+        }
+    }
+    counts
 }
 
 #[cfg(test)]
@@ -1009,6 +1046,35 @@ mod tests {
         assert!(e.to_string().contains("speeds"), "{e}");
         let back = s.step(0.05, &w.state()).unwrap_err();
         assert!(back.to_string().contains("time_s"), "{back}");
+    }
+
+    /// The grid counts exactly what comparing every pair counts (vehicles on cell borders,
+    /// negative coordinates, invalid vehicles excluded).
+    #[test]
+    fn neighbour_counts_equal_the_pairwise_count() {
+        let mut r = rng(5);
+        let n = 400;
+        let x: Vec<f64> = (0..n).map(|_| r.random_range(-2000.0..2000.0)).collect();
+        let mut y: Vec<f64> = (0..n).map(|_| r.random_range(-700.0..700.0)).collect();
+        y[0] = 300.0;
+        y[1] = 0.0;
+        let valid: Vec<bool> = (0..n).map(|i| i % 7 != 3).collect();
+        let range = 300.0;
+        let pairwise: Vec<usize> = (0..n)
+            .map(|i| {
+                if !valid[i] {
+                    return 0;
+                }
+                (0..n)
+                    .filter(|&j| {
+                        let (ex, ey) = (x[j] - x[i], y[j] - y[i]);
+                        valid[j] && ex * ex + ey * ey <= range * range
+                    })
+                    .count()
+            })
+            .collect();
+        assert_eq!(neighbour_counts(&x, &y, &valid, range), pairwise);
+        assert!(pairwise.iter().any(|&c| c > 3));
     }
 
     #[test]
