@@ -28,6 +28,7 @@ def _table_row(printed: str, label: str) -> str:
 
 
 SUMO_KEYS = {
+    "scenario",
     "vehicles",
     "controller",
     "step_length_s",
@@ -55,10 +56,11 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
     assert report["quick"] is True
     assert set(report) == {"quick", "machine", "sumo", "bounds", "batch", "plugin"}
 
-    assert [(c["vehicles"], c["step_length_s"]) for c in report["sumo"]] == [
-        (6, 0.1),
-        (100, 0.1),
-        (6, 0.01),
+    assert [(c["scenario"], c["vehicles"], c["step_length_s"]) for c in report["sumo"]] == [
+        ("straight", 6, 0.1),
+        ("straight", 100, 0.1),
+        ("straight", 6, 0.01),
+        ("straight-6g", 6, 0.01),
     ]
     for case in report["sumo"]:
         assert set(case) == SUMO_KEYS

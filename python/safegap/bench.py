@@ -61,9 +61,11 @@ def sumo_overhead(
     repeats: int = 1,
     controller: str = "idc",
     step_length_s: float = 0.1,
+    scenario: str = "straight",
 ) -> dict[str, Any]:
     """The controlled loop against the bare loop, same scenario, vehicles and steps (of
-    ``step_length_s``: the 0.01 s case is the step of the 6G scenarios).
+    ``step_length_s``: the 0.01 s case is the step of the 6G scenarios; ``scenario`` =
+    ``"straight-6g"`` runs IDC on its mmWave network).
 
     Each repeat runs bare then controlled, each in its own libsumo session (session start
     excluded from both). Two ratios, each of the fastest repeat (the least disturbed by other
@@ -87,7 +89,7 @@ def sumo_overhead(
     completed = True
     bare_present = n_vehicles
     for _ in range(repeats):
-        with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
+        with PlatoonRun(scenario, controller=controller, overrides=overrides) as run:
             b = run.run_bare()
         bare_run.append(b["wall_time_s"])
         bare_step.append(b["step_time_s"])
@@ -100,13 +102,14 @@ def sumo_overhead(
         def stamp(step: int, total: int, stamps: list[float] = stamps) -> None:
             stamps.append(time.perf_counter())
 
-        with PlatoonRun("straight", controller=controller, overrides=overrides) as run:
+        with PlatoonRun(scenario, controller=controller, overrides=overrides) as run:
             t0 = time.perf_counter()
             result = run.run(progress=stamp)
             run_s.append(time.perf_counter() - t0)
         step_s.append((stamps[-1] - stamps[0]) / (len(stamps) - 1))
         completed = completed and result.summary["completed"] and len(stamps) == steps
     return {
+        "scenario": scenario,
         "vehicles": n_vehicles,
         "controller": controller,
         "step_length_s": step_length_s,
@@ -304,10 +307,12 @@ def batch_scaling(runs: int, duration_s: float, *, repeats: int = 1) -> dict[str
 def run_bench(*, quick: bool = False) -> dict[str, Any]:
     """All three parts; ``quick`` shortens every run (figures then say little)."""
     if quick:
-        sumo_cases = [(6, 3.0, 0.1), (100, 1.0, 0.1), (6, 0.5, 0.01)]
+        sumo_cases = [(6, 3.0, 0.1, "straight"), (100, 1.0, 0.1, "straight")]
+        sumo_cases += [(6, 0.5, 0.01, "straight"), (6, 0.5, 0.01, "straight-6g")]
         repeats, query_time, batch_runs, batch_s, batch_repeats = 1, 0.05, 2, 1.0, 1
     else:
-        sumo_cases = [(6, 60.0, 0.1), (100, 20.0, 0.1), (6, 30.0, 0.01)]
+        sumo_cases = [(6, 60.0, 0.1, "straight"), (100, 20.0, 0.1, "straight")]
+        sumo_cases += [(6, 30.0, 0.01, "straight"), (6, 30.0, 0.01, "straight-6g")]
         repeats, query_time, batch_runs, batch_s, batch_repeats = 3, 2.0, 24, 60.0, 2
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
@@ -318,7 +323,10 @@ def run_bench(*, quick: bool = False) -> dict[str, Any]:
             "cpu_count": os.cpu_count(),
             "load_average_at_start": load,
         },
-        "sumo": [sumo_overhead(n, d, repeats=repeats, step_length_s=dt) for n, d, dt in sumo_cases],
+        "sumo": [
+            sumo_overhead(n, d, repeats=repeats, step_length_s=dt, scenario=sc)
+            for n, d, dt, sc in sumo_cases
+        ],
         "bounds": bound_queries(query_time, batch_points=10_000 if quick else 1_000_000),
         "batch": batch_scaling(batch_runs, batch_s, repeats=batch_repeats),
         "plugin": plugin_overhead(quick=quick),
@@ -341,8 +349,8 @@ def format_table(report: dict[str, Any]) -> str:
     for case in report["sumo"]:
         rows.append(
             (
-                f"SUMO step, {case['vehicles']} vehicles, {case['step_length_s']:g} s steps, "
-                f"{case['controller']} / bare",
+                f"SUMO step, {case['scenario']}, {case['vehicles']} vehicles, "
+                f"{case['step_length_s']:g} s steps, {case['controller']} / bare",
                 f"{case['step_ratio']:.2f}x ({case['controlled_step_us']:.0f} us / "
                 f"{case['bare_step_us']:.0f} us)",
                 f"<= {case['target_ratio']}x",
@@ -350,8 +358,8 @@ def format_table(report: dict[str, Any]) -> str:
         )
         rows.append(
             (
-                f"SUMO whole run, {case['vehicles']} vehicles, {case['step_length_s']:g} s "
-                f"steps, {case['steps']} steps",
+                f"SUMO whole run, {case['scenario']}, {case['vehicles']} vehicles, "
+                f"{case['step_length_s']:g} s steps, {case['steps']} steps",
                 f"{case['run_ratio']:.2f}x ({case['controlled_run_s']:.3f} s / "
                 f"{case['bare_run_s']:.3f} s)",
                 "-",
