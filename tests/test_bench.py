@@ -84,7 +84,9 @@ def test_bench_quick_writes_consistent_json_and_prints_a_table(
         assert case["bare_vehicles_at_end"] == case["vehicles"]
         assert case["steps"] >= 2
         assert case["target_ratio"] == bench.TARGET_SUMO_RATIO
-        label = f"{case['vehicles']} vehicles, {case['step_length_s']:g} s steps"
+        label = (
+            f"{case['scenario']}, {case['vehicles']} vehicles, {case['step_length_s']:g} s steps"
+        )
         row = _table_row(printed, f"SUMO step, {label}")
         assert row.endswith(f"<= {bench.TARGET_SUMO_RATIO}x")
         row = _table_row(printed, f"SUMO whole run, {label}")
