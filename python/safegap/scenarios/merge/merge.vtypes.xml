@@ -1,0 +1,21 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Vehicle types of the merge scenario. Humans: SUMO's Krauss model at its defaults (accel
+     2.6, decel 4.5, sigma 0.5, tau 1 s), except emergencyDecel 6 m/s2, the most any predecessor
+     brakes in the safety guards of safegap's controllers. The connected vehicles ("cav") are
+     driven by safegap's PlatoonControl; SUMO's own peers are "cav_cacc" (carFollowModel CACC,
+     time gap 0.6 s) and "cav_acc" (carFollowModel ACC, time gap 1.1 s), both with the gains of
+     SUMO's defaults (Milanes & Shladover 2014; Xiao, Wang & van Arem 2017). -->
+<routes>
+    <vType id="human" vClass="passenger" length="5" minGap="2.5" emergencyDecel="6"
+           color="0.7,0.7,0.7"/>
+    <!-- tau matters for a cav only while SUMO drives it (no leader within the plugin's sensor
+         range, insertion, the lane-change safety checks of its new follower): the CACC peer's
+         0.6 s. -->
+    <vType id="cav" vClass="passenger" length="5" minGap="2" accel="2.6" decel="4.5"
+           emergencyDecel="6" sigma="0" tau="0.6" color="0,0.6,1"/>
+    <vType id="cav_cacc" vClass="passenger" length="5" minGap="2" accel="2.6" decel="4.5"
+           emergencyDecel="6" sigma="0" tau="0.6" carFollowModel="CACC" tauCACCToACC="1.1"
+           color="0,0.8,0.3"/>
+    <vType id="cav_acc" vClass="passenger" length="5" minGap="2" accel="2.6" decel="4.5"
+           emergencyDecel="6" sigma="0" tau="1.1" carFollowModel="ACC" color="0.9,0.5,0"/>
+</routes>
