@@ -28,6 +28,9 @@ class RunSpec:
     """One run of a batch: a scenario under a controller with a seed and overrides.
 
     ``label`` distinguishes configurations of the same controller (e.g. ``"k2=1.2"``).
+    ``runner`` selects what runs it (:data:`RUNNERS`): ``"platoon"`` a bundled scenario's
+    platoon (:class:`~safegap.sumo.PlatoonRun`), ``"bottleneck"`` the merge bottleneck with a
+    share of connected vehicles (:func:`safegap.bottleneck.execute_spec`).
     """
 
     experiment: str
@@ -36,6 +39,13 @@ class RunSpec:
     seed: int
     overrides: tuple[tuple[str, Any], ...] = ()
     label: str = ""
+    runner: str = "platoon"
+
+    def __post_init__(self) -> None:
+        if self.runner not in RUNNERS:
+            raise ValueError(
+                f"runner = {self.runner!r} is invalid: expected one of {', '.join(RUNNERS)}"
+            )
 
     @property
     def run_id(self) -> str:
@@ -43,7 +53,9 @@ class RunSpec:
         digest = hashlib.sha1(json.dumps(sorted(self.overrides), default=str).encode()).hexdigest()[
             :8
         ]
-        parts = [self.scenario, self.controller, self.label, f"seed{self.seed}", digest]
+        # The default runner is left out, so that the platoon runs keep their ids.
+        runner = "" if self.runner == "platoon" else self.runner
+        parts = [runner, self.scenario, self.controller, self.label, f"seed{self.seed}", digest]
         return re.sub(r"[^A-Za-z0-9_.=-]+", "_", "-".join(p for p in parts if p))
 
     def config(self) -> dict[str, Any]:
@@ -68,6 +80,10 @@ class BatchResult:
     failures: list[dict[str, Any]] = field(default_factory=list)
 
 
+#: The run kinds a :class:`RunSpec` can select.
+RUNNERS = ("platoon", "bottleneck")
+
+
 def run_dir(out: Path, spec: RunSpec) -> Path:
     """Where ``spec``'s files are written."""
     return Path(out) / spec.experiment / "runs"
@@ -81,6 +97,10 @@ def summary_path(out: Path, spec: RunSpec) -> Path:
 def execute(spec: RunSpec, out: str) -> dict[str, Any]:
     """Runs one spec in this process and writes its files; returns its summary (with the
     configuration columns). Runs in a worker: imports SUMO lazily."""
+    if spec.runner == "bottleneck":
+        from safegap.bottleneck import execute_spec
+
+        return execute_spec(spec, out)
     from safegap.sumo import PlatoonRun
 
     with PlatoonRun(
