@@ -114,6 +114,23 @@ def test_dask_gives_the_same_summaries_as_the_local_path(tmp_path: Path) -> None
     assert [_comparable(s) for s in dask.summaries] == [_comparable(s) for s in local.summaries]
 
 
+def test_dask_gives_the_same_bottleneck_summaries_as_the_local_path(tmp_path: Path) -> None:
+    # The bottleneck runner (plain SUMO scenario, plugin on a share of the traffic) through
+    # Dask: same flows, counts and contacts as in this process.
+    ov = (("duration_s", 120.0), ("warmup_s", 60.0))
+    specs = [
+        RunSpec("b", "merge", c, 5, (("penetration", p), *ov), runner="bottleneck")
+        for c, p in (("human", 0.0), ("scdc", 0.5))
+    ]
+    local = run_batch(specs, tmp_path / "local")
+    with open_executor("dask", workers=1) as executor:
+        dask = run_batch(specs, tmp_path / "dask", executor=executor)
+    assert local.failures == []
+    assert dask.failures == []
+    assert all(s["downstream_vehicles"] > 0 for s in local.summaries)
+    assert [_comparable(s) for s in dask.summaries] == [_comparable(s) for s in local.summaries]
+
+
 def test_reused_workers_give_the_same_summaries_as_fresh_ones(tmp_path: Path) -> None:
     # A local worker runs several tasks, each in its own libsumo session; a fresh process per
     # task must give the same results.

@@ -564,6 +564,27 @@ def _analyse_safety(
     return claims
 
 
+def _plan_bottleneck(cfg: ReproduceConfig) -> list[RunSpec]:
+    from safegap import bottleneck
+
+    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=cfg.quick, seeds=cfg.seeds)
+    return bottleneck.plan(sweep)
+
+
+def _analyse_bottleneck(
+    out: Path, cfg: ReproduceConfig, specs: Mapping[str, list[RunSpec]]
+) -> list[dict[str, Any]]:
+    from safegap import bottleneck
+
+    # The settled-gap estimate of the capacity experiment, when it ran, quoted beside the flows.
+    settled = ""
+    path = out / "capacity" / "aggregate.csv"
+    if path.is_file():
+        cap = pd.read_csv(path).set_index("label")["capacity_veh_per_km_lane"]
+        settled = ", ".join(f"{k} {v:.0f} veh/km/lane" for k, v in cap.items())
+    return bottleneck.analyse(out, specs["bottleneck"], settled=settled)
+
+
 @dataclass(frozen=True)
 class Experiment:
     """One experiment of the reproduction: the SUMO runs it plans, the experiments whose runs
@@ -586,6 +607,7 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment("urgent_brake", _plan_urgent_brake, _analyse_urgent_brake),
         Experiment("capacity", _no_runs, _analyse_capacity, reads=("distances",)),
         Experiment("safety", _plan_safety, _analyse_safety),
+        Experiment("bottleneck", _plan_bottleneck, _analyse_bottleneck),
     )
 }
 

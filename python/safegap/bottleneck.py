@@ -1,0 +1,590 @@
+"""Capacity where traffic engineers measure it: the discharge flow of an on-ramp merge against
+the share of connected vehicles (DESIGN §18).
+
+The bundled ``merge`` scenario (``scenarios/merge/``) is a two-lane freeway whose on-ramp joins
+a 300 m acceleration lane that then ends; demand (8000 veh/h mainline + 1500 veh/h ramp) is above
+what the merge can pass, so a queue forms upstream and the induction loops (E1) downstream of the
+lane drop count the merge's discharge. Each run draws every departing vehicle's vType from a
+distribution written for the run: a human driver (SUMO's Krauss model) with probability 1 − p,
+a connected vehicle with probability p. The connected vehicles are driven by safegap's
+controllers through :class:`safegap.sumo.PlatoonControl` (IDC on cellular or 6G mmWave, SCDC,
+VCDC) or by SUMO's own CACC and ACC car-following models (no plugin).
+
+:func:`detector_flow` turns an E1 output file into flow per lane and mean speed, the warm-up
+cut; :func:`run` is one run; :func:`plan` and :func:`analyse` the experiment of
+``safegap reproduce --only bottleneck``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from safegap._io import atomic_write_text
+from safegap.batch import RunSpec, run_dir
+from safegap.errors import InvalidParameterError, check_seed
+
+__all__ = [
+    "BOTTLENECK_CONTROLLERS",
+    "BottleneckConfig",
+    "BottleneckController",
+    "BottleneckSweep",
+    "DetectorFlow",
+    "analyse",
+    "detector_flow",
+    "mix_routes",
+    "plan",
+    "run",
+]
+
+SCENARIO = Path(__file__).parent / "scenarios" / "merge"
+SUMOCFG = SCENARIO / "merge.sumocfg"
+VTYPES = SCENARIO / "merge.vtypes.xml"
+DEMAND = SCENARIO / "merge.rou.xml"
+DETECTORS = SCENARIO / "merge.det.xml"
+#: The E1 output file named in merge.det.xml (relative to the detector file).
+DETECTOR_OUTPUT = "merge.e1.xml"
+#: The vType distribution the demand's flows draw from.
+TRAFFIC_DISTRIBUTION = "traffic"
+
+#: Induction loops downstream of the lane drop: one per lane of the two-lane freeway.
+DOWNSTREAM = ("down_0", "down_1")
+#: Induction loops upstream of the merge, mainline only (the queue's tell-tale).
+UPSTREAM = ("up_0", "up_1")
+#: The aggregation interval of every loop (``freq`` in merge.det.xml), s.
+AGGREGATION_S = 60.0
+#: The mainline's speed limit, m/s.
+FREE_SPEED_MPS = 33.33
+#: Upstream mean speed below this share of the free speed after the warm-up: the merge's queue
+#: reaches the upstream loops (demand above capacity), so the downstream flow is the discharge
+#: rate. Otherwise the flow is what arrived (a lower bound on the capacity).
+QUEUE_SPEED_SHARE = 0.6
+
+
+@dataclass(frozen=True)
+class BottleneckController:
+    """Who drives the connected vehicles: safegap's ``controller`` on ``network`` through the
+    plugin (``vtype = "cav"``), or SUMO's own model of ``vtype`` (``controller = None``)."""
+
+    name: str
+    label: str
+    vtype: str
+    controller: str | None = None
+    network: str = "cellular"
+
+
+#: The drivers of the connected share, by name; ``human`` is the 0 % reference.
+BOTTLENECK_CONTROLLERS: dict[str, BottleneckController] = {
+    c.name: c
+    for c in (
+        BottleneckController("human", "human only", "human"),
+        BottleneckController("idc-6g", "IDC (6G mmWave)", "cav", "idc", "mmwave"),
+        BottleneckController("idc-cellular", "IDC (cellular)", "cav", "idc", "cellular"),
+        BottleneckController("scdc", "SCDC", "cav", "scdc"),
+        BottleneckController("vcdc", "VCDC", "cav", "vcdc"),
+        BottleneckController("sumo-cacc", "SUMO CACC", "cav_cacc"),
+        BottleneckController("sumo-acc", "SUMO ACC", "cav_acc"),
+    )
+}
+
+
+@dataclass(frozen=True)
+class BottleneckConfig:
+    """One bottleneck run. ``penetration``: the share p of connected vehicles in [0, 1];
+    ``warmup_s`` is cut from the flow (a multiple of the loops' aggregation interval);
+    ``delay_samples``: the plugin's Monte Carlo delays per condition."""
+
+    controller: str
+    penetration: float
+    seed: int = 0
+    duration_s: float = 1200.0
+    warmup_s: float = 600.0
+    delay_samples: int = 2000
+
+    def __post_init__(self) -> None:
+        if self.controller not in BOTTLENECK_CONTROLLERS:
+            valid = ", ".join(BOTTLENECK_CONTROLLERS)
+            raise InvalidParameterError(
+                f"controller = {self.controller!r} is invalid: expected one of {valid}",
+                "controller",
+                repr(self.controller),
+                valid,
+            )
+        p = self.penetration
+        if not (isinstance(p, int | float) and 0.0 <= p <= 1.0):
+            raise InvalidParameterError(
+                f"penetration = {p!r} is invalid: expected a share in [0, 1]",
+                "penetration",
+                repr(p),
+                "[0, 1]",
+            )
+        if self.controller == "human" and p != 0.0:
+            raise InvalidParameterError(
+                f"penetration = {p!r} with controller 'human': human-only traffic has p = 0",
+                "penetration",
+                repr(p),
+                "0",
+            )
+        check_seed(self.seed)
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise InvalidParameterError(
+                f"duration_s = {self.duration_s!r} is invalid: expected a number > 0",
+                "duration_s",
+                repr(self.duration_s),
+                "> 0",
+            )
+        w = self.warmup_s
+        intervals = w / AGGREGATION_S
+        if not (0 <= w < self.duration_s and abs(intervals - round(intervals)) < 1e-9):
+            raise InvalidParameterError(
+                f"warmup_s = {w!r} is invalid: expected a multiple of the {AGGREGATION_S:g} s "
+                f"aggregation interval in [0, duration_s = {self.duration_s:g})",
+                "warmup_s",
+                repr(w),
+                f"a multiple of {AGGREGATION_S:g} in [0, {self.duration_s:g})",
+            )
+        if self.delay_samples < 1:
+            raise InvalidParameterError(
+                f"delay_samples = {self.delay_samples!r} is invalid: expected an integer >= 1",
+                "delay_samples",
+                repr(self.delay_samples),
+                ">= 1",
+            )
+
+    @property
+    def driver(self) -> BottleneckController:
+        return BOTTLENECK_CONTROLLERS[self.controller]
+
+
+# -- detectors ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DetectorFlow:
+    """What a set of loops counted after the warm-up: flow per lane (veh/h/lane), the mean
+    speed of the vehicles that passed (m/s, NaN if none), vehicles and measured hours per lane."""
+
+    flow_veh_per_h_per_lane: float
+    mean_speed_mps: float
+    vehicles: int
+    hours_per_lane: float
+    lanes: int
+
+
+def detector_flow(path: str | Path, detectors: Sequence[str], warmup_s: float) -> DetectorFlow:
+    """Flow and mean speed at ``detectors`` from SUMO's E1 output ``path``, counting only the
+    aggregation intervals that begin at or after ``warmup_s``.
+
+    flow per lane = Σ nVehContrib / Σ (end − begin) over those intervals of every detector (the
+    mean over lanes), × 3600; mean speed = Σ speed · nVehContrib / Σ nVehContrib (E1's speed is
+    the mean over the interval's vehicles; -1 when none passed). Raises ``ValueError`` if a
+    detector has no interval after the warm-up.
+    """
+    root = ET.parse(path).getroot()
+    wanted = set(detectors)
+    counts = dict.fromkeys(wanted, 0)
+    seconds = dict.fromkeys(wanted, 0.0)
+    speed_sum = 0.0
+    for iv in root.iter("interval"):
+        det = iv.get("id")
+        if det not in wanted or float(iv.get("begin", "nan")) < warmup_s - 1e-9:
+            continue
+        n = int(iv.get("nVehContrib", "0"))
+        counts[det] += n
+        seconds[det] += float(iv.get("end", "nan")) - float(iv.get("begin", "nan"))
+        if n > 0:
+            speed_sum += float(iv.get("speed", "nan")) * n
+    empty = sorted(d for d in wanted if seconds[d] <= 0)
+    if empty:
+        raise ValueError(f"{path}: no aggregation interval after {warmup_s:g} s for {empty}")
+    total = sum(counts.values())
+    total_s = sum(seconds.values())
+    return DetectorFlow(
+        flow_veh_per_h_per_lane=total / total_s * 3600.0,
+        mean_speed_mps=speed_sum / total if total else math.nan,
+        vehicles=total,
+        hours_per_lane=total_s / len(wanted) / 3600.0,
+        lanes=len(wanted),
+    )
+
+
+# -- one run --------------------------------------------------------------------------------------
+
+
+def mix_routes(penetration: float, cav_vtype: str) -> str:
+    """The route file of the traffic mix: the ``traffic`` distribution, ``human`` with
+    probability 1 − p and ``cav_vtype`` with probability p (one vType alone at p = 0 or 1)."""
+    shares = [("human", 1.0 - penetration), (cav_vtype, penetration)]
+    shares = [(v, s) for v, s in shares if s > 0]
+    types = " ".join(v for v, _ in shares)
+    probs = " ".join(f"{s:.6g}" for _, s in shares)
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        f"<!-- written by safegap.bottleneck: share {penetration:g} of {cav_vtype} -->\n"
+        "<routes>\n"
+        f'    <vTypeDistribution id="{TRAFFIC_DISTRIBUTION}" vTypes="{types}" '
+        f'probabilities="{probs}"/>\n'
+        "</routes>\n"
+    )
+
+
+def sumo_command(cfg: BottleneckConfig, folder: Path) -> list[str]:
+    """SUMO's command line for a run whose per-run files are in ``folder``: the bundled net and
+    demand, the run's mix and a copy of the detector file (its output lands in ``folder``);
+    contact-only collisions counted; no teleports (a stuck vehicle stays and holds the queue,
+    as it would on a road, instead of jumping ahead and inflating the flow)."""
+    from safegap.sumo.plugin import sumo_command as plugin_command
+
+    routes = ",".join(str(p) for p in (VTYPES, folder / "mix.rou.xml", DEMAND))
+    extra = [
+        "--route-files",
+        routes,
+        "--additional-files",
+        str(folder / DETECTORS.name),
+        "--end",
+        f"{cfg.duration_s:g}",
+        "--time-to-teleport",
+        "-1",
+        "--no-warnings",
+        "true",
+    ]
+    return plugin_command(SUMOCFG, seed=cfg.seed, extra=extra)
+
+
+def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
+    """Runs ``cfg`` with its per-run files in ``folder`` (the mix, the detector file and its
+    output, ``config.json`` with SUMO's command line) and returns its summary."""
+    import libsumo
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    driver = cfg.driver
+    atomic_write_text(folder / "mix.rou.xml", mix_routes(cfg.penetration, driver.vtype))
+    shutil.copyfile(DETECTORS, folder / DETECTORS.name)
+    output = folder / DETECTOR_OUTPUT
+    output.unlink(missing_ok=True)
+    command = sumo_command(cfg, folder)
+    atomic_write_text(
+        folder / "config.json", json.dumps({**asdict(cfg), "command": command}, indent=2)
+    )
+    wall0 = time.perf_counter()
+    contacts: set[tuple[str, str]] = set()
+    contact_steps = 0
+    teleports = 0
+    control = None
+    libsumo.start(command)
+    try:
+        if driver.controller is not None and cfg.penetration > 0:
+            from safegap.sumo import PlatoonControl
+
+            control = PlatoonControl(
+                libsumo,
+                vtypes=["cav"],
+                controller=driver.controller,
+                network=driver.network,
+                delay_samples=cfg.delay_samples,
+                record=False,
+                seed=cfg.seed,
+            )
+            libsumo.addStepListener(control)
+        sim = libsumo.simulation
+        while sim.getTime() < cfg.duration_s - 1e-9:
+            libsumo.simulationStep()
+            for c in sim.getCollisions():
+                contacts.add((c.collider, c.victim))
+                contact_steps += 1
+            teleports += sim.getStartingTeleportNumber()
+        backlog = len(sim.getPendingVehicles())
+        vtype_counts = _vtype_counts(libsumo)
+    finally:
+        libsumo.close()
+    down = detector_flow(output, DOWNSTREAM, cfg.warmup_s)
+    up = detector_flow(output, UPSTREAM, cfg.warmup_s)
+    summary: dict[str, Any] = {
+        **asdict(cfg),
+        "label": driver.label,
+        "network": driver.network if driver.controller else None,
+        "vtype": driver.vtype,
+        "flow_veh_per_h_per_lane": down.flow_veh_per_h_per_lane,
+        "mean_speed_mps": down.mean_speed_mps,
+        "downstream_vehicles": down.vehicles,
+        "measured_h": down.hours_per_lane,
+        "upstream_flow_veh_per_h_per_lane": up.flow_veh_per_h_per_lane,
+        "upstream_speed_mps": up.mean_speed_mps,
+        "insertion_backlog": backlog,
+        "queued": bool(up.mean_speed_mps < QUEUE_SPEED_SHARE * FREE_SPEED_MPS),
+        "contacts": len(contacts),
+        "contact_steps": contact_steps,
+        "contact_pairs": sorted(f"{a}->{b}" for a, b in contacts)[:50],
+        "teleports": teleports,
+        "vehicles_by_vtype": vtype_counts,
+    }
+    if control is not None:
+        summary.update(
+            controlled_vehicles=len(control.controlled_ids),
+            formations=int(control.session.formations),
+            uncontrolled_platoon_steps=int(control.session.failures[0]),
+            control_errors=len(control.errors),
+        )
+    summary["wall_time_s"] = time.perf_counter() - wall0
+    return summary
+
+
+def _vtype_counts(traci: Any) -> dict[str, int]:
+    """Vehicles in the network at the end, by vType (the realised mix)."""
+    counts: dict[str, int] = {}
+    for v in traci.vehicle.getIDList():
+        t = traci.vehicle.getTypeID(v)
+        counts[t] = counts.get(t, 0) + 1
+    return dict(sorted(counts.items()))
+
+
+def execute_spec(spec: RunSpec, out: str | Path) -> dict[str, Any]:
+    """The batch runner of ``RunSpec(runner="bottleneck")``: validates the configuration, runs
+    it in ``runs/<run_id>/`` and writes the summary and the configuration beside it."""
+    ov = dict(spec.overrides)
+    cfg = BottleneckConfig(controller=spec.controller, seed=spec.seed, **ov)
+    base = run_dir(Path(out), spec)
+    summary = run(cfg, base / spec.run_id)
+    result = {**summary, **spec.config()}
+    atomic_write_text(
+        base / f"{spec.run_id}.summary.json", json.dumps(result, indent=2, default=str)
+    )
+    return result
+
+
+# -- the experiment -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BottleneckSweep:
+    """The runs of the experiment: every ``controllers`` entry at every non-zero penetration,
+    plus the human-only reference (p = 0, shared by every controller's curve), × seeds."""
+
+    penetrations: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+    controllers: tuple[str, ...] = (
+        "idc-6g",
+        "idc-cellular",
+        "scdc",
+        "vcdc",
+        "sumo-cacc",
+        "sumo-acc",
+    )
+    seeds: int = 3
+    duration_s: float = 1200.0
+    warmup_s: float = 600.0
+
+    @classmethod
+    def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
+        """Full: 1200 s runs, 600 s warm-up, up to 3 seeds; quick: 720 s, 420 s, 1 seed."""
+        if quick:
+            return cls(seeds=1, duration_s=720.0, warmup_s=420.0)
+        return cls(seeds=min(seeds, 3))
+
+
+def plan(sweep: BottleneckSweep, experiment: str = "bottleneck") -> list[RunSpec]:
+    """The sweep's runs (validated here, before anything runs)."""
+    runs: list[tuple[str, float]] = [("human", 0.0)]
+    runs += [(c, p) for c in sweep.controllers for p in sweep.penetrations if p > 0]
+    specs = []
+    for controller, p in runs:
+        for seed in range(sweep.seeds):
+            ov = {"penetration": p, "duration_s": sweep.duration_s, "warmup_s": sweep.warmup_s}
+            BottleneckConfig(controller=controller, seed=seed, **ov)  # type: ignore[arg-type]
+            label = f"{controller}-p{round(p * 100):d}"
+            specs.append(
+                RunSpec(
+                    experiment,
+                    "merge",
+                    controller,
+                    seed,
+                    tuple(sorted(ov.items())),
+                    label,
+                    runner="bottleneck",
+                )
+            )
+    return specs
+
+
+#: Columns of ``bottleneck/summary.csv``.
+SUMMARY_COLUMNS = (
+    "controller",
+    "label",
+    "network",
+    "penetration",
+    "seed",
+    "flow_veh_per_h_per_lane",
+    "mean_speed_mps",
+    "upstream_speed_mps",
+    "insertion_backlog",
+    "queued",
+    "contacts",
+    "teleports",
+    "controlled_vehicles",
+    "uncontrolled_platoon_steps",
+    "duration_s",
+    "warmup_s",
+    "wall_time_s",
+    "run_id",
+)
+
+
+def summaries(out: Path, specs: Iterable[RunSpec]) -> pd.DataFrame:
+    """One row per finished run (:data:`SUMMARY_COLUMNS`)."""
+    rows = []
+    for s in specs:
+        path = run_dir(out, s) / f"{s.run_id}.summary.json"
+        if path.is_file():
+            d = json.loads(path.read_text())
+            d["label"] = BOTTLENECK_CONTROLLERS[d["controller"]].label
+            rows.append({c: d.get(c) for c in SUMMARY_COLUMNS})
+    return pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
+
+
+def aggregate(summary: pd.DataFrame, controllers: Sequence[str]) -> pd.DataFrame:
+    """Mean, std, min and max over seeds of flow and speed per controller and penetration;
+    contacts summed. The human-only runs are every controller's 0 % point."""
+    human = summary[summary["controller"] == "human"]
+    parts = [summary[summary["controller"] != "human"]]
+    parts += [human.assign(controller=c) for c in controllers]
+    data = pd.concat(parts, ignore_index=True)
+    g = data.groupby(["controller", "penetration"], sort=False)
+    flow = g["flow_veh_per_h_per_lane"].agg(["mean", "std", "min", "max", "count"])
+    flow.columns = [
+        "flow_veh_per_h_per_lane",
+        "flow_std",
+        "flow_min",
+        "flow_max",
+        "runs",
+    ]
+    speed = g["mean_speed_mps"].agg(["mean", "std"])
+    speed.columns = ["mean_speed_mps", "speed_std"]
+    out = pd.concat(
+        [
+            flow,
+            speed,
+            g["contacts"].sum().rename("contacts"),
+            g["queued"].all().rename("queued_in_every_run"),
+        ],
+        axis=1,
+    ).reset_index()
+    out[["flow_std", "speed_std"]] = out[["flow_std", "speed_std"]].fillna(0.0)
+    base = float(human["flow_veh_per_h_per_lane"].mean()) if len(human) else math.nan
+    out["ratio_to_human_only"] = out["flow_veh_per_h_per_lane"] / base
+    order = {c: i for i, c in enumerate(controllers)}
+    out = out[out["controller"].isin(order)]
+    out = out.sort_values(["controller", "penetration"], key=lambda s: s.map(order).fillna(s))
+    out.insert(1, "label", out["controller"].map(lambda c: BOTTLENECK_CONTROLLERS[c].label))
+    return out.reset_index(drop=True)
+
+
+def figure(agg: pd.DataFrame, path: Path) -> Path:
+    """Discharge flow against the connected share, one line per controller (band: min–max)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 4.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for label, rows in agg.groupby("label", sort=False):
+        p = rows["penetration"].to_numpy() * 100
+        (line,) = ax.plot(p, rows["flow_veh_per_h_per_lane"].to_numpy(), "o-", label=label)
+        ax.fill_between(
+            p,
+            rows["flow_min"].to_numpy(),
+            rows["flow_max"].to_numpy(),
+            color=line.get_color(),
+            alpha=0.15,
+        )
+    ax.set_title("Merge bottleneck: discharge flow downstream against the connected share")
+    ax.set_xlabel("connected vehicles (%)")
+    ax.set_ylabel("flow (veh/h/lane)")
+    ax.grid(True, alpha=0.3)
+    runs = int(agg["runs"].max()) if len(agg) else 0
+    ax.legend(fontsize="small", title=f"mean over {runs} seed(s); band: min–max")
+    fig.savefig(path, dpi=150)
+    return path
+
+
+def _claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
+    return {
+        "claim": claim,
+        "measured": measured,
+        "verdict": "confirmed" if confirmed else "not confirmed",
+    }
+
+
+def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[dict[str, Any]]:
+    """Writes ``bottleneck/summary.csv``, ``aggregate.csv`` and ``bottleneck.png`` and returns
+    the report's rows: the paper's two capacity claims judged with flows (``settled``: the
+    settled-gap estimate to quote beside them), zero contact, IDC on 6G against every peer."""
+    folder = Path(out) / "bottleneck"
+    folder.mkdir(parents=True, exist_ok=True)
+    s = summaries(Path(out), specs)
+    s.to_csv(folder / "summary.csv", index=False)
+    controllers = list(dict.fromkeys(c for c in s["controller"] if c != "human"))
+    agg = aggregate(s, controllers)
+    agg.to_csv(folder / "aggregate.csv", index=False)
+    figure(agg, folder / "bottleneck.png")
+
+    def at(controller: str, p: float) -> float:
+        row = agg[(agg["controller"] == controller) & np.isclose(agg["penetration"], p)]
+        return float(row["flow_veh_per_h_per_lane"].iloc[0]) if len(row) else math.nan
+
+    human = float(s.loc[s["controller"] == "human", "flow_veh_per_h_per_lane"].mean())
+    top = max(float(p) for p in s["penetration"])
+    idc6 = at("idc-6g", top)
+    idcc = at("idc-cellular", top)
+    sensor = max(at("scdc", top), at("vcdc", top))
+    note = f" Settled-gap estimate: {settled}." if settled else ""
+    queued = bool(s["queued"].all())
+    caveat = "" if queued else " (not every run had a queue upstream: those flows are demand)"
+    claims = [
+        _claim(
+            "About 3× the road capacity of manual driving, measured as bottleneck flow",
+            f"merge discharge at {top:.0%} connected: IDC 6G {idc6:.0f}, IDC cellular "
+            f"{idcc:.0f} veh/h/lane vs human-only {human:.0f}: {idc6 / human:.2f}× and "
+            f"{idcc / human:.2f}×{caveat}.{note}",
+            idc6 / human >= 2.7,
+        ),
+        _claim(
+            "About 10 % more capacity than sensor-only control, measured as bottleneck flow",
+            f"at {top:.0%} connected: IDC 6G {idc6:.0f}, IDC cellular {idcc:.0f} vs best "
+            f"sensor-only (SCDC/VCDC) {sensor:.0f} veh/h/lane: {(idc6 / sensor - 1) * 100:+.0f} % "
+            f"and {(idcc / sensor - 1) * 100:+.0f} %",
+            idc6 >= 1.05 * sensor,
+        ),
+    ]
+    peers = {c: at(c, top) for c in controllers if c != "idc-6g" and math.isfinite(at(c, top))}
+    best_peer = max(peers, key=lambda c: peers[c]) if peers else None
+    claims.append(
+        _claim(
+            "Bottleneck target: IDC on 6G at 100 % ≥ 2× human-only and above every peer",
+            f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only; best other "
+            + (
+                f"{BOTTLENECK_CONTROLLERS[best_peer].label} {peers[best_peer]:.0f}"
+                if best_peer
+                else "none"
+            ),
+            idc6 >= 2 * human and all(idc6 > v for v in peers.values()),
+        )
+    )
+    contacts = int(s["contacts"].fillna(0).sum())
+    claims.append(
+        _claim(
+            "No contact in any bottleneck run",
+            f"{contacts} contact pair(s) over {len(s)} runs",
+            contacts == 0,
+        )
+    )
+    return claims

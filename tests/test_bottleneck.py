@@ -1,0 +1,145 @@
+"""The merge bottleneck: detector arithmetic on a synthetic E1 file, configuration checks, the
+bundled scenario and its loops, and a tiny sweep end to end (summary, aggregate, no contact)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from safegap import bottleneck
+from safegap.batch import RunSpec, run_batch
+from safegap.errors import InvalidParameterError
+
+
+def _e1(path: Path, rows: list[tuple[str, float, float, int, float]]) -> Path:
+    """An E1 output file with ``(id, begin, end, nVehContrib, speed)`` intervals."""
+    body = "\n".join(
+        f'  <interval begin="{b:.2f}" end="{e:.2f}" id="{d}" nVehContrib="{n}" '
+        f'flow="{n * 3600 / (e - b):.2f}" occupancy="0" speed="{s:.2f}" harmonicMeanSpeed="{s}" '
+        f'length="5" nVehEntered="{n}"/>'
+        for d, b, e, n, s in rows
+    )
+    path.write_text(f'<?xml version="1.0"?>\n<detector>\n{body}\n</detector>\n')
+    return path
+
+
+def test_detector_flow_counts_per_lane_after_the_warm_up(tmp_path: Path) -> None:
+    rows = [
+        # warm-up intervals: large counts that must not count
+        ("a", 0, 60, 500, 5.0),
+        ("b", 0, 60, 500, 5.0),
+        ("a", 60, 120, 40, 20.0),
+        ("b", 60, 120, 60, 30.0),
+        ("a", 120, 180, 50, 25.0),
+        ("b", 120, 180, 0, -1.0),  # nobody passed: E1 reports speed -1
+        ("other", 60, 120, 999, 1.0),  # another detector
+    ]
+    path = _e1(tmp_path / "e1.xml", rows)
+    f = bottleneck.detector_flow(path, ["a", "b"], warmup_s=60.0)
+    assert f.vehicles == 150
+    assert f.lanes == 2
+    assert f.hours_per_lane == pytest.approx(120 / 3600)
+    # 150 vehicles over 2 lanes × 120 s.
+    assert f.flow_veh_per_h_per_lane == pytest.approx(150 / 2 / 120 * 3600)
+    assert f.mean_speed_mps == pytest.approx((40 * 20 + 60 * 30 + 50 * 25) / 150)
+    none = bottleneck.detector_flow(path, ["a", "b"], warmup_s=0.0)
+    assert none.vehicles == 1150
+
+
+def test_detector_flow_rejects_a_detector_without_intervals_after_the_warm_up(
+    tmp_path: Path,
+) -> None:
+    path = _e1(tmp_path / "e1.xml", [("a", 0, 60, 5, 20.0), ("b", 0, 60, 5, 20.0)])
+    with pytest.raises(ValueError, match="no aggregation interval"):
+        bottleneck.detector_flow(path, ["a", "b"], warmup_s=60.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "parameter"),
+    [
+        ({"controller": "idc", "penetration": 0.5}, "controller"),
+        ({"controller": "idc-6g", "penetration": 1.5}, "penetration"),
+        ({"controller": "human", "penetration": 0.5}, "penetration"),
+        ({"controller": "scdc", "penetration": 0.5, "warmup_s": 90.0}, "warmup_s"),
+        ({"controller": "scdc", "penetration": 0.5, "warmup_s": 1200.0}, "warmup_s"),
+        ({"controller": "scdc", "penetration": 0.5, "duration_s": -1.0}, "duration_s"),
+    ],
+)
+def test_config_is_validated_before_the_run(kwargs: dict[str, object], parameter: str) -> None:
+    with pytest.raises(InvalidParameterError) as info:
+        bottleneck.BottleneckConfig(**kwargs)  # type: ignore[arg-type]
+    assert info.value.parameter == parameter
+
+
+def test_mix_routes_draws_the_connected_share() -> None:
+    def dist(p: float, vtype: str) -> dict[str, float]:
+        d = ET.fromstring(bottleneck.mix_routes(p, vtype)).find("vTypeDistribution")
+        assert d is not None
+        assert d.get("id") == bottleneck.TRAFFIC_DISTRIBUTION
+        types = d.get("vTypes", "").split()
+        probs = [float(x) for x in d.get("probabilities", "").split()]
+        return dict(zip(types, probs, strict=True))
+
+    assert dist(0.0, "cav") == {"human": 1.0}
+    assert dist(0.25, "cav_cacc") == {"human": 0.75, "cav_cacc": 0.25}
+    assert dist(1.0, "cav") == {"cav": 1.0}
+
+
+def test_merge_scenario_loads_and_every_loop_writes(tmp_path: Path) -> None:
+    cfg = bottleneck.BottleneckConfig("human", 0.0, seed=3, duration_s=180.0, warmup_s=60.0)
+    s = bottleneck.run(cfg, tmp_path)
+    root = ET.parse(tmp_path / bottleneck.DETECTOR_OUTPUT).getroot()
+    ids = {iv.get("id") for iv in root.iter("interval")}
+    assert ids == {*bottleneck.DOWNSTREAM, *bottleneck.UPSTREAM, "ramp_0"}
+    for det in ids:
+        ends = sorted(
+            float(iv.get("end", "0")) for iv in root.iter("interval") if iv.get("id") == det
+        )
+        assert ends == [60.0, 120.0, 180.0]
+    # Traffic reached the downstream loops within 3 minutes, and only humans were loaded.
+    assert s["downstream_vehicles"] > 0
+    assert s["flow_veh_per_h_per_lane"] > 0
+    assert set(s["vehicles_by_vtype"]) == {"human"}
+    assert s["contacts"] == 0
+
+
+def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path) -> None:
+    sweep = bottleneck.BottleneckSweep(
+        penetrations=(0.0, 1.0), controllers=("idc-6g",), seeds=1, duration_s=240.0, warmup_s=120.0
+    )
+    specs = bottleneck.plan(sweep)
+    assert [(s.controller, dict(s.overrides)["penetration"]) for s in specs] == [
+        ("human", 0.0),
+        ("idc-6g", 1.0),
+    ]
+    result = run_batch(specs, tmp_path)
+    assert result.failures == []
+    claims = bottleneck.analyse(tmp_path, specs)
+    summary = pd.read_csv(tmp_path / "bottleneck" / "summary.csv")
+    agg = pd.read_csv(tmp_path / "bottleneck" / "aggregate.csv")
+    assert len(summary) == 2
+    for col in ("controller", "penetration", "flow_veh_per_h_per_lane", "mean_speed_mps"):
+        assert summary[col].notna().all(), col
+    assert (summary["contacts"] == 0).all()
+    cav = summary[summary["controller"] == "idc-6g"].iloc[0]
+    assert cav["controlled_vehicles"] > 50
+    assert list(agg["penetration"]) == [0.0, 1.0]
+    assert set(agg["controller"]) == {"idc-6g"}
+    for col in ("flow_veh_per_h_per_lane", "flow_std", "flow_min", "flow_max", "contacts"):
+        assert col in agg.columns
+    # The 0 % point is the human-only run itself.
+    human = summary[summary["controller"] == "human"]["flow_veh_per_h_per_lane"].iloc[0]
+    assert agg.loc[0, "flow_veh_per_h_per_lane"] == pytest.approx(human)
+    assert (tmp_path / "bottleneck" / "bottleneck.png").stat().st_size > 0
+    assert any(c["claim"].startswith("No contact") and c["verdict"] == "confirmed" for c in claims)
+
+
+def test_a_bottleneck_spec_with_another_runner_keeps_distinct_ids() -> None:
+    a = RunSpec("x", "merge", "scdc", 0, (("penetration", 0.5),), "l", runner="bottleneck")
+    b = RunSpec("x", "merge", "scdc", 0, (("penetration", 0.5),), "l")
+    assert a.run_id != b.run_id
+    with pytest.raises(ValueError, match="runner"):
+        RunSpec("x", "merge", "scdc", 0, runner="nope")
