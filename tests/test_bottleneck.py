@@ -137,6 +137,16 @@ def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path)
     assert any(c["claim"].startswith("No contact") and c["verdict"] == "confirmed" for c in claims)
 
 
+def test_consecutive_controlled_runs_in_one_process(tmp_path: Path) -> None:
+    # A batch worker runs one task after another in the same process: the first run's step
+    # listener must not be called by the second (libsumo keeps listeners over close()).
+    for i in range(2):
+        cfg = bottleneck.BottleneckConfig("scdc", 0.5, seed=i, duration_s=60.0, warmup_s=0.0)
+        s = bottleneck.run(cfg, tmp_path / str(i))
+        assert s["controlled_vehicles"] > 0
+        assert s["control_errors"] == 0
+
+
 def test_a_bottleneck_spec_with_another_runner_keeps_distinct_ids() -> None:
     a = RunSpec("x", "merge", "scdc", 0, (("penetration", 0.5),), "l", runner="bottleneck")
     b = RunSpec("x", "merge", "scdc", 0, (("penetration", 0.5),), "l")

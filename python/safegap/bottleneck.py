@@ -282,6 +282,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
     contact_steps = 0
     teleports = 0
     control = None
+    listener = None
     libsumo.start(command)
     try:
         if driver.controller is not None and cfg.penetration > 0:
@@ -296,7 +297,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
                 record=False,
                 seed=cfg.seed,
             )
-            libsumo.addStepListener(control)
+            listener = libsumo.addStepListener(control)
         sim = libsumo.simulation
         while sim.getTime() < cfg.duration_s - 1e-9:
             libsumo.simulationStep()
@@ -307,6 +308,9 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         backlog = len(sim.getPendingVehicles())
         vtype_counts = _vtype_counts(libsumo)
     finally:
+        # A libsumo listener outlives close(): a worker's next run would call it too.
+        if listener is not None:
+            libsumo.removeStepListener(listener)
         libsumo.close()
     down = detector_flow(output, DOWNSTREAM, cfg.warmup_s)
     up = detector_flow(output, UPSTREAM, cfg.warmup_s)
