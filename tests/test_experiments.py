@@ -11,10 +11,11 @@ import pytest
 
 from safegap.batch import RunSpec, open_executor, run_batch
 from safegap.experiments import (
+    EXPERIMENTS,
     ReproduceConfig,
     aggregate_series,
-    plan,
     reproduce,
+    selected_plan,
     speed_changing_vehicles,
 )
 
@@ -54,21 +55,24 @@ def test_aggregate_series_mean_and_spread() -> None:
 
 
 TINY = dict(quick=True, seeds=1, safety_seeds=1, duration_s=8.0)
+#: The paper's experiments; the bottleneck sweep (minutes even when quick) has its own tiny
+#: end-to-end test in test_bottleneck.py.
+PAPER = tuple(e for e in EXPERIMENTS if e != "bottleneck")
 
 
 def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
     cfg = ReproduceConfig(out=tmp_path, **TINY)
-    res = reproduce(cfg, log=lambda _: None)
+    res = reproduce(cfg, log=lambda _: None, experiments=PAPER)
     assert res["failures"] == []
     assert res["skipped"] == 0
-    assert res["executed"] == sum(len(v) for v in plan(cfg).values())
+    assert res["executed"] == sum(len(v) for v in selected_plan(cfg, PAPER).values())
     for name in ("stability", "prediction", "distances", "urgent_brake", "safety", "capacity"):
         folder = tmp_path / name
         assert (folder / "aggregate.csv").is_file(), name
         assert (folder / f"{name}.png").is_file(), name
     for name in ("stability", "prediction", "distances", "urgent_brake", "safety"):
         runs = list((tmp_path / name / "runs").glob("*.parquet"))
-        assert len(runs) == len(plan(cfg)[name])
+        assert len(runs) == len(selected_plan(cfg, PAPER)[name])
         assert len(pd.read_csv(tmp_path / name / "summary.csv")) == len(runs)
     assert len(list((tmp_path / "delay").glob("*.png"))) == 4
     report = (tmp_path / "report.md").read_text()
@@ -79,7 +83,7 @@ def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
     assert report.count("| confirmed |") + report.count("| not confirmed |") == len(claims)
 
     # A restart with the same arguments skips every run already written.
-    again = reproduce(cfg, log=lambda _: None)
+    again = reproduce(cfg, log=lambda _: None, experiments=PAPER)
     assert again["executed"] == 0
     assert again["skipped"] == res["executed"]
 
