@@ -3,6 +3,7 @@ bundled scenario and its loops, and a tiny sweep end to end (summary, aggregate,
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -74,6 +75,32 @@ def test_config_is_validated_before_the_run(kwargs: dict[str, object], parameter
     assert info.value.parameter == parameter
 
 
+def _flow(speed: float, vehicles: int = 10) -> bottleneck.DetectorFlow:
+    return bottleneck.DetectorFlow(100.0, speed, vehicles, 0.1, 1)
+
+
+@pytest.mark.parametrize(
+    ("up", "ramp", "backlog", "ramp_backlog", "expected"),
+    [
+        # Free mainline and ramp: the merge passes everything that arrives.
+        (30.0, 21.0, 50, 0, (False, False, False)),
+        # Mainline queue with vehicles waiting: the merge is the active bottleneck.
+        (12.0, 21.0, 50, 0, (True, False, True)),
+        # Ramp slow (13.3 m/s is 60 % of its 22.22 m/s limit), or its queue at its start.
+        (30.0, 13.0, 50, 0, (False, True, True)),
+        (30.0, 21.0, 50, 5, (False, True, True)),
+        # Nobody passed the ramp loop after the warm-up (speed NaN): blocked, not free.
+        (30.0, math.nan, 50, 0, (False, True, True)),
+        # A slow approach but every vehicle inserted: demand did not exceed what the road took.
+        (12.0, 13.0, 0, 0, (True, True, False)),
+    ],
+)
+def test_queue_state_needs_a_queue_on_an_approach_and_waiting_vehicles(
+    up: float, ramp: float, backlog: int, ramp_backlog: int, expected: tuple[bool, ...]
+) -> None:
+    assert bottleneck.queue_state(_flow(up), _flow(ramp), backlog, ramp_backlog) == expected
+
+
 def test_mix_routes_draws_the_connected_share() -> None:
     def dist(p: float, vtype: str) -> dict[str, float]:
         d = ET.fromstring(bottleneck.mix_routes(p, vtype)).find("vTypeDistribution")
@@ -112,8 +139,8 @@ def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path)
     )
     specs = bottleneck.plan(sweep)
     assert [(s.controller, dict(s.overrides)["penetration"]) for s in specs] == [
-        ("human", 0.0),
         ("idc-6g", 1.0),
+        ("human", 0.0),
     ]
     result = run_batch(specs, tmp_path)
     assert result.failures == []
@@ -130,6 +157,10 @@ def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path)
     assert set(agg["controller"]) == {"idc-6g"}
     for col in ("flow_veh_per_h_per_lane", "flow_std", "flow_min", "flow_max", "contacts"):
         assert col in agg.columns
+    # Supply above capacity: vehicles still wait to be inserted in both runs, and the human-only
+    # run has its queue upstream of the merge within 4 minutes (the discharge is measured).
+    assert (summary["insertion_backlog"] > 0).all()
+    assert bool(summary[summary["controller"] == "human"]["queued"].iloc[0])
     # The 0 % point is the human-only run itself.
     human = summary[summary["controller"] == "human"]["flow_veh_per_h_per_lane"].iloc[0]
     assert agg.loc[0, "flow_veh_per_h_per_lane"] == pytest.approx(human)

@@ -2,13 +2,15 @@
 the share of connected vehicles (DESIGN §18).
 
 The bundled ``merge`` scenario (``scenarios/merge/``) is a two-lane freeway whose on-ramp joins
-a 300 m acceleration lane that then ends; demand (8000 veh/h mainline + 1500 veh/h ramp) is above
-what the merge can pass, so a queue forms upstream and the induction loops (E1) downstream of the
-lane drop count the merge's discharge. Each run draws every departing vehicle's vType from a
-distribution written for the run: a human driver (SUMO's Krauss model) with probability 1 − p,
-a connected vehicle with probability p. The connected vehicles are driven by safegap's
-controllers through :class:`safegap.sumo.PlatoonControl` (IDC on cellular or 6G mmWave, SCDC,
-VCDC) or by SUMO's own CACC and ACC car-following models (no plugin).
+a 326 m acceleration lane that then ends. The mainline demand (16,000 veh/h) is inserted anywhere
+along its first kilometre (``departPos="random_free"``) so that supply is not limited by SUMO's
+insertion at one point; with the ramp's 1,500 veh/h it is above what the merge passes, a queue
+forms on an approach and the induction loops (E1) downstream of the lane drop count the merge's
+discharge (``queued`` in the summary says whether it did). Each run draws every departing
+vehicle's vType from a distribution written for the run: a human driver (SUMO's Krauss model)
+with probability 1 − p, a connected vehicle with probability p. The connected vehicles are
+driven by safegap's controllers through :class:`safegap.sumo.PlatoonControl` (IDC on cellular
+or 6G mmWave, SCDC, VCDC) or by SUMO's own CACC and ACC car-following models (no plugin).
 
 :func:`detector_flow` turns an E1 output file into flow per lane and mean speed, the warm-up
 cut; :func:`run` is one run; :func:`plan` and :func:`analyse` the experiment of
@@ -44,6 +46,7 @@ __all__ = [
     "detector_flow",
     "mix_routes",
     "plan",
+    "queue_state",
     "run",
 ]
 
@@ -61,13 +64,21 @@ TRAFFIC_DISTRIBUTION = "traffic"
 DOWNSTREAM = ("down_0", "down_1")
 #: Induction loops upstream of the merge, mainline only (the queue's tell-tale).
 UPSTREAM = ("up_0", "up_1")
+#: The induction loop near the start of the on-ramp.
+RAMP = ("ramp_0",)
+#: The flows of merge.rou.xml: mainline (inserted along the entry edge) and on-ramp.
+MAINLINE_FLOW = "main"
+RAMP_FLOW = "ramp"
 #: The aggregation interval of every loop (``freq`` in merge.det.xml), s.
 AGGREGATION_S = 60.0
 #: The mainline's speed limit, m/s.
 FREE_SPEED_MPS = 33.33
-#: Upstream mean speed below this share of the free speed after the warm-up: the merge's queue
-#: reaches the upstream loops (demand above capacity), so the downstream flow is the discharge
-#: rate. Otherwise the flow is what arrived (a lower bound on the capacity).
+#: The on-ramp's speed limit, m/s.
+RAMP_FREE_SPEED_MPS = 22.22
+#: An approach's mean speed below this share of its free speed after the warm-up: the merge's
+#: queue reaches that approach's loops. With a queue on either approach (mainline or ramp) and
+#: vehicles still waiting to be inserted, demand is above what the merge passes and the
+#: downstream flow is its discharge rate; otherwise the flow is what arrived (a lower bound).
 QUEUE_SPEED_SHARE = 0.6
 
 
@@ -261,6 +272,25 @@ def sumo_command(cfg: BottleneckConfig, folder: Path) -> list[str]:
     return plugin_command(SUMOCFG, seed=cfg.seed, extra=extra)
 
 
+def queue_state(
+    up: DetectorFlow, ramp: DetectorFlow, backlog: int, ramp_backlog: int
+) -> tuple[bool, bool, bool]:
+    """``(mainline_queued, ramp_queued, queued)`` of a run after its warm-up.
+
+    The mainline is queued when its upstream loops' mean speed is below
+    :data:`QUEUE_SPEED_SHARE` of the free speed; the ramp when its loop is that slow, nobody
+    passed it, or its queue reaches back to where its vehicles enter (``ramp_backlog`` of them
+    still wait to be inserted). ``queued``: a queue on either approach while vehicles still wait
+    to be inserted (``backlog`` > 0, demand above what the road took) — the merge is then the
+    active bottleneck and the downstream flow its discharge rate.
+    """
+    mainline = bool(up.mean_speed_mps < QUEUE_SPEED_SHARE * FREE_SPEED_MPS)
+    on_ramp = bool(
+        ramp_backlog > 0 or not ramp.mean_speed_mps >= QUEUE_SPEED_SHARE * RAMP_FREE_SPEED_MPS
+    )
+    return mainline, on_ramp, bool(backlog > 0 and (mainline or on_ramp))
+
+
 def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
     """Runs ``cfg`` with its per-run files in ``folder`` (the mix, the detector file and its
     output, ``config.json`` with SUMO's command line) and returns its summary."""
@@ -305,7 +335,9 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
                 contacts.add((c.collider, c.victim))
                 contact_steps += 1
             teleports += sim.getStartingTeleportNumber()
-        backlog = len(sim.getPendingVehicles())
+        pending = sim.getPendingVehicles()
+        backlog = len(pending)
+        ramp_backlog = sum(1 for v in pending if v.startswith(f"{RAMP_FLOW}."))
         vtype_counts = _vtype_counts(libsumo)
     finally:
         # A libsumo listener outlives close(): a worker's next run would call it too.
@@ -314,6 +346,8 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         libsumo.close()
     down = detector_flow(output, DOWNSTREAM, cfg.warmup_s)
     up = detector_flow(output, UPSTREAM, cfg.warmup_s)
+    ramp = detector_flow(output, RAMP, cfg.warmup_s)
+    mainline_queued, ramp_queued, queued = queue_state(up, ramp, backlog, ramp_backlog)
     summary: dict[str, Any] = {
         **asdict(cfg),
         "label": driver.label,
@@ -325,8 +359,13 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         "measured_h": down.hours_per_lane,
         "upstream_flow_veh_per_h_per_lane": up.flow_veh_per_h_per_lane,
         "upstream_speed_mps": up.mean_speed_mps,
+        "ramp_flow_veh_per_h": ramp.flow_veh_per_h_per_lane,
+        "ramp_speed_mps": ramp.mean_speed_mps,
         "insertion_backlog": backlog,
-        "queued": bool(up.mean_speed_mps < QUEUE_SPEED_SHARE * FREE_SPEED_MPS),
+        "ramp_backlog": ramp_backlog,
+        "mainline_queued": mainline_queued,
+        "ramp_queued": ramp_queued,
+        "queued": queued,
         "contacts": len(contacts),
         "contact_steps": contact_steps,
         "contact_pairs": sorted(f"{a}->{b}" for a, b in contacts)[:50],
@@ -390,16 +429,22 @@ class BottleneckSweep:
 
     @classmethod
     def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
-        """Full: 1200 s runs, 600 s warm-up, up to 3 seeds; quick: 720 s, 420 s, 1 seed."""
+        """Full: every penetration (0, 25, 50, 75, 100 %), 1200 s runs, 600 s warm-up,
+        3 seeds (25 configurations × 20 min of traffic each); quick: 420 s runs, 180 s
+        warm-up, 1 seed and only 0, 50 and 100 % — with 25 and 75 % too it took 5 min 11 s on
+        2 cores (one VCDC run alone 204 s), above the 4 minutes a quick run may take."""
         if quick:
-            return cls(seeds=1, duration_s=720.0, warmup_s=420.0)
-        return cls(seeds=min(seeds, 3))
+            return cls(penetrations=(0.0, 0.5, 1.0), seeds=1, duration_s=420.0, warmup_s=180.0)
+        return cls(seeds=3)
 
 
 def plan(sweep: BottleneckSweep, experiment: str = "bottleneck") -> list[RunSpec]:
-    """The sweep's runs (validated here, before anything runs)."""
-    runs: list[tuple[str, float]] = [("human", 0.0)]
-    runs += [(c, p) for c in sweep.controllers for p in sweep.penetrations if p > 0]
+    """The sweep's runs (validated here, before anything runs), the highest connected share
+    first: those are the slowest runs (a VCDC run at 100 % took 204 s of a quick sweep's
+    5 min), and started first they overlap the many short ones instead of trailing alone."""
+    shares = sorted((p for p in sweep.penetrations if p > 0), reverse=True)
+    runs = [(c, p) for p in shares for c in sweep.controllers]
+    runs.append(("human", 0.0))
     specs = []
     for controller, p in runs:
         for seed in range(sweep.seeds):
@@ -429,8 +474,14 @@ SUMMARY_COLUMNS = (
     "seed",
     "flow_veh_per_h_per_lane",
     "mean_speed_mps",
+    "upstream_flow_veh_per_h_per_lane",
     "upstream_speed_mps",
+    "ramp_flow_veh_per_h",
+    "ramp_speed_mps",
     "insertion_backlog",
+    "ramp_backlog",
+    "mainline_queued",
+    "ramp_queued",
     "queued",
     "contacts",
     "teleports",

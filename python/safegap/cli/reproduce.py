@@ -15,8 +15,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         help="reproduce the paper's evaluation: batch SUMO runs, figures and a report",
         description=(
             "Run every experiment of the paper's evaluation (delay figures, stability, "
-            "prediction, distances, urgent brake, capacity, safety) as independent SUMO runs, "
-            "aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
+            "prediction, distances, urgent brake, capacity, safety, and the merge bottleneck's "
+            "discharge flow against the connected share: bottleneck) as independent SUMO "
+            "runs, aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
             "with the same arguments it skips the runs already written."
         ),
     )
@@ -31,7 +32,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         nargs="+",
         choices=list(EXPERIMENTS),
         default=None,
-        help="run only these experiments",
+        help="run only these experiments (e.g. --only bottleneck)",
     )
     p.set_defaults(handler=_reproduce)
 

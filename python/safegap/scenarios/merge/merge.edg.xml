@@ -1,8 +1,12 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Mainline 120 km/h (33.33 m/s), ramp 80 km/h (22.22 m/s). Lane 0 of "merge" is the
-     acceleration lane fed by the ramp; it has no successor (a lane drop at merge_end). -->
+<!-- Mainline 120 km/h (33.33 m/s), ramp 80 km/h (22.22 m/s). "entry" has four lanes so that
+     SUMO can insert more than any controller's two-lane capacity (insertion on a lane is limited
+     by the inserted vehicle's own safe gap); its lanes 2 and 3 end at "narrow". Lane 0 of
+     "merge" is the acceleration lane fed by the ramp; it has no successor (a lane drop at
+     merge_end). -->
 <edges>
-    <edge id="up" from="start" to="merge_start" numLanes="2" speed="33.33"/>
+    <edge id="entry" from="start" to="narrow" numLanes="2" speed="33.33"/>
+    <edge id="up" from="narrow" to="merge_start" numLanes="2" speed="33.33"/>
     <edge id="ramp" from="ramp_start" to="merge_start" numLanes="1" speed="22.22"/>
     <edge id="merge" from="merge_start" to="merge_end" numLanes="3" speed="33.33"/>
     <edge id="down" from="merge_end" to="end" numLanes="2" speed="33.33"/>
