@@ -3,6 +3,7 @@ bundled scenario and its loops, and a tiny sweep end to end (summary, aggregate,
 
 from __future__ import annotations
 
+import json
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -11,7 +12,7 @@ import pandas as pd
 import pytest
 
 from safegap import bottleneck
-from safegap.batch import RunSpec, run_batch
+from safegap.batch import RunSpec, run_batch, run_dir
 from safegap.errors import InvalidParameterError
 
 
@@ -184,3 +185,41 @@ def test_a_bottleneck_spec_with_another_runner_keeps_distinct_ids() -> None:
     assert a.run_id != b.run_id
     with pytest.raises(ValueError, match="runner"):
         RunSpec("x", "merge", "scdc", 0, runner="nope")
+
+
+def test_analyse_judges_with_the_flows_and_names_the_runs_without_a_queue(tmp_path: Path) -> None:
+    # Summaries written by hand (no SUMO): the claim rows are computed from these flows, and a
+    # run without a queue on an approach is named as a lower bound.
+    sweep = bottleneck.BottleneckSweep(
+        penetrations=(0.0, 1.0), controllers=("idc-6g", "scdc"), seeds=1
+    )
+    specs = bottleneck.plan(sweep)
+    flows = {"human": 2000.0, "idc-6g": 4400.0, "scdc": 3000.0}
+    for s in specs:
+        folder = run_dir(tmp_path, s)
+        folder.mkdir(parents=True, exist_ok=True)
+        row = {
+            "controller": s.controller,
+            "penetration": dict(s.overrides)["penetration"],
+            "seed": s.seed,
+            "flow_veh_per_h_per_lane": flows[s.controller],
+            "mean_speed_mps": 25.0,
+            "queued": s.controller != "scdc",
+            "contacts": 0,
+            "run_id": s.run_id,
+        }
+        (folder / f"{s.run_id}.summary.json").write_text(json.dumps(row))
+    claims = {c["claim"]: c for c in bottleneck.analyse(tmp_path, specs)}
+    three, ten, target, contact = claims.values()
+    assert f"{4400 / 2000:.2f}×" in three["measured"]
+    assert three["verdict"] == "not confirmed"  # 2.2× < about 3×
+    assert f"{(4400 / 3000 - 1) * 100:+.0f} %" in ten["measured"]
+    assert ten["verdict"] == "confirmed"
+    assert "scdc 100% seed 0" in ten["measured"]
+    assert "idc-6g 100%" not in ten["measured"]
+    assert target["verdict"] == "confirmed"  # 2.2× and above SCDC
+    assert contact["verdict"] == "confirmed"
+    agg = pd.read_csv(tmp_path / "bottleneck" / "aggregate.csv")
+    top = agg[agg["penetration"] == 1.0].set_index("controller")
+    assert top.loc["idc-6g", "ratio_to_human_only"] == pytest.approx(4400 / 2000)
+    assert not top.loc["scdc", "queued_in_every_run"]

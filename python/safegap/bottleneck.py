@@ -602,8 +602,16 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     idcc = at("idc-cellular", top)
     sensor = max(at("scdc", top), at("vcdc", top))
     note = f" Settled-gap estimate: {settled}." if settled else ""
-    queued = bool(s["queued"].all())
-    caveat = "" if queued else " (not every run had a queue upstream: those flows are demand)"
+    unqueued = s.loc[~s["queued"].astype(bool)]
+    caveat = (
+        ""
+        if unqueued.empty
+        else " (no queue on an approach, so a lower bound on the capacity, in: "
+        + ", ".join(
+            f"{r.controller} {r.penetration:.0%} seed {r.seed}" for r in unqueued.itertuples()
+        )
+        + ")"
+    )
     claims = [
         _claim(
             "About 3× the road capacity of manual driving, measured as bottleneck flow",
@@ -616,7 +624,7 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
             "About 10 % more capacity than sensor-only control, measured as bottleneck flow",
             f"at {top:.0%} connected: IDC 6G {idc6:.0f}, IDC cellular {idcc:.0f} vs best "
             f"sensor-only (SCDC/VCDC) {sensor:.0f} veh/h/lane: {(idc6 / sensor - 1) * 100:+.0f} % "
-            f"and {(idcc / sensor - 1) * 100:+.0f} %",
+            f"and {(idcc / sensor - 1) * 100:+.0f} %{caveat}",
             idc6 >= 1.05 * sensor,
         ),
     ]
