@@ -87,16 +87,17 @@ def _flow(speed: float, vehicles: int = 10) -> bottleneck.DetectorFlow:
         (30.0, 21.0, 50, 0, (False, False, False)),
         # Mainline queue with vehicles waiting: the merge is the active bottleneck.
         (12.0, 21.0, 50, 0, (True, False, True)),
-        # Ramp slow (13.3 m/s is 60 % of its 22.22 m/s limit), or its queue at its start.
-        (30.0, 13.0, 50, 0, (False, True, True)),
-        (30.0, 21.0, 50, 5, (False, True, True)),
-        # Nobody passed the ramp loop after the warm-up (speed NaN): blocked, not free.
-        (30.0, math.nan, 50, 0, (False, True, True)),
-        # A slow approach but every vehicle inserted: demand did not exceed what the road took.
+        # A ramp queue alone (slow: 13.3 m/s is 60 % of its 22.22 m/s; its queue at its start;
+        # nobody passed its loop, speed NaN) leaves the mainline free: a lower bound only.
+        (30.0, 13.0, 50, 0, (False, True, False)),
+        (30.0, 21.0, 50, 5, (False, True, False)),
+        (30.0, math.nan, 50, 0, (False, True, False)),
+        (12.0, math.nan, 50, 0, (True, True, True)),
+        # A slow mainline but every vehicle inserted: demand did not exceed what the road took.
         (12.0, 13.0, 0, 0, (True, True, False)),
     ],
 )
-def test_queue_state_needs_a_queue_on_an_approach_and_waiting_vehicles(
+def test_queue_state_needs_a_mainline_queue_and_waiting_vehicles(
     up: float, ramp: float, backlog: int, ramp_backlog: int, expected: tuple[bool, ...]
 ) -> None:
     assert bottleneck.queue_state(_flow(up), _flow(ramp), backlog, ramp_backlog) == expected

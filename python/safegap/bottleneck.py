@@ -2,10 +2,10 @@
 the share of connected vehicles (DESIGN §18).
 
 The bundled ``merge`` scenario (``scenarios/merge/``) is a two-lane freeway whose on-ramp joins
-a 326 m acceleration lane that then ends. The mainline demand (16,000 veh/h) is inserted anywhere
+a 326 m acceleration lane that then ends. The mainline demand (20,000 veh/h) is inserted anywhere
 along its first kilometre (``departPos="random_free"``) so that supply is not limited by SUMO's
 insertion at one point; with the ramp's 1,500 veh/h it is above what the merge passes, a queue
-forms on an approach and the induction loops (E1) downstream of the lane drop count the merge's
+forms upstream and the induction loops (E1) downstream of the lane drop count the merge's
 discharge (``queued`` in the summary says whether it did). Each run draws every departing
 vehicle's vType from a distribution written for the run: a human driver (SUMO's Krauss model)
 with probability 1 − p, a connected vehicle with probability p. The connected vehicles are
@@ -66,6 +66,10 @@ DOWNSTREAM = ("down_0", "down_1")
 UPSTREAM = ("up_0", "up_1")
 #: The induction loop near the start of the on-ramp.
 RAMP = ("ramp_0",)
+#: The time gap SUMO uses for a cav once inserted (vType "cav" is inserted at 0.25 s so that the
+#: supply is not capped by SUMO's insertion gap): insertion aside, SUMO uses it only where it
+#: drives a cav itself (no leader in the plugin's sensor range, lane-change safety checks).
+CAV_TAU_S = 0.6
 #: The flows of merge.rou.xml: mainline (inserted along the entry edge) and on-ramp.
 MAINLINE_FLOW = "main"
 RAMP_FLOW = "ramp"
@@ -76,9 +80,9 @@ FREE_SPEED_MPS = 33.33
 #: The on-ramp's speed limit, m/s.
 RAMP_FREE_SPEED_MPS = 22.22
 #: An approach's mean speed below this share of its free speed after the warm-up: the merge's
-#: queue reaches that approach's loops. With a queue on either approach (mainline or ramp) and
-#: vehicles still waiting to be inserted, demand is above what the merge passes and the
-#: downstream flow is its discharge rate; otherwise the flow is what arrived (a lower bound).
+#: queue reaches that approach's loops. With a queue on the mainline and vehicles still
+#: waiting to be inserted, demand is above what the merge passes and the downstream flow is its
+#: discharge rate; otherwise the flow is what arrived (a lower bound), see :func:`queue_state`.
 QUEUE_SPEED_SHARE = 0.6
 
 
@@ -280,15 +284,19 @@ def queue_state(
     The mainline is queued when its upstream loops' mean speed is below
     :data:`QUEUE_SPEED_SHARE` of the free speed; the ramp when its loop is that slow, nobody
     passed it, or its queue reaches back to where its vehicles enter (``ramp_backlog`` of them
-    still wait to be inserted). ``queued``: a queue on either approach while vehicles still wait
-    to be inserted (``backlog`` > 0, demand above what the road took) — the merge is then the
-    active bottleneck and the downstream flow its discharge rate.
+    still wait to be inserted). ``queued``: a queue on the mainline while vehicles still wait to
+    be inserted (``backlog`` > 0, demand above what the road took) — the merge then holds back
+    the mainline and the downstream flow is its discharge rate. A queue on the ramp alone is not
+    enough: with the ramp starved and the mainline free (IDC on 6G at 100 %), the mainline
+    passes whatever SUMO supplies, and its flow changed with the supply (6,022 veh/h/lane in
+    the quick sweep, 7,710 in a probe with another demand and insertion gap), so it is a lower
+    bound on the capacity.
     """
     mainline = bool(up.mean_speed_mps < QUEUE_SPEED_SHARE * FREE_SPEED_MPS)
     on_ramp = bool(
         ramp_backlog > 0 or not ramp.mean_speed_mps >= QUEUE_SPEED_SHARE * RAMP_FREE_SPEED_MPS
     )
-    return mainline, on_ramp, bool(backlog > 0 and (mainline or on_ramp))
+    return mainline, on_ramp, bool(backlog > 0 and mainline)
 
 
 def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
@@ -331,6 +339,9 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         sim = libsumo.simulation
         while sim.getTime() < cfg.duration_s - 1e-9:
             libsumo.simulationStep()
+            for v in sim.getDepartedIDList():
+                if libsumo.vehicle.getTypeID(v) == "cav":
+                    libsumo.vehicle.setTau(v, CAV_TAU_S)
             for c in sim.getCollisions():
                 contacts.add((c.collider, c.victim))
                 contact_steps += 1
@@ -606,7 +617,7 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     caveat = (
         ""
         if unqueued.empty
-        else " (no queue on an approach, so a lower bound on the capacity, in: "
+        else " (no queue on the mainline, so a lower bound on the capacity, in: "
         + ", ".join(
             f"{r.controller} {r.penetration:.0%} seed {r.seed}" for r in unqueued.itertuples()
         )

@@ -8,11 +8,14 @@
 <routes>
     <vType id="human" vClass="passenger" length="5" minGap="2.5" emergencyDecel="6"
            color="0.7,0.7,0.7"/>
-    <!-- tau matters for a cav only while SUMO drives it (no leader within the plugin's sensor
-         range, insertion, the lane-change safety checks of its new follower): the CACC peer's
-         0.6 s. -->
+    <!-- tau matters for a cav only while SUMO drives it: insertion, no leader within the
+         plugin's sensor range, the lane-change safety checks of its new follower. Inserted at
+         tau 0.25 s (SUMO inserts a vehicle only at its own safe gap: at 0.6 s and 33 m/s that
+         capped the supply at about 4,500 veh/h/lane, below what IDC on 6G keeps), then the
+         bottleneck run sets the CACC peer's 0.6 s on each cav as it departs
+         (safegap.bottleneck.CAV_TAU_S) for the rest. -->
     <vType id="cav" vClass="passenger" length="5" minGap="2" accel="2.6" decel="4.5"
-           emergencyDecel="6" sigma="0" tau="0.6" color="0,0.6,1"/>
+           emergencyDecel="6" sigma="0" tau="0.25" color="0,0.6,1"/>
     <vType id="cav_cacc" vClass="passenger" length="5" minGap="2" accel="2.6" decel="4.5"
            emergencyDecel="6" sigma="0" tau="0.6" carFollowModel="CACC" tauCACCToACC="1.1"
            color="0,0.8,0.3"/>
