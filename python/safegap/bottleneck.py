@@ -440,12 +440,12 @@ class BottleneckSweep:
 
     @classmethod
     def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
-        """Full: every penetration (0, 25, 50, 75, 100 %), 1200 s runs, 600 s warm-up,
-        3 seeds (25 configurations × 20 min of traffic each); quick: 420 s runs, 180 s
-        warm-up, 1 seed and only 0, 50 and 100 % — with 25 and 75 % too it took 5 min 11 s on
-        2 cores (one VCDC run alone 204 s), above the 4 minutes a quick run may take."""
+        """Full: 1200 s runs, 600 s warm-up, 3 seeds (25 configurations × 20 min of traffic
+        each); quick: 420 s runs, 180 s warm-up, 1 seed. Both at every penetration (0, 25, 50,
+        75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores (one VCDC run at 100 %
+        about 2 min of it; longer when the cores are shared)."""
         if quick:
-            return cls(penetrations=(0.0, 0.5, 1.0), seeds=1, duration_s=420.0, warmup_s=180.0)
+            return cls(seeds=1, duration_s=420.0, warmup_s=180.0)
         return cls(seeds=3)
 
 
