@@ -11,10 +11,11 @@ import pytest
 
 from safegap.batch import RunSpec, open_executor, run_batch
 from safegap.experiments import (
+    EXPERIMENTS,
     ReproduceConfig,
     aggregate_series,
-    plan,
     reproduce,
+    selected_plan,
     speed_changing_vehicles,
 )
 
@@ -61,21 +62,24 @@ TINY = dict(
     violation_probabilities=(0.01,),
     outage_patterns=("none", "leader-outage"),
 )
+#: The paper's experiments; the bottleneck sweep (minutes even when quick) has its own tiny
+#: end-to-end test in test_bottleneck.py.
+PAPER = tuple(e for e in EXPERIMENTS if e != "bottleneck")
 
 
 def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
     cfg = ReproduceConfig(out=tmp_path, **TINY)
-    res = reproduce(cfg, log=lambda _: None)
+    res = reproduce(cfg, log=lambda _: None, experiments=PAPER)
     assert res["failures"] == []
     assert res["skipped"] == 0
-    assert res["executed"] == sum(len(v) for v in plan(cfg).values())
+    assert res["executed"] == sum(len(v) for v in selected_plan(cfg, PAPER).values())
     for name in ("stability", "prediction", "distances", "urgent_brake", "safety", "capacity"):
         folder = tmp_path / name
         assert (folder / "aggregate.csv").is_file(), name
         assert (folder / f"{name}.png").is_file(), name
     for name in ("stability", "prediction", "distances", "urgent_brake", "safety"):
         runs = list((tmp_path / name / "runs").glob("*.parquet"))
-        assert len(runs) == len(plan(cfg)[name])
+        assert len(runs) == len(selected_plan(cfg, PAPER)[name])
         assert len(pd.read_csv(tmp_path / name / "summary.csv")) == len(runs)
     assert len(list((tmp_path / "delay").glob("*.png"))) == 4
     report = (tmp_path / "report.md").read_text()
@@ -88,7 +92,7 @@ def test_tiny_reproduction_writes_every_file_and_claim(tmp_path: Path) -> None:
     assert report.count("| confirmed |") + report.count("| not confirmed |") == len(claims)
 
     # A restart with the same arguments skips every run already written.
-    again = reproduce(cfg, log=lambda _: None)
+    again = reproduce(cfg, log=lambda _: None, experiments=PAPER)
     assert again["executed"] == 0
     assert again["skipped"] == res["executed"]
 
@@ -120,6 +124,23 @@ def test_dask_gives_the_same_summaries_as_the_local_path(tmp_path: Path) -> None
     with open_executor("dask", workers=1) as executor:
         dask = run_batch(specs, tmp_path / "dask", executor=executor)
     assert dask.failures == []
+    assert [_comparable(s) for s in dask.summaries] == [_comparable(s) for s in local.summaries]
+
+
+def test_dask_gives_the_same_bottleneck_summaries_as_the_local_path(tmp_path: Path) -> None:
+    # The bottleneck runner (plain SUMO scenario, plugin on a share of the traffic) through
+    # Dask: same flows, counts and contacts as in this process.
+    ov = (("duration_s", 120.0), ("warmup_s", 60.0))
+    specs = [
+        RunSpec("b", "merge", c, 5, (("penetration", p), *ov), runner="bottleneck")
+        for c, p in (("human", 0.0), ("scdc", 0.5))
+    ]
+    local = run_batch(specs, tmp_path / "local")
+    with open_executor("dask", workers=1) as executor:
+        dask = run_batch(specs, tmp_path / "dask", executor=executor)
+    assert local.failures == []
+    assert dask.failures == []
+    assert all(s["downstream_vehicles"] > 0 for s in local.summaries)
     assert [_comparable(s) for s in dask.summaries] == [_comparable(s) for s in local.summaries]
 
 
