@@ -31,8 +31,9 @@ test: test-rust test-python
 bench:
 	cargo bench
 
-# The main job: the paper's evaluation reproduced in SUMO (quick version, ≈ 10 s on 2 cores once installed):
-# delay figures, stability, prediction, distances, urgent brake, capacity, safety, report.md.
+# The main job: the paper's evaluation reproduced in SUMO (quick version, ≈ 3 min on 2 cores once
+# installed, most of it the bottleneck sweep): delay figures, stability, prediction, distances,
+# urgent brake, capacity, safety, bottleneck flows, report.md.
 demo: $(STAMP)
 	$(PYTHON) -m safegap reproduce --quick --out results
 
