@@ -681,6 +681,7 @@ class TrafficSession:
     step for every controlled vehicle (``safegap.sumo.PlatoonControl`` drives it)."""
 
     MODES: ClassVar[list[str]]
+    RECORD_COLUMNS: ClassVar[list[str]]
     def __new__(
         cls,
         *,

@@ -402,6 +402,19 @@ impl PyTrafficSession {
         Mode::ALL.iter().map(|m| m.name()).collect()
     }
 
+    /// The record's columns in table order (keys of :meth:`record`).
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn RECORD_COLUMNS() -> Vec<&'static str> {
+        KEY_COLUMNS
+            .iter()
+            .chain(&VEHICLE_FLOAT_COLUMNS)
+            .chain(&FLAG_COLUMNS)
+            .chain(&CONDITION_COLUMNS)
+            .copied()
+            .collect()
+    }
+
     /// The record so far: one row per controlled vehicle and step; `vehicle` and `predecessor`
     /// as lists of ids (`""`: no predecessor), `mode` as codes (:attr:`MODES`), the rest numpy
     /// arrays.
@@ -419,30 +432,56 @@ impl PyTrafficSession {
         out.set_item("platoon", PyArray1::from_slice(py, &r.platoon))?;
         out.set_item("index", PyArray1::from_slice(py, &r.index))?;
         out.set_item("mode", PyArray1::from_slice(py, &r.mode))?;
-        for (k, col) in [
-            ("position_m", &r.position_m),
-            ("speed_mps", &r.speed_mps),
-            ("acceleration", &r.acceleration),
-            ("fuel_mg_per_s", &r.fuel_mg_per_s),
-            ("gap", &r.gap),
-            ("closing_speed_mps", &r.closing_speed_mps),
-            ("safe_distance", &r.safe_distance),
-            ("delay_bound_s", &r.delay_bound_s),
-            ("commanded_speed_mps", &r.commanded_speed_mps),
-            ("snr_db", &r.snr_db),
-            ("arrival_rate", &r.arrival_rate),
-        ] {
+        let vehicle_floats = [
+            &r.position_m,
+            &r.speed_mps,
+            &r.acceleration,
+            &r.fuel_mg_per_s,
+            &r.gap,
+            &r.closing_speed_mps,
+            &r.safe_distance,
+            &r.delay_bound_s,
+            &r.commanded_speed_mps,
+        ];
+        for (k, col) in VEHICLE_FLOAT_COLUMNS.iter().zip(vehicle_floats) {
             out.set_item(k, PyArray1::from_slice(py, col))?;
         }
-        out.set_item(
-            "emergency_braking",
-            PyArray1::from_slice(py, &r.emergency_braking),
-        )?;
-        out.set_item("guard_active", PyArray1::from_slice(py, &r.guard_active))?;
-        out.set_item("n_vehicles", PyArray1::from_slice(py, &r.n_vehicles))?;
+        let [braking, guard] = FLAG_COLUMNS;
+        out.set_item(braking, PyArray1::from_slice(py, &r.emergency_braking))?;
+        out.set_item(guard, PyArray1::from_slice(py, &r.guard_active))?;
+        let [snr, rate, n] = CONDITION_COLUMNS;
+        out.set_item(snr, PyArray1::from_slice(py, &r.snr_db))?;
+        out.set_item(rate, PyArray1::from_slice(py, &r.arrival_rate))?;
+        out.set_item(n, PyArray1::from_slice(py, &r.n_vehicles))?;
         Ok(out)
     }
 }
+
+/// The record's row keys, in table order.
+const KEY_COLUMNS: [&str; 6] = [
+    "time_s",
+    "vehicle",
+    "platoon",
+    "index",
+    "predecessor",
+    "mode",
+];
+/// The record's per-vehicle measurements and decisions.
+const VEHICLE_FLOAT_COLUMNS: [&str; 9] = [
+    "position_m",
+    "speed_mps",
+    "acceleration",
+    "fuel_mg_per_s",
+    "gap",
+    "closing_speed_mps",
+    "safe_distance",
+    "delay_bound_s",
+    "commanded_speed_mps",
+];
+/// The record's flags.
+const FLAG_COLUMNS: [&str; 2] = ["emergency_braking", "guard_active"];
+/// The conditions each platoon planned with.
+const CONDITION_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
 
 /// Adds the traffic session class to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -61,31 +61,9 @@ MODE_COLOURS = {
     "cooperative": (0, 150, 255, 255),
 }
 
-#: Columns of the plugin's per-step table, in order.
-PLUGIN_COLUMNS = (
-    "step",
-    "time_s",
-    "vehicle",
-    "platoon",
-    "index",
-    "predecessor",
-    "mode",
-    "position_m",
-    "speed_mps",
-    "acceleration",
-    "fuel_mg_per_s",
-    "gap",
-    "closing_speed_mps",
-    "safe_distance",
-    "delay_bound_s",
-    "commanded_speed_mps",
-    "emergency_braking",
-    "guard_active",
-    "snr_db",
-    "arrival_rate",
-    "n_vehicles",
-    "speed_change",
-)
+#: Columns of the plugin's per-step table, in order: the step, the session record's own
+#: columns, and the flag derived from them.
+PLUGIN_COLUMNS = ("step", *_core.TrafficSession.RECORD_COLUMNS, "speed_change")
 
 
 class PlatoonControl(StepListener):  # type: ignore[misc]
