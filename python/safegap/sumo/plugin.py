@@ -44,6 +44,7 @@ from safegap.scenario import (
     Platoon,
     Scenario,
 )
+from safegap.sumo.clock import state_time
 
 __all__ = ["PLUGIN_COLUMNS", "PlatoonControl"]
 
@@ -279,7 +280,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 self._own_speed_mode.pop(v, None)
         self._register(sim.getDepartedIDList())
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
-        now = round(sim.getTime() - self.dt, 6)
+        now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
         set_cmds, release, modes, missing = self.session.step(results, now, self._speed_of)
         for v in missing:

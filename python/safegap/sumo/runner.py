@@ -36,6 +36,7 @@ from safegap.errors import check_seed
 from safegap.registry import controller_spec
 from safegap.scenario import Scenario, ScenarioError, load_scenario
 from safegap.sumo import peers
+from safegap.sumo.clock import state_time
 from safegap.sumo.controllers import make_controller
 from safegap.sumo.delays import DelayPools
 
@@ -105,14 +106,6 @@ def _vtype_lengths(routes: Path, vtypes: set[str]) -> dict[str, float]:
             str(routes), "vType", f"vType(s) {unset} must set length (the platoon is placed by it)"
         )
     return {vt: float(found[vt]) for vt in vtypes}
-
-
-def state_time(dt: float) -> float:
-    """SUMO's time of the vehicle states libsumo reports now, s: the time its outputs (FCD and
-    the others) stamp them with. After a ``simulationStep()``, ``simulation.getTime()`` is
-    already the *next* step's time, one step length after the step whose states are reported.
-    Rounded to the microsecond (SUMO counts time in integer milliseconds)."""
-    return round(libsumo.simulation.getTime() - dt, 6)
 
 
 def _jsonable(value: Any) -> Any:
@@ -309,7 +302,7 @@ class PlatoonRun:
                 f"vehicles {missing} could not be inserted at t = 0 (check route and positions)",
             )
         self._configure_vehicles(ids)
-        session = self._session(ids, lengths, controller, state_time(dt), total)
+        session = self._session(ids, lengths, controller, state_time(libsumo, dt), total)
 
         # Per step: the subscription results go to the session whole (it reads them, records
         # the step and makes the one controller call); what remains here are the libsumo calls.
@@ -322,7 +315,7 @@ class PlatoonRun:
         set_plexe_leader = peers.drive_leader
         try:
             for step in range(total):
-                t = state_time(dt)
+                t = state_time(libsumo, dt)
                 times.append(t)
                 results = get_results()
                 commands = session.step(results, t)
@@ -348,7 +341,7 @@ class PlatoonRun:
                 steps_done = step + 1
                 colliding = get_collisions()
                 if colliding:
-                    now = state_time(dt)
+                    now = state_time(libsumo, dt)
                     collisions.extend(
                         {"time_s": now, "collider": c.collider, "victim": c.victim, "type": c.type}
                         for c in colliding
