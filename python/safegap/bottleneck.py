@@ -35,6 +35,7 @@ import pandas as pd
 from safegap._io import atomic_write_text
 from safegap.batch import RunSpec, run_dir
 from safegap.errors import InvalidParameterError, check_seed
+from safegap.registry import CORE_CONTROLLERS
 
 __all__ = [
     "BOTTLENECK_CONTROLLERS",
@@ -96,6 +97,14 @@ class BottleneckController:
     vtype: str
     controller: str | None = None
     network: str = "cellular"
+
+    def __post_init__(self) -> None:
+        # safegap's drivers are the registry's, so the names cannot drift apart.
+        if self.controller is not None and self.controller not in CORE_CONTROLLERS:
+            raise ValueError(
+                f"bottleneck driver {self.name!r}: controller {self.controller!r} is not one of "
+                f"safegap's controllers ({', '.join(sorted(CORE_CONTROLLERS))})"
+            )
 
 
 #: The drivers of the connected share, by name; ``human`` is the 0 % reference.
