@@ -174,6 +174,32 @@ pub mod check {
             ))
         }
     }
+
+    /// The element of `all` whose name (`name_of`) is `s`: how a named option (a guard, a
+    /// routing) is read from its name.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `name`, the string `s` quoted, and the valid names
+    /// (`"a", "b" or "c"`).
+    pub fn named<T: Copy>(
+        name: &str,
+        s: &str,
+        all: &[T],
+        name_of: impl Fn(T) -> &'static str,
+    ) -> Result<T> {
+        all.iter()
+            .copied()
+            .find(|&t| name_of(t) == s)
+            .ok_or_else(|| {
+                let names: Vec<String> = all.iter().map(|&t| format!("{:?}", name_of(t))).collect();
+                let expected = match names.split_last() {
+                    Some((last, [])) => last.clone(),
+                    Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+                    None => "nothing (no valid names)".to_string(),
+                };
+                Error::invalid(name, format!("{s:?}"), expected)
+            })
+    }
 }
 
 #[cfg(test)]
@@ -195,5 +221,21 @@ mod tests {
         assert!(check::positive("slot_s", f64::NAN).is_err());
         assert!(check::positive("slot_s", 0.0).is_err());
         assert_eq!(check::positive("slot_s", 1e-3), Ok(1e-3));
+    }
+
+    #[test]
+    fn a_bad_name_lists_the_valid_ones() {
+        let name_of = |i: usize| ["follower", "broadcast", "relay"][i];
+        assert_eq!(check::named("routing", "relay", &[0, 1, 2], name_of), Ok(2));
+        let e = check::named("routing", "bus", &[0, 1, 2], name_of).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            r#"routing = "bus" is invalid: expected "follower", "broadcast" or "relay""#
+        );
+        let e = check::named("routing", "bus", &[0], name_of).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            r#"routing = "bus" is invalid: expected "follower""#
+        );
     }
 }

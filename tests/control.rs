@@ -1,33 +1,18 @@
 //! Closed-loop tests of the controllers on the point-mass platoon.
 
+mod common;
+
 use std::sync::Arc;
 
 use _core::control::{
-    safe_distance, Conditions, Controller, EmergencyRouting, FixedBound, FnBound, Guard, Idc,
-    IdcParams, NoForecast, PointMassPlatoon, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    safe_distance, Conditions, Controller, FnBound, Guard, Idc, IdcParams, NoForecast,
+    PointMassPlatoon, Scdc, ScdcParams, SensorParams, Vcdc, VcdcParams,
 };
-use _core::rng::rng;
+use common::{conditions, idc, run_profile, step_input, Profile, LENGTH};
 use proptest::prelude::*;
 use rand::Rng as _;
 
 const DT: f64 = 0.1;
-const LENGTH: f64 = 4.5;
-
-fn conditions() -> Conditions {
-    Conditions::new(20.0, 10.0, 6).unwrap()
-}
-
-fn idc(params: IdcParams, delay_bound_s: f64) -> Idc {
-    Idc::new(
-        params,
-        Arc::new(FixedBound::new(delay_bound_s).unwrap()),
-        Box::new(NoForecast),
-    )
-    .unwrap()
-}
-
-/// A leader profile: piecewise-constant accelerations (m/s², s).
-type Profile = Vec<(f64, f64)>;
 
 struct Outcome {
     /// Smallest bumper-to-bumper gap over the run and all followers, m.
@@ -36,10 +21,8 @@ struct Outcome {
     emergency_steps: usize,
 }
 
-/// Runs IDC on a point-mass platoon. The leader follows `profile` (speed clipped to
-/// [0, v_max]) and broadcasts an emergency message whenever it brakes harder than the comfortable
-/// deceleration (if `leader_warns`); every beacon and emergency delay is drawn uniformly from `[lo, hi]` per vehicle
-/// and step.
+/// Runs IDC on a point-mass platoon ([`run_profile`] in steps of [`DT`]): every beacon and
+/// emergency delay is drawn uniformly from `[lo, hi]` per vehicle and step.
 fn run_idc(
     ctrl: &mut Idc,
     platoon: &mut PointMassPlatoon,
@@ -48,43 +31,29 @@ fn run_idc(
     leader_warns: bool,
     seed: u64,
 ) -> Outcome {
-    let p = *ctrl.params();
-    let n = platoon.len();
-    let mut r = rng(seed);
-    let mut min_gap = f64::INFINITY;
-    let mut emergency_steps = 0;
-    for &(accel, duration) in profile {
-        let steps = (duration / DT).round() as usize;
-        for _ in 0..steps {
-            let v0 = platoon.speeds[0];
-            let leader_speed = (v0 + accel * DT).clamp(0.0, p.v_max);
-            let mut emergency = vec![false; n];
-            emergency[0] = leader_warns && (leader_speed - v0) / DT < p.decel;
-            let beacon: Vec<f64> = (0..n).map(|_| r.random_range(lo..=hi)).collect();
-            let urgent: Vec<f64> = (0..n).map(|_| r.random_range(lo..=hi)).collect();
-            let d = platoon
-                .step(
-                    ctrl,
-                    DT,
-                    conditions(),
-                    leader_speed,
-                    &beacon,
-                    &emergency,
-                    &urgent,
-                )
-                .unwrap();
+    let mut out = Outcome {
+        min_gap: f64::INFINITY,
+        emergency_steps: 0,
+    };
+    let delay = |r: &mut _core::rng::Rng, _: usize, _: f64| r.random_range(lo..=hi);
+    run_profile(
+        ctrl,
+        platoon,
+        profile,
+        DT,
+        leader_warns,
+        seed,
+        delay,
+        |d, platoon| {
             if d.emergency_braking.iter().any(|&b| b) {
-                emergency_steps += 1;
+                out.emergency_steps += 1;
             }
             for g in platoon.gaps() {
-                min_gap = min_gap.min(g);
+                out.min_gap = out.min_gap.min(g);
             }
-        }
-    }
-    Outcome {
-        min_gap,
-        emergency_steps,
-    }
+        },
+    );
+    out
 }
 
 fn profile_strategy() -> impl Strategy<Value = Profile> {
@@ -138,24 +107,15 @@ proptest! {
             positions[i] = positions[i - 1] - LENGTH - gaps[i - 1];
         }
         let lengths = [LENGTH; 4];
-        let input = StepInput {
-            positions: &positions,
-            speeds: &speeds,
-            accelerations: &accels,
-            lengths: &lengths,
-            time_s: 0.0,
-            dt_s: DT,
-            conditions: conditions(),
-            beacon_delays_s: &[],
-            emergency: &[],
-            emergency_delays_s: &[],
-            emergency_routing: EmergencyRouting::Follower,
-            emergency_receive_delays_s: &[],
+        let input = step_input(&positions, &speeds, &accels, &lengths, DT);
+        let sensor = SensorParams {
+            seed,
+            ..SensorParams::default()
         };
         let mut controllers: Vec<Box<dyn Controller>> = vec![
             Box::new(idc(IdcParams::default(), 0.1)),
-            Box::new(Scdc::new(ScdcParams { seed, ..ScdcParams::default() }).unwrap()),
-            Box::new(Vcdc::new(VcdcParams { seed, ..VcdcParams::default() }).unwrap()),
+            Box::new(Scdc::new(ScdcParams { sensor, ..ScdcParams::default() }).unwrap()),
+            Box::new(Vcdc::new(VcdcParams { sensor, ..VcdcParams::default() }).unwrap()),
         ];
         for c in &mut controllers {
             let d = c.step(&input).unwrap();
@@ -177,16 +137,15 @@ fn idc_collides_when_delays_exceed_the_bound() {
     let s = safe_distance(speed, speed, bound_s + 2.0 * DT, 6.0, 6.0, 2.0).unwrap();
     let profile: Profile = vec![(0.0, 3.0), (-6.0, 5.0)];
 
+    // IDC with `params` on a two-vehicle platoon formed at S, every delay drawn from `delays`.
+    let run = |params: IdcParams, delays: (f64, f64)| {
+        let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
+        let mut ctrl = idc(params, bound_s);
+        run_idc(&mut ctrl, &mut platoon, &profile, delays, true, 1)
+    };
+
     // Within the bound: safe.
-    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
-    let out = run_idc(
-        &mut idc(params, bound_s),
-        &mut platoon,
-        &profile,
-        (0.0, bound_s),
-        true,
-        1,
-    );
+    let out = run(params, (0.0, bound_s));
     assert!(out.min_gap >= params.guard_margin_m, "{}", out.min_gap);
     assert!(
         out.emergency_steps > 0,
@@ -198,29 +157,13 @@ fn idc_collides_when_delays_exceed_the_bound() {
         guard: Guard::TrustWindow,
         ..params
     };
-    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
-    let out = run_idc(
-        &mut idc(trusting, bound_s),
-        &mut platoon,
-        &profile,
-        (1.5, 1.5),
-        true,
-        1,
-    );
+    let out = run(trusting, (1.5, 1.5));
     assert!(
         out.min_gap < 0.0,
         "expected a collision, min gap {}",
         out.min_gap
     );
-    let mut platoon = PointMassPlatoon::new(2, speed, &[s], LENGTH).unwrap();
-    let out = run_idc(
-        &mut idc(params, bound_s),
-        &mut platoon,
-        &profile,
-        (1.5, 1.5),
-        true,
-        1,
-    );
+    let out = run(params, (1.5, 1.5));
     assert!(out.min_gap >= params.guard_margin_m, "{}", out.min_gap);
 }
 
@@ -301,21 +244,8 @@ fn mapping_bands() {
         (1.51, params.accel),
     ] {
         let gap = factor * s;
-        let positions = [0.0, -LENGTH - gap];
-        let input = StepInput {
-            positions: &positions,
-            speeds: &[v, v],
-            accelerations: &[0.0, 0.0],
-            lengths: &[LENGTH, LENGTH],
-            time_s: 0.0,
-            dt_s: DT,
-            conditions: conditions(),
-            beacon_delays_s: &[],
-            emergency: &[],
-            emergency_delays_s: &[],
-            emergency_routing: EmergencyRouting::Follower,
-            emergency_receive_delays_s: &[],
-        };
+        let (positions, speeds) = ([0.0, -LENGTH - gap], [v, v]);
+        let input = step_input(&positions, &speeds, &[0.0, 0.0], &[LENGTH, LENGTH], DT);
         let d = idc(params, bound_s).step(&input).unwrap();
         assert!((d.safe_distance[1] - s).abs() < 1e-9);
         assert!((d.gap[1] - gap).abs() < 1e-9);
@@ -439,28 +369,31 @@ fn spacing_error_energy(ctrl: &mut dyn Controller, headway: f64, r: f64) -> Vec<
 /// error does not grow down the platoon.
 #[test]
 fn scdc_and_vcdc_are_string_stable_in_simulation() {
-    let scdc = ScdcParams {
+    let sensor = SensorParams {
         sigma_gap_m: 0.0,
         sigma_speed_ms: 0.0,
+        ..SensorParams::default()
+    };
+    let scdc = ScdcParams {
+        sensor,
         ..ScdcParams::default()
     };
     let vcdc = VcdcParams {
-        sigma_gap_m: 0.0,
-        sigma_speed_ms: 0.0,
+        sensor,
         ..VcdcParams::default()
     };
     let cases: Vec<(&str, Box<dyn Controller>, f64, f64)> = vec![
         (
             "SCDC",
             Box::new(Scdc::new(scdc).unwrap()),
-            scdc.headway_s,
-            scdc.standstill_m,
+            scdc.sensor.headway_s,
+            scdc.sensor.standstill_m,
         ),
         (
             "VCDC",
             Box::new(Vcdc::new(vcdc).unwrap()),
-            vcdc.headway_s,
-            vcdc.standstill_m,
+            vcdc.sensor.headway_s,
+            vcdc.sensor.standstill_m,
         ),
     ];
     for (name, mut ctrl, h, r) in cases {
@@ -477,18 +410,6 @@ fn scdc_and_vcdc_are_string_stable_in_simulation() {
             );
         }
     }
-}
-
-/// A string-unstable choice (Ploeg's gains with a short headway, sensor only) is rejected.
-#[test]
-fn string_unstable_gains_are_rejected() {
-    let bad = ScdcParams {
-        kd: 0.7,
-        headway_s: 0.6,
-        ..ScdcParams::default()
-    };
-    let err = Scdc::new(bad).err().unwrap().to_string();
-    assert!(err.contains("string-stability gain"), "{err}");
 }
 
 /// Small condition predictors of Markov `order` (4 levels, 8 hidden units, 30 epochs; SNR in

@@ -4,35 +4,26 @@
 //! trust-window guard of before and the paper's unguarded algorithm are run beside it to show
 //! what the guarantee rests on.
 
-use std::sync::Arc;
+mod common;
 
 use _core::control::{
-    safe_distance, Conditions, Controller, EmergencyRouting, FixedBound, Guard, Idc, IdcParams,
-    NoForecast, PointMassPlatoon, StepInput,
+    safe_distance, Controller, Guard, Idc, IdcParams, PointMassPlatoon, StepInput,
 };
 use _core::rng::rng;
+use common::{conditions, run_profile, step_input, Profile, LENGTH};
 use proptest::prelude::*;
 use rand::Rng;
 
-const LENGTH: f64 = 4.5;
 /// Absolute tolerance on gaps, m: round-off of positions of a few km over a few thousand steps.
 const GAP_TOL_M: f64 = 1e-9;
 
-fn conditions() -> Conditions {
-    Conditions::new(20.0, 10.0, 6).unwrap()
-}
-
+/// IDC with the given guard and otherwise default parameters on a fixed bound.
 fn idc(guard: Guard, delay_bound_s: f64) -> Idc {
     let params = IdcParams {
         guard,
         ..IdcParams::default()
     };
-    Idc::new(
-        params,
-        Arc::new(FixedBound::new(delay_bound_s).unwrap()),
-        Box::new(NoForecast),
-    )
-    .unwrap()
+    common::idc(params, delay_bound_s)
 }
 
 /// An interval in which some vehicles' messages are lost or held back.
@@ -103,10 +94,8 @@ fn network_strategy() -> impl Strategy<Value = Network> {
         })
 }
 
-/// A leader profile: piecewise-constant accelerations (m/s², s), decelerations down to the
-/// maximum braking (often exactly it: emergency stops), accelerations up to 2 m/s².
-type Profile = Vec<(f64, f64)>;
-
+/// Leader profiles with decelerations down to the maximum braking (often exactly it: emergency
+/// stops) and accelerations up to 2 m/s².
 fn profile_strategy() -> impl Strategy<Value = Profile> {
     let accel = prop_oneof![3 => -6.0f64..2.0, 1 => Just(-6.0)];
     prop::collection::vec((accel, 0.5f64..6.0), 2..7)
@@ -119,9 +108,8 @@ struct Outcome {
     interventions: usize,
 }
 
-/// Runs IDC on a point-mass platoon: the leader follows `profile` (speed clipped to
-/// [0, v_max]) and, if `leader_warns`, broadcasts an emergency message whenever it brakes harder
-/// than the comfortable deceleration; every beacon and emergency delay is drawn from `network`.
+/// Runs IDC on a point-mass platoon ([`run_profile`]): every beacon and emergency delay is
+/// drawn from `network`.
 fn run(
     ctrl: &mut Idc,
     platoon: &mut PointMassPlatoon,
@@ -131,41 +119,27 @@ fn run(
     leader_warns: bool,
     seed: u64,
 ) -> Outcome {
-    let p = *ctrl.params();
-    let n = platoon.len();
-    let mut r = rng(seed);
-    let mut min_gap = platoon.gaps();
-    let mut interventions = 0;
-    for &(accel, duration) in profile {
-        for _ in 0..(duration / dt).round() as usize {
-            let t = platoon.time_s;
-            let v0 = platoon.speeds[0];
-            let leader_speed = (v0 + accel * dt).clamp(0.0, p.v_max);
-            let mut emergency = vec![false; n];
-            emergency[0] = leader_warns && (leader_speed - v0) / dt < p.decel;
-            let beacons: Vec<f64> = (0..n).map(|i| network.delay(&mut r, i, t)).collect();
-            let urgent: Vec<f64> = (0..n).map(|i| network.delay(&mut r, i, t)).collect();
-            let d = platoon
-                .step(
-                    ctrl,
-                    dt,
-                    conditions(),
-                    leader_speed,
-                    &beacons,
-                    &emergency,
-                    &urgent,
-                )
-                .unwrap();
-            interventions += d.guard_active.iter().filter(|&&g| g).count();
-            for (m, g) in min_gap.iter_mut().zip(platoon.gaps()) {
+    let mut out = Outcome {
+        min_gap: platoon.gaps(),
+        interventions: 0,
+    };
+    let delay = |r: &mut _core::rng::Rng, i: usize, t: f64| network.delay(r, i, t);
+    run_profile(
+        ctrl,
+        platoon,
+        profile,
+        dt,
+        leader_warns,
+        seed,
+        delay,
+        |d, platoon| {
+            out.interventions += d.guard_active.iter().filter(|&&g| g).count();
+            for (m, g) in out.min_gap.iter_mut().zip(platoon.gaps()) {
                 *m = m.min(g);
             }
-        }
-    }
-    Outcome {
-        min_gap,
-        interventions,
-    }
+        },
+    );
+    out
 }
 
 proptest! {
@@ -418,18 +392,15 @@ fn lost_beacons_are_never_delivered_and_the_follower_stops_short() {
 #[test]
 fn step_input_accepts_lost_messages_and_rejects_nan_and_negative_delays() {
     let input = |beacon: &'static [f64], urgent: &'static [f64]| StepInput {
-        positions: &[0.0, -20.0],
-        speeds: &[10.0, 10.0],
-        accelerations: &[0.0, 0.0],
-        lengths: &[LENGTH, LENGTH],
-        time_s: 0.0,
-        dt_s: 0.1,
-        conditions: conditions(),
         beacon_delays_s: beacon,
-        emergency: &[],
         emergency_delays_s: urgent,
-        emergency_routing: EmergencyRouting::Follower,
-        emergency_receive_delays_s: &[],
+        ..step_input(
+            &[0.0, -20.0],
+            &[10.0, 10.0],
+            &[0.0, 0.0],
+            &[LENGTH, LENGTH],
+            0.1,
+        )
     };
     assert!(input(&[f64::INFINITY, 0.1], &[0.0, f64::INFINITY])
         .validate()

@@ -46,33 +46,30 @@ pub enum EmergencyRouting {
 }
 
 impl EmergencyRouting {
+    /// Every routing, in the order of the variants.
+    pub const ALL: [EmergencyRouting; 3] = [
+        EmergencyRouting::Follower,
+        EmergencyRouting::Broadcast,
+        EmergencyRouting::Relay,
+    ];
     /// The names accepted by [`std::str::FromStr`], in the order of the variants.
     pub const NAMES: [&'static str; 3] = ["follower", "broadcast", "relay"];
 
-    /// The routing's name.
+    /// The routing's name: `"follower"`, `"broadcast"` or `"relay"`.
     pub fn name(self) -> &'static str {
-        match self {
-            EmergencyRouting::Follower => Self::NAMES[0],
-            EmergencyRouting::Broadcast => Self::NAMES[1],
-            EmergencyRouting::Relay => Self::NAMES[2],
-        }
+        Self::NAMES[self as usize]
     }
 }
 
 impl std::str::FromStr for EmergencyRouting {
     type Err = crate::Error;
 
+    /// A routing from its name.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] naming `emergency_routing` and the valid names.
     fn from_str(s: &str) -> crate::Result<Self> {
-        match s {
-            "follower" => Ok(EmergencyRouting::Follower),
-            "broadcast" => Ok(EmergencyRouting::Broadcast),
-            "relay" => Ok(EmergencyRouting::Relay),
-            _ => Err(crate::Error::invalid(
-                "emergency_routing",
-                format!("{s:?}"),
-                "\"follower\", \"broadcast\" or \"relay\"",
-            )),
-        }
+        crate::error::check::named("emergency_routing", s, &Self::ALL, Self::name)
     }
 }
 

@@ -71,7 +71,7 @@ use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex};
 
 use super::comm::{Beacon, Channel, EmergencyRouting};
-use super::safe_distance::safe_distance_unchecked;
+use super::safe_distance::BrakingPair;
 use super::{
     ballistic, check_limits, BoundProvider, Conditions, Controller, Decision, StepClock, StepInput,
 };
@@ -228,11 +228,7 @@ impl Guard {
 
     /// The name: `"message-age"`, `"trust-window"` or `"none"`.
     pub fn name(self) -> &'static str {
-        match self {
-            Guard::MessageAge => Self::NAMES[0],
-            Guard::TrustWindow => Self::NAMES[1],
-            Guard::None => Self::NAMES[2],
-        }
+        Self::NAMES[self as usize]
     }
 }
 
@@ -250,16 +246,7 @@ impl std::str::FromStr for Guard {
     /// # Errors
     /// [`Error::InvalidParameter`] naming `guard` and the valid names for any other string.
     fn from_str(s: &str) -> Result<Self> {
-        Guard::ALL
-            .into_iter()
-            .find(|g| g.name() == s)
-            .ok_or_else(|| {
-                Error::invalid(
-                    "guard",
-                    format!("{s:?}"),
-                    "\"message-age\", \"trust-window\" or \"none\"",
-                )
-            })
+        check::named("guard", s, &Self::ALL, Self::name)
     }
 }
 
@@ -560,7 +547,15 @@ impl Controller for Idc {
                 })?;
             let (x_p, v_p) = dead_reckon(&beacon, now);
             let gap = x_p - len_p - x_f;
-            let s = safe_distance_unchecked(v_f, v_p, reaction, b, b, p.standstill_m);
+            let s = BrakingPair {
+                v_follower: v_f,
+                v_predecessor: v_p,
+                delay_s: reaction,
+                b_follower: b,
+                b_predecessor: b,
+                standstill_m: p.standstill_m,
+            }
+            .safe_distance_unchecked();
             out.gap[i] = gap;
             out.safe_distance[i] = s;
             out.delay_bound[i] = d_bound;

@@ -35,9 +35,9 @@ pub use comm::{Channel, EmergencyRouting};
 pub use idc::{ConditionForecast, Guard, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use loss::{GilbertElliott, LossChannel, Outage};
 pub use pointmass::PointMassPlatoon;
-pub use safe_distance::safe_distance;
+pub use safe_distance::{safe_distance, BrakingPair};
 pub use scdc::{Scdc, ScdcParams};
-pub use sensor::{SensorCommand, SensorController, SensorLaw};
+pub use sensor::{SensorCommand, SensorController, SensorLaw, SensorParams};
 pub use session::{
     BrakeEvent, ConditionSeries, DelayPools, PlatoonSession, PlatoonState, Record, SessionSetup,
     SpeedProfile,

@@ -38,35 +38,45 @@ pub fn safe_distance(
     b_predecessor: f64,
     standstill_m: f64,
 ) -> Result<f64> {
-    check::non_negative("v_follower", v_follower)?;
-    check::non_negative("v_predecessor", v_predecessor)?;
-    check::non_negative("delay_s", delay_s)?;
-    check::positive("b_follower", b_follower)?;
-    check::positive("b_predecessor", b_predecessor)?;
-    check::non_negative("standstill_m", standstill_m)?;
-    Ok(safe_distance_unchecked(
-        v_follower,
-        v_predecessor,
-        delay_s,
-        b_follower,
-        b_predecessor,
-        standstill_m,
-    ))
+    Ok(BrakingPair {
+        v_follower: check::non_negative("v_follower", v_follower)?,
+        v_predecessor: check::non_negative("v_predecessor", v_predecessor)?,
+        delay_s: check::non_negative("delay_s", delay_s)?,
+        b_follower: check::positive("b_follower", b_follower)?,
+        b_predecessor: check::positive("b_predecessor", b_predecessor)?,
+        standstill_m: check::non_negative("standstill_m", standstill_m)?,
+    }
+    .safe_distance_unchecked())
 }
 
-/// [`safe_distance`] without argument checks, for callers that validated once.
-pub fn safe_distance_unchecked(
-    v_follower: f64,
-    v_predecessor: f64,
-    delay_s: f64,
-    b_follower: f64,
-    b_predecessor: f64,
-    standstill_m: f64,
-) -> f64 {
-    let s = v_follower * v_follower / (2.0 * b_follower) + delay_s * v_follower
-        - v_predecessor * v_predecessor / (2.0 * b_predecessor)
-        + standstill_m;
-    s.max(standstill_m)
+/// A follower and its predecessor as [`safe_distance`] sees them: its arguments, for callers
+/// that validated them once and evaluate often.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrakingPair {
+    /// Follower speed v_f, m/s, finite ≥ 0.
+    pub v_follower: f64,
+    /// Predecessor speed v_p, m/s, finite ≥ 0.
+    pub v_predecessor: f64,
+    /// Reaction delay D, s, finite ≥ 0.
+    pub delay_s: f64,
+    /// Follower's maximum braking deceleration b_f, m/s², > 0.
+    pub b_follower: f64,
+    /// Predecessor's maximum braking deceleration b_p, m/s², > 0.
+    pub b_predecessor: f64,
+    /// Standstill margin s0, m, finite ≥ 0.
+    pub standstill_m: f64,
+}
+
+impl BrakingPair {
+    /// S of [`safe_distance`] without its argument checks (the fields must be in the ranges
+    /// their documentation gives): max(s0, v_f²/(2 b_f) + D·v_f − v_p²/(2 b_p) + s0).
+    pub fn safe_distance_unchecked(&self) -> f64 {
+        let (v_f, v_p, s0) = (self.v_follower, self.v_predecessor, self.standstill_m);
+        let s = v_f * v_f / (2.0 * self.b_follower) + self.delay_s * v_f
+            - v_p * v_p / (2.0 * self.b_predecessor)
+            + s0;
+        s.max(s0)
+    }
 }
 
 #[cfg(test)]

@@ -22,55 +22,30 @@
 //!
 //! Low frequencies need 2h + k_v h² ≥ 2 τ_v; the constructor rejects gains with ‖Γ‖∞ > 1.
 
-use super::sensor::{
-    check_sensor_limits, check_string_stable, SensorCommand, SensorController, SensorLaw,
-};
+use super::sensor::{SensorCommand, SensorController, SensorLaw, SensorParams};
 use super::string_stability_gain;
 use crate::error::{check, Result};
 
-/// Parameters of VCDC.
+/// Parameters of VCDC: the gains of its law over the sensing loop it shares with SCDC.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VcdcParams {
-    /// Time headway h, s, > 0.
-    pub headway_s: f64,
-    /// Standstill spacing r, m, ≥ 0.
-    pub standstill_m: f64,
+    /// Spacing policy (h, r), limits (A_a, b, v_max), lag τ and radar.
+    pub sensor: SensorParams,
     /// Spacing-error gain k_v of the velocity reference, s⁻¹, > 0.
     pub kv: f64,
     /// Time constant τ_v of the velocity tracking, s, > 0.
     pub tracking_s: f64,
-    /// Acceleration limit A_a, m/s², > 0.
-    pub accel: f64,
-    /// Maximum braking deceleration b, m/s², > 0.
-    pub max_brake: f64,
-    /// Speed limit, m/s, > 0.
-    pub v_max: f64,
-    /// Time constant τ of the sensor/actuation lag, s, ≥ 0.
-    pub lag_s: f64,
-    /// Radar gap noise (standard deviation), m.
-    pub sigma_gap_m: f64,
-    /// Radar relative-speed noise (standard deviation), m/s.
-    pub sigma_speed_ms: f64,
-    /// Seed of the radar noise.
-    pub seed: u64,
 }
 
 impl Default for VcdcParams {
-    /// h = 1.0 s, r = 2 m, k_v = 0.5 s⁻¹, τ_v = 0.5 s, A_a = 1 m/s², b = 6 m/s², v_max = 36 m/s,
-    /// τ = 0.2 s, radar noise 0.1 m and 0.1 m/s, seed 0.
+    /// The [`SensorParams`] defaults (h = 1.0 s, r = 2 m, A_a = 1 m/s², b = 6 m/s²,
+    /// v_max = 36 m/s, τ = 0.2 s, radar noise 0.1 m and 0.1 m/s, seed 0), k_v = 0.5 s⁻¹,
+    /// τ_v = 0.5 s.
     fn default() -> Self {
         VcdcParams {
-            headway_s: 1.0,
-            standstill_m: 2.0,
+            sensor: SensorParams::default(),
             kv: 0.5,
             tracking_s: 0.5,
-            accel: 1.0,
-            max_brake: 6.0,
-            v_max: 36.0,
-            lag_s: 0.2,
-            sigma_gap_m: 0.1,
-            sigma_speed_ms: 0.1,
-            seed: 0,
         }
     }
 }
@@ -78,82 +53,47 @@ impl Default for VcdcParams {
 impl VcdcParams {
     /// The linearised string-stability gain ‖Γ‖∞ (module formula).
     pub fn string_stability_gain(&self) -> f64 {
-        let (h, k, tv, tau) = (self.headway_s, self.kv, self.tracking_s, self.lag_s);
+        let (h, tau) = (self.sensor.headway_s, self.sensor.lag_s);
+        let (k, tv) = (self.kv, self.tracking_s);
         string_stability_gain(&[k, 1.0], &[k, 1.0 + k * h, tv, tau * tv])
-    }
-
-    /// Checks every field, and string stability.
-    ///
-    /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming the field out of range, or `kv` when the gains are not
-    /// string stable.
-    pub fn validate(&self) -> Result<()> {
-        check::positive("headway_s", self.headway_s)?;
-        check::non_negative("standstill_m", self.standstill_m)?;
-        check::positive("kv", self.kv)?;
-        check::positive("tracking_s", self.tracking_s)?;
-        check_sensor_limits(self.accel, self.max_brake, self.sensing())?;
-        check_string_stable(
-            self.string_stability_gain(),
-            "kv",
-            self.kv,
-            format!(
-                "kv = {}, tracking_s = {}, headway_s = {}, lag_s = {}",
-                self.kv, self.tracking_s, self.headway_s, self.lag_s
-            ),
-            "",
-        )
     }
 }
 
 impl SensorLaw for VcdcParams {
+    /// Checks every field ([`SensorParams::validate_around`] these gains), and string
+    /// stability.
     fn validate(&self) -> Result<()> {
-        VcdcParams::validate(self)
+        self.sensor.validate_around(|| {
+            check::positive("kv", self.kv)?;
+            check::positive("tracking_s", self.tracking_s)?;
+            Ok(())
+        })?;
+        self.sensor.check_string_stable(
+            self.string_stability_gain(),
+            &[("kv", self.kv), ("tracking_s", self.tracking_s)],
+            "",
+        )
     }
 
     /// Tracks the velocity reference (saturated to [0, v_max]) with limited acceleration.
-    fn command(&self, v: f64, gap: f64, dv: f64) -> SensorCommand {
-        let desired = self.standstill_m + self.headway_s * v;
-        let v_ref = (v + dv + self.kv * (gap - desired)).clamp(0.0, self.v_max);
+    fn command(&self, v: f64, e: f64, dv: f64) -> SensorCommand {
+        let s = &self.sensor;
+        let v_ref = (v + dv + self.kv * e).clamp(0.0, s.v_max);
         SensorCommand {
-            accel: ((v_ref - v) / self.tracking_s).clamp(-self.max_brake, self.accel),
-            desired_m: desired,
+            accel: ((v_ref - v) / self.tracking_s).clamp(-s.max_brake, s.accel),
             constrained: false,
         }
     }
 
-    fn sensing(&self) -> (f64, f64, f64, f64, u64) {
-        (
-            self.lag_s,
-            self.v_max,
-            self.sigma_gap_m,
-            self.sigma_speed_ms,
-            self.seed,
-        )
+    fn sensor(&self) -> &SensorParams {
+        &self.sensor
     }
 
-    fn with_seed(self, seed: u64) -> Self {
-        Self { seed, ..self }
+    fn with_sensor(self, sensor: SensorParams) -> Self {
+        Self { sensor, ..self }
     }
 }
 
 /// The VCDC reconstruction (see the module documentation): [`SensorController::new`] takes
 /// validated, string-stable [`VcdcParams`].
 pub type Vcdc = SensorController<VcdcParams>;
-
-#[cfg(test)]
-mod tests {
-    use super::super::sensor::assert_string_stability_checked;
-    use super::*;
-
-    #[test]
-    fn default_gains_are_string_stable() {
-        // A slow tracker with a short headway is not (2h + k h² < 2 τ_v).
-        let slow = VcdcParams {
-            headway_s: 0.3,
-            tracking_s: 2.0,
-            ..VcdcParams::default()
-        };
-        assert_string_stability_checked(slow, VcdcParams::string_stability_gain);
-    }
-}

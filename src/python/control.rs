@@ -11,7 +11,8 @@ use pyo3::types::PyDict;
 
 use crate::control::{
     self, BoundChoice, BoundProvider, ConditionForecast, Conditions, EmergencyRouting, Guard, Idc,
-    IdcParams, NoForecast, PredictorForecast, Scdc, ScdcParams, StepInput, Vcdc, VcdcParams,
+    IdcParams, NoForecast, PredictorForecast, Scdc, ScdcParams, SensorParams, StepInput, Vcdc,
+    VcdcParams,
 };
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::NetworkProfile;
@@ -170,6 +171,11 @@ impl PyController {
         PyController {
             inner: Arc::new(Mutex::new(inner)),
         }
+    }
+
+    /// The base part of a controller subclass (Idc, Scdc, Vcdc) stepping `ctrl`.
+    fn base(ctrl: impl control::Controller + 'static) -> PyClassInitializer<Self> {
+        PyClassInitializer::from(PyController::new(Box::new(ctrl)))
     }
 
     /// A handle on this controller for a session: its steps are this object's steps.
@@ -397,8 +403,7 @@ impl PyIdc {
         };
         let provider = bound_provider(py, bound, network, delay_bound_s)?;
         let idc = Idc::new(params, provider, forecast)?;
-        Ok(PyClassInitializer::from(PyController::new(Box::new(idc)))
-            .add_subclass(PyIdc { params }))
+        Ok(PyController::base(idc).add_subclass(PyIdc { params }))
     }
 
     /// The value every omitted keyword takes (the core's `IdcParams::default()`, the default
@@ -467,6 +472,48 @@ impl PyIdc {
     }
 }
 
+/// The sensor keywords Scdc and Vcdc share, each omitted one from the core's
+/// `SensorParams::default()`: `[headway_s, standstill_m, accel, max_brake]`,
+/// `[v_max, lag_s, sigma_gap_m, sigma_speed_ms]` and `seed`.
+fn sensor_params(
+    [headway_s, standstill_m, accel, max_brake]: [Option<f64>; 4],
+    [v_max, lag_s, sigma_gap_m, sigma_speed_ms]: [Option<f64>; 4],
+    seed: Option<&Bound<'_, PyAny>>,
+) -> PyResult<SensorParams> {
+    let d = SensorParams::default();
+    Ok(SensorParams {
+        headway_s: headway_s.unwrap_or(d.headway_s),
+        standstill_m: standstill_m.unwrap_or(d.standstill_m),
+        accel: accel.unwrap_or(d.accel),
+        max_brake: max_brake.unwrap_or(d.max_brake),
+        v_max: v_max.unwrap_or(d.v_max),
+        lag_s: lag_s.unwrap_or(d.lag_s),
+        sigma_gap_m: sigma_gap_m.unwrap_or(d.sigma_gap_m),
+        sigma_speed_ms: sigma_speed_ms.unwrap_or(d.sigma_speed_ms),
+        seed: seed.map(convert::seed).transpose()?.unwrap_or(d.seed),
+    })
+}
+
+/// The `defaults()` of a sensor-only controller: `headway_s`, `standstill_m`, the law's `gains`,
+/// then the other `SensorParams::default()` fields, in the order of the keywords.
+fn sensor_defaults<'py>(py: Python<'py>, gains: &[(&str, f64)]) -> PyResult<Bound<'py, PyDict>> {
+    let d = SensorParams::default();
+    let out = PyDict::new(py);
+    out.set_item("headway_s", d.headway_s)?;
+    out.set_item("standstill_m", d.standstill_m)?;
+    for (name, value) in gains {
+        out.set_item(*name, *value)?;
+    }
+    out.set_item("accel", d.accel)?;
+    out.set_item("max_brake", d.max_brake)?;
+    out.set_item("v_max", d.v_max)?;
+    out.set_item("lag_s", d.lag_s)?;
+    out.set_item("sigma_gap_m", d.sigma_gap_m)?;
+    out.set_item("sigma_speed_ms", d.sigma_speed_ms)?;
+    out.set_item("seed", d.seed)?;
+    Ok(out)
+}
+
 /// SCDC, String Constrained Distributed Control — a reconstruction, not the cited controller.
 ///
 /// Rebuilt from the descriptions in Zegers et al. (IEEE TCST 26(5), 2018) and the work it
@@ -501,42 +548,28 @@ impl PyScdc {
     ) -> PyResult<PyClassInitializer<Self>> {
         let d = ScdcParams::default();
         let params = ScdcParams {
-            headway_s: headway_s.unwrap_or(d.headway_s),
-            standstill_m: standstill_m.unwrap_or(d.standstill_m),
+            sensor: sensor_params(
+                [headway_s, standstill_m, accel, max_brake],
+                [v_max, lag_s, sigma_gap_m, sigma_speed_ms],
+                seed,
+            )?,
             kp: kp.unwrap_or(d.kp),
             kd: kd.unwrap_or(d.kd),
             max_spacing_error_m: max_spacing_error_m.unwrap_or(d.max_spacing_error_m),
-            accel: accel.unwrap_or(d.accel),
-            max_brake: max_brake.unwrap_or(d.max_brake),
-            v_max: v_max.unwrap_or(d.v_max),
-            lag_s: lag_s.unwrap_or(d.lag_s),
-            sigma_gap_m: sigma_gap_m.unwrap_or(d.sigma_gap_m),
-            sigma_speed_ms: sigma_speed_ms.unwrap_or(d.sigma_speed_ms),
-            seed: seed.map(convert::seed).transpose()?.unwrap_or(d.seed),
         };
-        let ctrl = Scdc::new(params)?;
-        Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
-            .add_subclass(PyScdc { params }))
+        Ok(PyController::base(Scdc::new(params)?).add_subclass(PyScdc { params }))
     }
 
     /// The value every omitted keyword takes (the core's `ScdcParams::default()`).
     #[staticmethod]
     fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = ScdcParams::default();
-        let out = PyDict::new(py);
-        out.set_item("headway_s", d.headway_s)?;
-        out.set_item("standstill_m", d.standstill_m)?;
-        out.set_item("kp", d.kp)?;
-        out.set_item("kd", d.kd)?;
-        out.set_item("max_spacing_error_m", d.max_spacing_error_m)?;
-        out.set_item("accel", d.accel)?;
-        out.set_item("max_brake", d.max_brake)?;
-        out.set_item("v_max", d.v_max)?;
-        out.set_item("lag_s", d.lag_s)?;
-        out.set_item("sigma_gap_m", d.sigma_gap_m)?;
-        out.set_item("sigma_speed_ms", d.sigma_speed_ms)?;
-        out.set_item("seed", d.seed)?;
-        Ok(out)
+        let gains = [
+            ("kp", d.kp),
+            ("kd", d.kd),
+            ("max_spacing_error_m", d.max_spacing_error_m),
+        ];
+        sensor_defaults(py, &gains)
     }
 
     /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
@@ -546,11 +579,11 @@ impl PyScdc {
     }
     #[getter]
     fn headway_s(&self) -> f64 {
-        self.params.headway_s
+        self.params.sensor.headway_s
     }
     #[getter]
     fn v_max(&self) -> f64 {
-        self.params.v_max
+        self.params.sensor.v_max
     }
 }
 
@@ -587,40 +620,22 @@ impl PyVcdc {
     ) -> PyResult<PyClassInitializer<Self>> {
         let d = VcdcParams::default();
         let params = VcdcParams {
-            headway_s: headway_s.unwrap_or(d.headway_s),
-            standstill_m: standstill_m.unwrap_or(d.standstill_m),
+            sensor: sensor_params(
+                [headway_s, standstill_m, accel, max_brake],
+                [v_max, lag_s, sigma_gap_m, sigma_speed_ms],
+                seed,
+            )?,
             kv: kv.unwrap_or(d.kv),
             tracking_s: tracking_s.unwrap_or(d.tracking_s),
-            accel: accel.unwrap_or(d.accel),
-            max_brake: max_brake.unwrap_or(d.max_brake),
-            v_max: v_max.unwrap_or(d.v_max),
-            lag_s: lag_s.unwrap_or(d.lag_s),
-            sigma_gap_m: sigma_gap_m.unwrap_or(d.sigma_gap_m),
-            sigma_speed_ms: sigma_speed_ms.unwrap_or(d.sigma_speed_ms),
-            seed: seed.map(convert::seed).transpose()?.unwrap_or(d.seed),
         };
-        let ctrl = Vcdc::new(params)?;
-        Ok(PyClassInitializer::from(PyController::new(Box::new(ctrl)))
-            .add_subclass(PyVcdc { params }))
+        Ok(PyController::base(Vcdc::new(params)?).add_subclass(PyVcdc { params }))
     }
 
     /// The value every omitted keyword takes (the core's `VcdcParams::default()`).
     #[staticmethod]
     fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
         let d = VcdcParams::default();
-        let out = PyDict::new(py);
-        out.set_item("headway_s", d.headway_s)?;
-        out.set_item("standstill_m", d.standstill_m)?;
-        out.set_item("kv", d.kv)?;
-        out.set_item("tracking_s", d.tracking_s)?;
-        out.set_item("accel", d.accel)?;
-        out.set_item("max_brake", d.max_brake)?;
-        out.set_item("v_max", d.v_max)?;
-        out.set_item("lag_s", d.lag_s)?;
-        out.set_item("sigma_gap_m", d.sigma_gap_m)?;
-        out.set_item("sigma_speed_ms", d.sigma_speed_ms)?;
-        out.set_item("seed", d.seed)?;
-        Ok(out)
+        sensor_defaults(py, &[("kv", d.kv), ("tracking_s", d.tracking_s)])
     }
 
     /// The linearised string-stability gain ‖Γ‖∞ of the gains (≤ 1).
@@ -630,11 +645,11 @@ impl PyVcdc {
     }
     #[getter]
     fn headway_s(&self) -> f64 {
-        self.params.headway_s
+        self.params.sensor.headway_s
     }
     #[getter]
     fn v_max(&self) -> f64 {
-        self.params.v_max
+        self.params.sensor.v_max
     }
 }
 
