@@ -1,8 +1,9 @@
 //! Conversions shared by every wrapper: scalar-or-array arguments and numpy results.
 
-use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 
+use crate::network::DelayModel;
 use crate::Result;
 
 /// Applies `f` to a float, or elementwise to a numpy array (any shape), returning a float or an
@@ -26,6 +27,42 @@ pub fn map_scalar_or_array<'py>(
     })?;
     let result: Bound<'py, PyArrayDyn<f64>> = output.into_pyarray(py);
     Ok(result.into_any())
+}
+
+/// `violation_probability(delay_s)` of a delay-model class: ε(d) ≥ P(D > d) of `model` for a
+/// delay in seconds (float or numpy array, as [`map_scalar_or_array`]).
+pub fn violation_probability<'py>(
+    py: Python<'py>,
+    model: &dyn DelayModel,
+    delay_s: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyAny>> {
+    map_scalar_or_array(py, delay_s, |d| model.violation_probability(d))
+}
+
+/// `delay_bound(epsilon)` of a delay-model class, without the GIL: the smallest delay (s) whose
+/// violation probability is at most `epsilon` ([`DelayModel::delay_bound`]).
+pub fn delay_bound(py: Python<'_>, model: &dyn DelayModel, epsilon: f64) -> PyResult<f64> {
+    Ok(py.detach(|| model.delay_bound(epsilon))?)
+}
+
+/// `mean_delay_bound_s` of a delay-model class, without the GIL
+/// ([`DelayModel::mean_delay_bound_s`]).
+pub fn mean_delay_bound_s(py: Python<'_>, model: &dyn DelayModel) -> PyResult<f64> {
+    Ok(py.detach(|| model.mean_delay_bound_s())?)
+}
+
+/// `simulate(slots=, seed=)` of a slotted delay-model class: `simulate(slots, seed)` without
+/// the GIL, `slots` a count and `seed` a seed (0 when omitted), the delays as a numpy array.
+pub fn simulate_slots<'py>(
+    py: Python<'py>,
+    slots: &Bound<'py, PyAny>,
+    seed: Option<&Bound<'py, PyAny>>,
+    simulate: impl FnOnce(u64, u64) -> Result<Vec<f64>> + Send,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
+    let seed = seed.map(self::seed).transpose()?.unwrap_or(0);
+    let sample = py.detach(|| simulate(slots, seed))?;
+    Ok(sample.into_pyarray(py))
 }
 
 /// A float sequence from a 1-D numpy float array (fast path) or any sequence of numbers.

@@ -1,6 +1,6 @@
 //! `safegap.Hybrid`: forwarding to [`crate::network::hybrid::HybridNetwork`].
 
-use numpy::{IntoPyArray, PyArray1};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use crate::error::Error;
@@ -8,7 +8,7 @@ use crate::montecarlo;
 use crate::network::hybrid::{Combine, HybridNetwork};
 use crate::network::DelayModel;
 use crate::python::cellular::PyCellularV2V;
-use crate::python::convert::{self, count, map_scalar_or_array};
+use crate::python::convert;
 use crate::python::mmwave::PyMmWaveChain;
 
 /// The hybrid cellular + mmWave network (see the Rust `HybridNetwork`).
@@ -49,18 +49,18 @@ impl PyHybrid {
         py: Python<'py>,
         delay_s: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        map_scalar_or_array(py, delay_s, |d| self.inner.violation_probability(d))
+        convert::violation_probability(py, &self.inner, delay_s)
     }
 
     /// The smallest delay (s) whose violation probability is at most `epsilon`.
     fn delay_bound(&self, py: Python<'_>, epsilon: f64) -> PyResult<f64> {
-        Ok(py.detach(|| self.inner.delay_bound(epsilon))?)
+        convert::delay_bound(py, &self.inner, epsilon)
     }
 
     /// Upper bound on the mean delay (s).
     #[getter]
     fn mean_delay_bound_s(&self, py: Python<'_>) -> PyResult<f64> {
-        Ok(py.detach(|| self.inner.mean_delay_bound_s())?)
+        convert::mean_delay_bound_s(py, &self.inner)
     }
 
     /// Simulated delays (s): `slots` mmWave slots (split) or common steps (parallel).
@@ -71,10 +71,10 @@ impl PyHybrid {
         slots: &Bound<'py, PyAny>,
         seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
-        let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
-        let sample = py.detach(|| montecarlo::hybrid::simulate(&self.inner, slots, seed))?;
-        Ok(sample.into_pyarray(py))
+        let inner = &self.inner;
+        convert::simulate_slots(py, slots, seed, |slots, seed| {
+            montecarlo::hybrid::simulate(inner, slots, seed)
+        })
     }
 
     /// "split" or "parallel".

@@ -1,13 +1,13 @@
 //! `safegap.MmWaveChain`: forwarding to [`crate::network::MmWaveChain`].
 
-use numpy::{IntoPyArray, PyArray1};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use crate::error::Error;
 use crate::montecarlo;
 use crate::network::mmwave::{ChainKernel, HopCombination};
-use crate::network::{DelayModel, MmWaveChain, MmWaveParams};
-use crate::python::convert::{self, count, map_scalar_or_array};
+use crate::network::{MmWaveChain, MmWaveParams};
+use crate::python::convert::{self, count};
 
 /// The multi-hop full-duplex mmWave chain bound (see the Rust `MmWaveChain`).
 #[pyclass(frozen, name = "MmWaveChain", module = "safegap._core")]
@@ -90,18 +90,18 @@ impl PyMmWaveChain {
         py: Python<'py>,
         delay_s: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        map_scalar_or_array(py, delay_s, |d| self.inner.violation_probability(d))
+        convert::violation_probability(py, &self.inner, delay_s)
     }
 
     /// The smallest delay (s) whose violation probability is at most `epsilon`.
     fn delay_bound(&self, py: Python<'_>, epsilon: f64) -> PyResult<f64> {
-        Ok(py.detach(|| self.inner.delay_bound(epsilon))?)
+        convert::delay_bound(py, &self.inner, epsilon)
     }
 
     /// Upper bound on the mean delay (s).
     #[getter]
     fn mean_delay_bound_s(&self, py: Python<'_>) -> PyResult<f64> {
-        Ok(py.detach(|| self.inner.mean_delay_bound_s())?)
+        convert::mean_delay_bound_s(py, &self.inner)
     }
 
     /// Simulated virtual delays (s) at every slot boundary of `slots` slots.
@@ -112,10 +112,10 @@ impl PyMmWaveChain {
         slots: &Bound<'py, PyAny>,
         seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let slots = count("slots", slots, "an integer in [1, 4294967296]")? as u64;
-        let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
-        let sample = py.detach(|| montecarlo::mmwave::simulate(&self.inner, slots, seed))?;
-        Ok(sample.into_pyarray(py))
+        let inner = &self.inner;
+        convert::simulate_slots(py, slots, seed, |slots, seed| {
+            montecarlo::mmwave::simulate(inner, slots, seed)
+        })
     }
 
     /// q̂(θ) = E[e^{−θC}] of a relay hop, θ in 1/bit.

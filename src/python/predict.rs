@@ -94,6 +94,39 @@ fn source(name: &str) -> crate::Result<Source> {
     })
 }
 
+impl PyMarkovPredictor {
+    /// A transition row of the predictor (`row` of `history_levels`) as numpy: a row, or an
+    /// optional one (`None` for a history never seen).
+    fn row_of<'py, R: IntoRow<'py>>(
+        &self,
+        py: Python<'py>,
+        history_levels: &Bound<'_, PyAny>,
+        row: impl FnOnce(&MarkovPredictor, &[usize]) -> crate::Result<R>,
+    ) -> PyResult<R::Py> {
+        Ok(row(&self.inner, &levels_arg(history_levels)?)?.into_row(py))
+    }
+}
+
+/// A row the predictor returns, as Python gets it.
+trait IntoRow<'py> {
+    type Py;
+    fn into_row(self, py: Python<'py>) -> Self::Py;
+}
+
+impl<'py> IntoRow<'py> for Vec<f64> {
+    type Py = Bound<'py, PyArray1<f64>>;
+    fn into_row(self, py: Python<'py>) -> Self::Py {
+        array(py, self)
+    }
+}
+
+impl<'py> IntoRow<'py> for Option<Vec<f64>> {
+    type Py = Option<Bound<'py, PyArray1<f64>>>;
+    fn into_row(self, py: Python<'py>) -> Self::Py {
+        self.map(|r| array(py, r))
+    }
+}
+
 #[pymethods]
 impl PyMarkovPredictor {
     #[new]
@@ -179,8 +212,7 @@ impl PyMarkovPredictor {
         py: Python<'py>,
         history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let row = self.inner.frequency_row(&levels_arg(history_levels)?)?;
-        Ok(row.map(|r| array(py, r)))
+        self.row_of(py, history_levels, MarkovPredictor::frequency_row)
     }
 
     fn smoothed_row<'py>(
@@ -188,8 +220,7 @@ impl PyMarkovPredictor {
         py: Python<'py>,
         history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        let row = self.inner.smoothed_row(&levels_arg(history_levels)?)?;
-        Ok(row.map(|r| array(py, r)))
+        self.row_of(py, history_levels, MarkovPredictor::smoothed_row)
     }
 
     fn neural_row<'py>(
@@ -197,10 +228,7 @@ impl PyMarkovPredictor {
         py: Python<'py>,
         history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(array(
-            py,
-            self.inner.neural_row(&levels_arg(history_levels)?)?,
-        ))
+        self.row_of(py, history_levels, MarkovPredictor::neural_row)
     }
 
     fn transition_row<'py>(
@@ -208,10 +236,7 @@ impl PyMarkovPredictor {
         py: Python<'py>,
         history_levels: &Bound<'_, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(array(
-            py,
-            self.inner.transition_row(&levels_arg(history_levels)?)?,
-        ))
+        self.row_of(py, history_levels, MarkovPredictor::transition_row)
     }
 
     fn predict_next<'py>(
@@ -248,9 +273,8 @@ impl PyMarkovPredictor {
         threshold: Option<f64>,
         direction: &str,
     ) -> PyResult<f64> {
-        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
         let h = f64_vec(history_values)?;
-        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let (horizon, threshold) = horizon_threshold(horizon_steps, threshold)?;
         let d = Direction::parse(direction)?;
         let inner = &self.inner;
         Ok(py.detach(|| inner.worst_case(&h, horizon, threshold, d))?)
@@ -373,6 +397,30 @@ pub struct PyConditionPredictors {
     pub(crate) inner: ConditionPredictors,
 }
 
+/// The three condition series (snr_db, arrival_rate, n_vehicles) as float vectors.
+fn series(
+    snr_db: &Bound<'_, PyAny>,
+    arrival_rate: &Bound<'_, PyAny>,
+    n_vehicles: &Bound<'_, PyAny>,
+) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    Ok((
+        f64_vec(snr_db)?,
+        f64_vec(arrival_rate)?,
+        f64_vec(n_vehicles)?,
+    ))
+}
+
+/// `horizon_steps` as a count and `threshold`, [`DEFAULT_THRESHOLD`] when omitted.
+fn horizon_threshold(
+    horizon_steps: &Bound<'_, PyAny>,
+    threshold: Option<f64>,
+) -> PyResult<(usize, f64)> {
+    Ok((
+        to_usize("horizon_steps", horizon_steps)?,
+        threshold.unwrap_or(DEFAULT_THRESHOLD),
+    ))
+}
+
 fn range_config(
     name: &str,
     range: (f64, f64),
@@ -438,11 +486,7 @@ impl PyConditionPredictors {
         arrival_rate: &Bound<'_, PyAny>,
         n_vehicles: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let (s, r, n) = (
-            f64_vec(snr_db)?,
-            f64_vec(arrival_rate)?,
-            f64_vec(n_vehicles)?,
-        );
+        let (s, r, n) = series(snr_db, arrival_rate, n_vehicles)?;
         let inner = &mut self.inner;
         py.detach(|| inner.fit_series(&s, &r, &n))?;
         Ok(())
@@ -473,13 +517,8 @@ impl PyConditionPredictors {
         horizon_steps: &Bound<'_, PyAny>,
         threshold: Option<f64>,
     ) -> PyResult<(f64, f64, usize)> {
-        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
-        let (s, r, n) = (
-            f64_vec(snr_db)?,
-            f64_vec(arrival_rate)?,
-            f64_vec(n_vehicles)?,
-        );
-        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let (s, r, n) = series(snr_db, arrival_rate, n_vehicles)?;
+        let (horizon, threshold) = horizon_threshold(horizon_steps, threshold)?;
         let inner = &self.inner;
         let c = py.detach(|| inner.worst_conditions(&s, &r, &n, horizon, threshold))?;
         Ok((c.snr_db, c.arrival_rate, c.n_vehicles))
@@ -492,8 +531,7 @@ impl PyConditionPredictors {
         horizon_steps: &Bound<'_, PyAny>,
         threshold: Option<f64>,
     ) -> PyResult<(f64, f64, usize)> {
-        let threshold = threshold.unwrap_or(DEFAULT_THRESHOLD);
-        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let (horizon, threshold) = horizon_threshold(horizon_steps, threshold)?;
         let c = self.inner.worst_conditions_recent(horizon, threshold)?;
         Ok((c.snr_db, c.arrival_rate, c.n_vehicles))
     }
