@@ -90,3 +90,35 @@ def test_cli_rejects_unknown_arguments(bad: list[str]) -> None:
     out = _cli(*bad)
     assert out.returncode == 2
     assert "error" in out.stderr
+
+
+def test_add_command_takes_help_and_description_from_the_docstring() -> None:
+    import argparse
+
+    from safegap.cli._command import add_command
+
+    def handler(args: argparse.Namespace) -> int:
+        """``safegap demo``: show a demo: twice.
+
+        First paragraph of the
+        description.
+
+        Second paragraph.
+        """
+        return 0
+
+    def bare(args: argparse.Namespace) -> int:
+        return 0
+
+    parser = argparse.ArgumentParser(prog="safegap")
+    sub = parser.add_subparsers(dest="command")
+    demo = add_command(sub, "demo", handler)
+    add_command(sub, "bare", bare)
+    assert demo.description == "First paragraph of the description. Second paragraph."
+    listing = parser.format_help()
+    assert "show a demo: twice" in listing
+    assert "twice." not in listing, "the summary's full stop is dropped"
+    assert "``" not in listing, "the ``safegap demo`` prefix is dropped"
+    assert parser.parse_args(["demo"]).handler is handler
+    assert parser.parse_args(["bare"]).handler is bare
+    assert sub.choices["bare"].description is None

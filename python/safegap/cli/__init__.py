@@ -20,8 +20,9 @@ from safegap.cli import (
     run,
     train_surrogate,
 )
+from safegap.cli._command import Subparsers
 
-Registrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
+Registrar = Callable[[Subparsers], None]
 COMMANDS: list[Registrar] = [
     attach.add_parser,
     bench.add_parser,

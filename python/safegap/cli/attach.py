@@ -6,37 +6,34 @@ import argparse
 import json
 from pathlib import Path
 
+from safegap.cli._command import Subparsers, add_command, add_seed_and_duration
 from safegap.registry import CORE_CONTROLLERS
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap attach``."""
-    p = subparsers.add_parser(
-        "attach",
-        help="control the connected vehicles of your own SUMO scenario",
-        description=(
-            "Run a plain SUMO scenario (.sumocfg, no scenario.toml) with safegap controlling "
-            "every vehicle of the given vType(s) in its traffic: platoons form from SUMO's "
-            "leaders, other vehicles are left to SUMO. Writes the per-step table (Parquet), "
-            "the summary and the configuration (JSON), as 'safegap run' does."
-        ),
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``safegap attach`` (its help: :func:`_attach`)."""
+    p = add_command(subparsers, "attach", _attach)
     p.add_argument("sumocfg", type=Path, help="the scenario's .sumocfg file")
     p.add_argument(
         "--vtype", action="append", required=True, help="vType id to control (repeatable)"
     )
     p.add_argument("--controller", default="idc", choices=sorted(CORE_CONTROLLERS))
     p.add_argument("--network", default="cellular", choices=["cellular", "mmwave", "hybrid"])
-    p.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    add_seed_and_duration(p)
     p.add_argument("--comm-range", type=float, default=300.0, help="communication range, m")
     p.add_argument("--keep-lane", action="store_true", help="controlled vehicles keep their lane")
     p.add_argument("--out", type=Path, default=Path("results/attach"), help="output folder")
     p.add_argument("--gui", action="store_true", help="open sumo-gui (starts without a click)")
-    p.set_defaults(handler=_attach)
 
 
 def _attach(args: argparse.Namespace) -> int:
+    """``safegap attach``: control the connected vehicles of your own SUMO scenario.
+
+    Run a plain SUMO scenario (.sumocfg, no scenario.toml) with safegap controlling every
+    vehicle of the given vType(s) in its traffic: platoons form from SUMO's leaders, other
+    vehicles are left to SUMO. Writes the per-step table (Parquet), the summary and the
+    configuration (JSON), as 'safegap run' does.
+    """
     from safegap.sumo.plugin import attach
 
     result = attach(

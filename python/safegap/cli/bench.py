@@ -7,26 +7,25 @@ import argparse
 import json
 from pathlib import Path
 
+from safegap.cli._command import Subparsers, add_command
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap bench``."""
-    p = subparsers.add_parser(
-        "bench",
-        help="measure the SUMO loop, bound queries, batch scaling and the plugin as ratios",
-        description=(
-            "Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario "
-            "(6 and 100 vehicles), (b) the surrogate against the exact bound, "
-            "(c) batch throughput with 2 workers against 1, (d) the SUMO plugin on 1,000 "
-            "controlled vehicles among 1,000 others against the same scenario without it. "
-            "Prints a table and writes JSON."
-        ),
-    )
+
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``safegap bench`` (its help: :func:`_run`)."""
+    p = add_command(subparsers, "bench", _run)
     p.add_argument("--out", type=Path, default=None, help="JSON file to write")
     p.add_argument("--quick", action="store_true", help="short runs (checks, not figures)")
-    p.set_defaults(handler=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    """``safegap bench``: measure the SUMO loop, bound queries, batch scaling and the plugin as
+    ratios.
+
+    Measure (a) the controlled SUMO loop against a bare SUMO run of the same scenario (6 and
+    100 vehicles), (b) the surrogate against the exact bound, (c) batch throughput with 2
+    workers against 1, (d) the SUMO plugin on 1,000 controlled vehicles among 1,000 others
+    against the same scenario without it. Prints a table and writes JSON.
+    """
     from safegap.bench import format_table, run_bench
 
     report = run_bench(quick=args.quick)

@@ -13,38 +13,65 @@ shared code here prints it as text or JSON and turns safegap errors into exit co
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 from collections.abc import Callable
 from typing import Any
 
 from safegap import CellularV2V, Hybrid, MmWaveChain
+from safegap.cli._command import Handler, Subparsers, add_command
 from safegap.errors import SafegapError
 
 __all__ = ["MODELS", "add_parser"]
 
 Report = dict[str, Any]
-ModelRegistrar = Callable[["argparse._SubParsersAction[argparse.ArgumentParser]"], None]
+ModelRegistrar = Callable[[Subparsers], None]
 
 
-def _common_options(parser: argparse.ArgumentParser) -> None:
-    """Options every model shares: the violation probability and the output format."""
+def _common_options(parser: argparse.ArgumentParser, *, method: bool = False) -> None:
+    """Options every model shares: the violation probability and the output format (and, with
+    ``method``, the cellular bound's method between them)."""
     parser.add_argument(
         "--epsilon",
         type=float,
         default=1e-3,
         help="violation probability ε in (0, 1) of the delay bound (default 1e-3)",
     )
-    parser.add_argument(
-        "--method",
-        choices=["mgf", "hoeffding"],
-        default="mgf",
-        help="bound: 'mgf' (Chernoff, default) or 'hoeffding'",
-    )
+    if method:
+        parser.add_argument(
+            "--method",
+            choices=["mgf", "hoeffding"],
+            default="mgf",
+            help="bound: 'mgf' (Chernoff, default) or 'hoeffding'",
+        )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _n_vehicles(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--n-vehicles", type=int, default=10, help="vehicles n ≥ 2 (10)")
+
+
+def _report(kind: str, model: Any, args: argparse.Namespace, method: str, **fields: Any) -> Report:
+    """A report's head (the model, its parameters, ε and the method), then ``fields``."""
+    head = {"model": kind, "parameters": repr(model), "epsilon": args.epsilon, "method": method}
+    return {**head, **fields}
+
+
+def _bounds(model: MmWaveChain | Hybrid, epsilon: float) -> Report:
+    """The delay bound at ``epsilon`` and the mean-delay bound of a mmWave or hybrid model."""
+    return {
+        "delay_bound_s": model.delay_bound(epsilon),
+        "mean_delay_bound_s": model.mean_delay_bound_s,
+    }
+
+
 def _cellular_report(args: argparse.Namespace) -> Report:
+    """``safegap bound cellular``: random access with exponential back-off (cellular V2V).
+
+    Delay bound, Pollaczek-Khinchin mean, loss probability and utilisation of the cellular V2V
+    link (durations in slots of --slot-s seconds).
+    """
     model = CellularV2V(
         n_vehicles=args.n_vehicles,
         arrival_rate=args.arrival_rate,
@@ -60,20 +87,20 @@ def _cellular_report(args: argparse.Namespace) -> Report:
         contention=args.contention,
     )
     p_collision, p_attempt = model.fixed_point()
-    report: Report = {
-        "model": "cellular",
-        "parameters": repr(model),
-        "epsilon": args.epsilon,
-        "method": args.method,
-        "utilisation": model.utilisation,
-        "p_collision": p_collision,
-        "p_attempt": p_attempt,
-        "contention": model.contention,
-        "others_busy_probability": model.others_busy_probability,
-        "loss_probability": model.loss_probability,
-        "service_time_mean_s": model.service_time_mean_s,
-        "service_time_var_s2": model.service_time_var_s2,
-    }
+    report = _report(
+        "cellular",
+        model,
+        args,
+        args.method,
+        utilisation=model.utilisation,
+        p_collision=p_collision,
+        p_attempt=p_attempt,
+        contention=model.contention,
+        others_busy_probability=model.others_busy_probability,
+        loss_probability=model.loss_probability,
+        service_time_mean_s=model.service_time_mean_s,
+        service_time_var_s2=model.service_time_var_s2,
+    )
     # The bound and the means need a stable queue; UnstableError propagates to the caller.
     report["delay_bound_s"] = model.delay_bound(args.epsilon, method=args.method)
     report["mean_delay_s"] = model.mean_delay_s
@@ -81,16 +108,9 @@ def _cellular_report(args: argparse.Namespace) -> Report:
     return report
 
 
-def _add_cellular(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "cellular",
-        help="random access with exponential back-off (cellular V2V)",
-        description=(
-            "Delay bound, Pollaczek-Khinchin mean, loss probability and utilisation of the "
-            "cellular V2V link (durations in slots of --slot-s seconds)."
-        ),
-    )
-    parser.add_argument("--n-vehicles", type=int, default=10, help="vehicles n ≥ 2 (10)")
+def _add_cellular(subparsers: Subparsers) -> None:
+    parser = add_command(subparsers, "cellular", _run(_cellular_report))
+    _n_vehicles(parser)
     parser.add_argument("--arrival-rate", type=float, default=4.0, help="packets/s per vehicle (4)")
     parser.add_argument("--slot-s", type=float, default=1e-3, help="seconds per slot (1e-3)")
     # Omitted protocol parameters take the core's defaults (the paper's table: W = 4, m = 3,
@@ -121,8 +141,7 @@ def _add_cellular(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
         default="exact",
         help="p_c = 1-(1-p_a)^(n-1) ('exact', default) or 1-exp(-(n-1)p_a) ('poisson')",
     )
-    _common_options(parser)
-    parser.set_defaults(handler=_run(_cellular_report))
+    _common_options(parser, method=True)
 
 
 def _mmwave_options(parser: argparse.ArgumentParser) -> None:
@@ -182,34 +201,29 @@ def _mmwave_model(args: argparse.Namespace) -> MmWaveChain:
 
 
 def _mmwave_report(args: argparse.Namespace) -> Report:
+    """``safegap bound mmwave``: multi-hop full-duplex mmWave chain (6G).
+
+    Delay bound of the leader's flow over the mmWave chain (DESIGN §3).
+    """
     model = _mmwave_model(args)
-    return {
-        "model": "mmwave",
-        "parameters": repr(model),
-        "epsilon": args.epsilon,
-        "method": args.kernel,
-        "hops": model.hops,
-        "utilisation": model.utilisation,
-        "delay_bound_s": model.delay_bound(args.epsilon),
-        "mean_delay_bound_s": model.mean_delay_bound_s,
-    }
+    extra = {"hops": model.hops, "utilisation": model.utilisation}
+    return _report("mmwave", model, args, args.kernel, **extra, **_bounds(model, args.epsilon))
 
 
-def _add_mmwave(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "mmwave",
-        help="multi-hop full-duplex mmWave chain (6G)",
-        description="Delay bound of the leader's flow over the mmWave chain (DESIGN §3).",
-    )
-    parser.add_argument("--n-vehicles", type=int, default=10, help="vehicles n ≥ 2 (10)")
+def _add_mmwave(subparsers: Subparsers) -> None:
+    parser = add_command(subparsers, "mmwave", _run(_mmwave_report))
+    _n_vehicles(parser)
     parser.add_argument("--arrival-rate", type=float, required=True, help="packets/s per vehicle")
     _mmwave_options(parser)
-    parser.add_argument("--epsilon", type=float, default=1e-3, help="violation probability ε")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.set_defaults(handler=_run(_mmwave_report))
+    _common_options(parser)
 
 
 def _hybrid_report(args: argparse.Namespace) -> Report:
+    """``safegap bound hybrid``: cellular V2V and mmWave together (split or parallel).
+
+    Delay bound of the hybrid network (DESIGN §4); the cellular link uses the paper's protocol
+    defaults (see 'safegap bound cellular').
+    """
     cellular = CellularV2V(
         n_vehicles=args.n_vehicles, arrival_rate=args.arrival_rate, slot_s=args.cellular_slot_s
     )
@@ -219,26 +233,12 @@ def _hybrid_report(args: argparse.Namespace) -> Report:
         mmwave_share=args.mmwave_share,
         combine=args.combine,
     )
-    return {
-        "model": "hybrid",
-        "parameters": repr(model),
-        "epsilon": args.epsilon,
-        "method": args.combine,
-        "delay_bound_s": model.delay_bound(args.epsilon),
-        "mean_delay_bound_s": model.mean_delay_bound_s,
-    }
+    return _report("hybrid", model, args, args.combine, **_bounds(model, args.epsilon))
 
 
-def _add_hybrid(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "hybrid",
-        help="cellular V2V and mmWave together (split or parallel)",
-        description=(
-            "Delay bound of the hybrid network (DESIGN §4); the cellular link uses the paper's "
-            "protocol defaults (see 'safegap bound cellular')."
-        ),
-    )
-    parser.add_argument("--n-vehicles", type=int, default=10, help="vehicles n ≥ 2 (10)")
+def _add_hybrid(subparsers: Subparsers) -> None:
+    parser = add_command(subparsers, "hybrid", _run(_hybrid_report))
+    _n_vehicles(parser)
     parser.add_argument(
         "--arrival-rate", type=float, required=True, help="total packets/s per vehicle"
     )
@@ -250,15 +250,17 @@ def _add_hybrid(subparsers: argparse._SubParsersAction[argparse.ArgumentParser])
         "--cellular-slot-s", type=float, default=1e-3, help="cellular slot, s (1e-3)"
     )
     _mmwave_options(parser)
-    parser.add_argument("--epsilon", type=float, default=1e-3, help="violation probability ε")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.set_defaults(handler=_run(_hybrid_report))
+    _common_options(parser)
 
 
 MODELS: list[ModelRegistrar] = [_add_cellular, _add_mmwave, _add_hybrid]
 
 
-def _run(report: Callable[[argparse.Namespace], Report]) -> Callable[[argparse.Namespace], int]:
+def _run(report: Callable[[argparse.Namespace], Report]) -> Handler:
+    """The handler of a model's command: prints ``report(args)`` as text or JSON; a safegap
+    error is exit code 2. Its docstring, the command's help, is the report's."""
+
+    @functools.wraps(report)
     def handler(args: argparse.Namespace) -> int:
         try:
             result = report(args)
@@ -295,13 +297,12 @@ def _print_text(report: Report) -> None:
             print(f"  {label:<34} {report[key]:.6g} {unit}".rstrip())
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap bound`` with one sub-subcommand per registered model."""
-    parser = subparsers.add_parser(
-        "bound",
-        help="delay bound of a V2V link model",
-        description="Stochastic delay bound of one link model. 'safegap bound MODEL --help'.",
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """``safegap bound``: delay bound of a V2V link model.
+
+    Stochastic delay bound of one link model. 'safegap bound MODEL --help'.
+    """
+    parser = add_command(subparsers, "bound", doc=add_parser.__doc__)
     models = parser.add_subparsers(dest="model", metavar="MODEL", required=True)
     for register in MODELS:
         register(models)

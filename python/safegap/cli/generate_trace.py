@@ -7,20 +7,14 @@ import json
 from pathlib import Path
 from typing import Any
 
+from safegap.cli._command import Subparsers, add_command
 from safegap.errors import InvalidParameterError
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap generate-trace`` (register it in :data:`safegap.cli.COMMANDS`)."""
-    p = subparsers.add_parser(
-        "generate-trace",
-        help="write a generated network-condition trace as CSV",
-        description=(
-            "Generate a seeded Markov-modulated trace (weather-driven SNR, arrival rate, "
-            "vehicles in range) and write it as CSV with columns "
-            "time_s, snr_db, arrival_rate, n_vehicles, weather."
-        ),
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``safegap generate-trace`` (register it in :data:`safegap.cli.COMMANDS`; its help:
+    :func:`_generate_command`)."""
+    p = add_command(subparsers, "generate-trace", _generate_command)
     p.add_argument("--n-steps", type=int, required=True, help="number of samples")
     p.add_argument("--seed", type=int, default=0, help="seed of the generator")
     p.add_argument("--out", type=Path, required=True, help="CSV file to write")
@@ -31,10 +25,14 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="KEY=JSON",
         help="override a generator parameter, e.g. step_s=0.1 or load_rate_pps=[5,20]; repeatable",
     )
-    p.set_defaults(handler=_generate_command)
 
 
 def _generate_command(args: argparse.Namespace) -> int:
+    """``safegap generate-trace``: write a generated network-condition trace as CSV.
+
+    Generate a seeded Markov-modulated trace (weather-driven SNR, arrival rate, vehicles in
+    range) and write it as CSV with columns time_s, snr_db, arrival_rate, n_vehicles, weather.
+    """
     from safegap.traces import generate_trace, write_trace_csv
 
     params: dict[str, Any] = {}

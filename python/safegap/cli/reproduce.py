@@ -5,22 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from safegap.cli._command import Subparsers, add_command
 from safegap.experiments import EXPERIMENTS, ReproduceConfig, reproduce, selected_plan
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap reproduce``."""
-    p = subparsers.add_parser(
-        "reproduce",
-        help="reproduce the paper's evaluation: batch SUMO runs, figures and a report",
-        description=(
-            "Run every experiment of the paper's evaluation (delay figures, stability, "
-            "prediction, distances, urgent brake, capacity, safety, and the merge bottleneck's "
-            "discharge flow against the connected share: bottleneck) as independent SUMO "
-            "runs, aggregate them over seeds and write figures, CSVs and DIR/report.md. Restarted "
-            "with the same arguments it skips the runs already written."
-        ),
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``safegap reproduce`` (its help: :func:`_reproduce`)."""
+    p = add_command(subparsers, "reproduce", _reproduce)
     p.add_argument("--quick", action="store_true", help="short runs, 2 seeds (< 10 min)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     p.add_argument("--seeds", type=int, default=None, help="seeds per configuration")
@@ -34,10 +25,18 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         default=None,
         help="run only these experiments (e.g. --only bottleneck)",
     )
-    p.set_defaults(handler=_reproduce)
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    """``safegap reproduce``: reproduce the paper's evaluation: batch SUMO runs, figures and a
+    report.
+
+    Run every experiment of the paper's evaluation (delay figures, stability, prediction,
+    distances, urgent brake, capacity, safety, and the merge bottleneck's discharge flow against
+    the connected share: bottleneck) as independent SUMO runs, aggregate them over seeds and
+    write figures, CSVs and DIR/report.md. Restarted with the same arguments it skips the runs
+    already written.
+    """
     from tqdm import tqdm
 
     from safegap.batch import open_executor

@@ -8,24 +8,16 @@ import os
 from pathlib import Path
 from typing import Any
 
+from safegap.cli._command import Subparsers, add_command, add_seed_and_duration
 from safegap.registry import CONTROLLERS
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``safegap run``."""
-    p = subparsers.add_parser(
-        "run",
-        help="run one SUMO platoon scenario under one controller",
-        description=(
-            "Run a scenario (a bundled name or a folder with scenario.toml) in SUMO with the "
-            "platoon's speeds decided by the chosen controller. Writes the per-step table "
-            "(Parquet), the summary (JSON) and the resolved scenario beside them."
-        ),
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``safegap run`` (its help: :func:`_run`)."""
+    p = add_command(subparsers, "run", _run)
     p.add_argument("scenario", help="bundled scenario name or scenario folder")
     p.add_argument("--controller", default="idc", choices=list(CONTROLLERS))
-    p.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
-    p.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    add_seed_and_duration(p)
     p.add_argument(
         "--set",
         action="append",
@@ -37,7 +29,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     p.add_argument("--gui", action="store_true", help="open sumo-gui (needs a display)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write a PNG of gaps and speeds")
-    p.set_defaults(handler=_run)
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -58,6 +49,12 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace) -> int:
+    """``safegap run``: run one SUMO platoon scenario under one controller.
+
+    Run a scenario (a bundled name or a folder with scenario.toml) in SUMO with the platoon's
+    speeds decided by the chosen controller. Writes the per-step table (Parquet), the summary
+    (JSON) and the resolved scenario beside them.
+    """
     from tqdm import tqdm
 
     from safegap.sumo import PlatoonRun

@@ -10,6 +10,7 @@ from typing import Any
 from tqdm import tqdm
 
 from safegap import _core
+from safegap.cli._command import Subparsers, add_command
 
 
 class _Bar:
@@ -32,6 +33,15 @@ class _Bar:
             self._bar = None
 
 
+def _overestimates(split: str, stats: tuple[str, ...]) -> list[tuple[str, str, str]]:
+    """The rows of the relative overestimates ``stats`` (median, mean, p99) on ``split``."""
+    label = {"median": "median", "mean": "mean", "p99": "99th pct"}
+    return [
+        (f"{label[s]} overestimate, {split}", f"overestimate_{s}_{split}", "{:.2%}") for s in stats
+    ]
+
+
+#: What is printed after training: (label, metrics key, format).
 _TABLE = [
     ("training points (grid + random)", "points_train", "{:.0f}"),
     ("  of which unstable (excluded)", "points_train_unstable", "{:.0f}"),
@@ -39,17 +49,19 @@ _TABLE = [
     ("  of which unstable", "points_calibration_unstable", "{:.0f}"),
     ("RMS error of ln D (calibration)", "rms_ln_error_calibration", "{:.4f}"),
     ("calibration margin (ln units)", "calibration_margin_ln", "{:.4f}"),
-    ("median overestimate, calibration", "overestimate_median_calibration", "{:.2%}"),
-    ("99th pct overestimate, calibration", "overestimate_p99_calibration", "{:.2%}"),
+    *_overestimates("calibration", ("median", "p99")),
     ("fresh test points", "points_test", "{:.0f}"),
-    ("median overestimate, test", "overestimate_median_test", "{:.2%}"),
-    ("mean overestimate, test", "overestimate_mean_test", "{:.2%}"),
-    ("99th pct overestimate, test", "overestimate_p99_test", "{:.2%}"),
+    *_overestimates("test", ("median", "mean", "p99")),
     ("underestimates, test", "underestimates_test", "{:.0f}"),
 ]
 
 
 def _handler(args: argparse.Namespace) -> int:
+    """``safegap train-surrogate``: train the neural surrogate of a network kind's delay bound.
+
+    Label grid and random points with the exact bound (parallel), train the MLP, calibrate its
+    margin on >= 2000 held-out points and write the model file.
+    """
     # The command as parsed (not sys.argv, which is another program's when main() is called
     # from Python): enough to reproduce the file.
     words = ["safegap", "train-surrogate", "--kind", args.kind, "--out", str(args.out)]
@@ -73,18 +85,10 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Adds ``train-surrogate`` to the ``safegap`` command."""
-    p = subparsers.add_parser(
-        "train-surrogate",
-        help="train the neural surrogate of a network kind's delay bound",
-        description=(
-            "Label grid and random points with the exact bound (parallel), train the MLP, "
-            "calibrate its margin on >= 2000 held-out points and write the model file."
-        ),
-    )
+def add_parser(subparsers: Subparsers) -> None:
+    """Adds ``train-surrogate`` to the ``safegap`` command (its help: :func:`_handler`)."""
+    p = add_command(subparsers, "train-surrogate", _handler)
     p.add_argument("--kind", choices=["cellular", "mmwave", "hybrid"], required=True)
     p.add_argument("--out", type=Path, required=True, help="model file to write (JSON)")
     p.add_argument("--points", type=int, default=20000, help="random training points")
     p.add_argument("--seed", type=int, default=0, help="seed of points, weights and batches")
-    p.set_defaults(handler=_handler)
