@@ -94,6 +94,17 @@ def summary_path(out: Path, spec: RunSpec) -> Path:
     return run_dir(out, spec) / f"{spec.run_id}.summary.json"
 
 
+def finished_summaries(
+    out: Path, specs: Iterable[RunSpec]
+) -> Iterator[tuple[RunSpec, dict[str, Any]]]:
+    """``(spec, summary)`` for every spec of ``specs`` whose run is done (its
+    :func:`summary_path` exists), in the order of ``specs``."""
+    for spec in specs:
+        path = summary_path(out, spec)
+        if path.is_file():
+            yield spec, json.loads(path.read_text())
+
+
 def execute(spec: RunSpec, out: str) -> dict[str, Any]:
     """Runs one spec in this process and writes its files; returns its summary (with the
     configuration columns). Runs in a worker: imports SUMO lazily."""

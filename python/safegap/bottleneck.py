@@ -33,8 +33,9 @@ import numpy as np
 import pandas as pd
 
 from safegap._io import atomic_write_text
-from safegap.batch import RunSpec, run_dir
+from safegap.batch import RunSpec, finished_summaries, run_dir
 from safegap.errors import InvalidParameterError, check_seed
+from safegap.experiments import claim
 from safegap.registry import CORE_CONTROLLERS
 
 __all__ = [
@@ -517,12 +518,9 @@ SUMMARY_COLUMNS = (
 def summaries(out: Path, specs: Iterable[RunSpec]) -> pd.DataFrame:
     """One row per finished run (:data:`SUMMARY_COLUMNS`)."""
     rows = []
-    for s in specs:
-        path = run_dir(out, s) / f"{s.run_id}.summary.json"
-        if path.is_file():
-            d = json.loads(path.read_text())
-            d["label"] = BOTTLENECK_CONTROLLERS[d["controller"]].label
-            rows.append({c: d.get(c) for c in SUMMARY_COLUMNS})
+    for _, d in finished_summaries(out, specs):
+        d["label"] = BOTTLENECK_CONTROLLERS[d["controller"]].label
+        rows.append({c: d.get(c) for c in SUMMARY_COLUMNS})
     return pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
 
 
@@ -591,14 +589,6 @@ def figure(agg: pd.DataFrame, path: Path) -> Path:
     return path
 
 
-def _claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
-    return {
-        "claim": claim,
-        "measured": measured,
-        "verdict": "confirmed" if confirmed else "not confirmed",
-    }
-
-
 def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[dict[str, Any]]:
     """Writes ``bottleneck/summary.csv``, ``aggregate.csv`` and ``bottleneck.png`` and returns
     the report's rows: the paper's two capacity claims judged with flows (``settled``: the
@@ -633,14 +623,14 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
         + ")"
     )
     claims = [
-        _claim(
+        claim(
             "About 3× the road capacity of manual driving, measured as bottleneck flow",
             f"merge discharge at {top:.0%} connected: IDC 6G {idc6:.0f}, IDC cellular "
             f"{idcc:.0f} veh/h/lane vs human-only {human:.0f}: {idc6 / human:.2f}× and "
             f"{idcc / human:.2f}×{caveat}.{note}",
             idc6 / human >= 2.7,
         ),
-        _claim(
+        claim(
             "About 10 % more capacity than sensor-only control, measured as bottleneck flow",
             f"at {top:.0%} connected: IDC 6G {idc6:.0f}, IDC cellular {idcc:.0f} vs best "
             f"sensor-only (SCDC/VCDC) {sensor:.0f} veh/h/lane: {(idc6 / sensor - 1) * 100:+.0f} % "
@@ -651,7 +641,7 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     peers = {c: at(c, top) for c in controllers if c != "idc-6g" and math.isfinite(at(c, top))}
     best_peer = max(peers, key=lambda c: peers[c]) if peers else None
     claims.append(
-        _claim(
+        claim(
             "Bottleneck target: IDC on 6G at 100 % ≥ 2× human-only and above every peer",
             f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only; best other "
             + (
@@ -664,7 +654,7 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     )
     contacts = int(s["contacts"].fillna(0).sum())
     claims.append(
-        _claim(
+        claim(
             "No contact in any bottleneck run",
             f"{contacts} contact pair(s) over {len(s)} runs",
             contacts == 0,

@@ -9,7 +9,6 @@ our measured value, and whether it is confirmed. Results land under ``DIR/<exper
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -20,13 +19,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from safegap.batch import RunSpec, replicate, run_dir
+from safegap.batch import RunSpec, finished_summaries, replicate, run_dir
 from safegap.registry import CONTROLLERS
 
 __all__ = [
     "EXPERIMENTS",
     "ReproduceConfig",
     "aggregate_series",
+    "claim",
     "plan",
     "reproduce",
     "speed_changing_vehicles",
@@ -301,34 +301,31 @@ def _bar_figure(
 
 def _summaries(out: Path, specs: Sequence[RunSpec]) -> pd.DataFrame:
     rows = []
-    for s in specs:
-        path = run_dir(out, s) / f"{s.run_id}.summary.json"
-        if path.is_file():
-            d = json.loads(path.read_text())
-            rows.append(
-                {
-                    **s.config(),
-                    "completed": d.get("completed"),
-                    "end_reason": d.get("end_reason"),
-                    "collisions": d.get("collisions"),
-                    "convergence_time_s": _num(d.get("convergence_time_s")),
-                    "speed_changes": d.get("speed_changes", {}).get("total"),
-                    "mean_gap_m": _num(d.get("mean_gap_m")),
-                    "settled_mean_gap_m": _num(d.get("settled_mean_gap_m")),
-                    "min_gap_m": _num(d.get("min_gap_m")),
-                    "min_time_to_collision_s": _num(d.get("min_time_to_collision_s")),
-                    "time_below_standstill_s": _num(d.get("time_below_standstill_s")),
-                    "guard_interventions_per_vehicle_hour": _num(
-                        d.get("guard_interventions_per_vehicle_hour")
-                    ),
-                    "beacons_late_share": _num(d.get("beacons_late_share")),
-                    "beacons_lost_share": _num(d.get("beacons_lost_share")),
-                    "fuel_g": _num(d.get("fuel_g")),
-                    "capacity_veh_per_km_lane": _num(d.get("capacity_veh_per_km_lane")),
-                    "last_vehicle_reaction_s": _num(d.get("last_vehicle_reaction_s")),
-                    "vehicle_length_m": _num(d.get("vehicle_length_m")),
-                }
-            )
+    for s, d in finished_summaries(out, specs):
+        rows.append(
+            {
+                **s.config(),
+                "completed": d.get("completed"),
+                "end_reason": d.get("end_reason"),
+                "collisions": d.get("collisions"),
+                "convergence_time_s": _num(d.get("convergence_time_s")),
+                "speed_changes": d.get("speed_changes", {}).get("total"),
+                "mean_gap_m": _num(d.get("mean_gap_m")),
+                "settled_mean_gap_m": _num(d.get("settled_mean_gap_m")),
+                "min_gap_m": _num(d.get("min_gap_m")),
+                "min_time_to_collision_s": _num(d.get("min_time_to_collision_s")),
+                "time_below_standstill_s": _num(d.get("time_below_standstill_s")),
+                "guard_interventions_per_vehicle_hour": _num(
+                    d.get("guard_interventions_per_vehicle_hour")
+                ),
+                "beacons_late_share": _num(d.get("beacons_late_share")),
+                "beacons_lost_share": _num(d.get("beacons_lost_share")),
+                "fuel_g": _num(d.get("fuel_g")),
+                "capacity_veh_per_km_lane": _num(d.get("capacity_veh_per_km_lane")),
+                "last_vehicle_reaction_s": _num(d.get("last_vehicle_reaction_s")),
+                "vehicle_length_m": _num(d.get("vehicle_length_m")),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -379,7 +376,7 @@ def _analyse_delay(
         sample = cell.simulate(packets=packets, seed=cfg.seed, saturated=saturated)
         ratios.append(bound_q / float(np.quantile(sample, 0.99)))
     claims.append(
-        _claim(
+        claim(
             "Cellular V2V bound is very tight (Fig. DSRC)",
             f"bound ÷ simulated 99 % quantile, n = 10, λ = 2/s: {ratios[0]:.1f}× "
             f"(figure's simulation), {ratios[1]:.1f}× (contenders saturated)",
@@ -396,7 +393,7 @@ def _analyse_delay(
                 factors.append((rate, n, n2, by_n[n2] / m))
     text = "; ".join(f"λ = {r:g}/s, n = {a} → {b}: {f:.2f}×" for r, a, b, f in factors)
     claims.append(
-        _claim(
+        claim(
             "Twice the vehicles: mmWave delay about 4× (Fig. mmWave)",
             "mean-delay bound when the hop count doubles: " + (text or "no pair"),
             bool(factors) and all(3.0 <= f <= 5.0 for *_, f in factors),
@@ -407,7 +404,7 @@ def _analyse_delay(
     hyb = float(top.get("hybrid split", math.nan))
     best_pure = float(min(top.get("cellular", math.inf), top.get("mmWave", math.inf)))
     claims.append(
-        _claim(
+        claim(
             "Hybrid beats both pure networks at high load (Fig. average)",
             f"mean-delay bound at λ = {d['arrival_rate'].max():g}/s: hybrid {hyb * 1e3:.3g} ms, "
             f"best pure network {best_pure * 1e3:.3g} ms",
@@ -417,7 +414,9 @@ def _analyse_delay(
     return claims
 
 
-def _claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
+def claim(claim: str, measured: str, confirmed: bool) -> dict[str, Any]:
+    """One row of an experiment's verdicts (:data:`Claims`): the paper's ``claim``, what was
+    ``measured``, and ``confirmed`` as the verdict."""
     return {
         "claim": claim,
         "measured": measured,
@@ -441,7 +440,7 @@ def _analyse_stability(
     conv = s.groupby("label")["convergence_time_s"].max()
     idc = conv[[c for c in conv.index if c.startswith("IDC")]]
     claims.append(
-        _claim(
+        claim(
             "IDC platoon stable within 20 s (Fig. stability)",
             "slowest convergence over seeds: "
             + ", ".join(f"{k} {v:.1f} s" for k, v in idc.items()),
@@ -450,7 +449,7 @@ def _analyse_stability(
     )
     order = [idc.get(f"IDC k2={k}", math.nan) for k in (1.1, 1.2, 1.3)]
     claims.append(
-        _claim(
+        claim(
             "Lower f2 (k2) settles faster (Fig. stability)",
             "convergence for k2 = 1.1, 1.2, 1.3: " + ", ".join(f"{v:.1f} s" for v in order),
             all(a <= b for a, b in itertools.pairwise(order)),
@@ -481,7 +480,7 @@ def _analyse_prediction(
     w = float(np.mean(counts.get("IDC with prediction", [math.nan])))
     wo = float(np.mean(counts.get("IDC without", [math.nan])))
     claims.append(
-        _claim(
+        claim(
             "Prediction: far fewer speed changes in the stable period (Fig. prediction)",
             f"vehicle-slots with a speed change after {stable_from:g} s: with {w:.1f}, "
             f"without {wo:.1f} (mean over seeds)",
@@ -511,14 +510,14 @@ def _analyse_distances(
         here = s[s["scenario"] == scenario]
         gap = here.groupby("label")["settled_mean_gap_m"].mean()
         claims.append(
-            _claim(
+            claim(
                 f"IDC converges within about 10 s (Fig. distances; {net})",
                 f"{idc} convergence, mean over seeds: {conv.get(idc, math.nan):.1f} s",
                 conv.get(idc, math.inf) <= 10.0,
             )
         )
         claims.append(
-            _claim(
+            claim(
                 f"IDC keeps the shortest gap of all controllers at 7.5 m/s (Fig. distances; {net})",
                 "settled mean gap: " + ", ".join(f"{k} {v:.2f} m" for k, v in gap.items()),
                 bool(len(gap)) and gap.idxmin() == idc,
@@ -564,7 +563,7 @@ def _analyse_capacity(
         net = "6G mmWave" if suffix else "cellular V2V"
         idc_cap = by.get(f"IDC{suffix}", math.nan)
         claims.append(
-            _claim(
+            claim(
                 f"About 3× the road capacity of the 30 m manual-driving rule ({net})",
                 f"IDC{suffix} {idc_cap:.1f} vs manual {manual:.1f} vehicles/km/lane: "
                 f"{idc_cap / manual:.2f}×",
@@ -573,7 +572,7 @@ def _analyse_capacity(
         )
         sensor = max(by.get(f"SCDC{suffix}", math.nan), by.get(f"VCDC{suffix}", math.nan))
         claims.append(
-            _claim(
+            claim(
                 f"About 10 % more capacity than sensor-only control (SCDC/VCDC; {net})",
                 f"IDC{suffix} {idc_cap:.1f} vs best sensor-only {sensor:.1f} vehicles/km/lane: "
                 f"{(idc_cap / sensor - 1) * 100:+.0f} %",
@@ -612,7 +611,7 @@ def _analyse_urgent_brake(
             else "one cellular broadcast, each receiver with its own drawn delay, 0.1 s steps"
         )
         claims.append(
-            _claim(
+            claim(
                 f"Cooperative urgent-brake reaction far faster than a sensor chain{suffix}",
                 f"last vehicle starts braking after: {idc} {coop:.2f} s, fastest sensor-only "
                 f"{sensor:.2f} s",
@@ -620,7 +619,7 @@ def _analyse_urgent_brake(
             )
         )
         claims.append(
-            _claim(
+            claim(
                 f"Cooperative reaction within milliseconds (≤ 25 ms, 3GPP TS 22.186){suffix}",
                 f"{idc} last-vehicle reaction {coop * 1e3:.0f} ms mean, {worst * 1e3:.0f} ms "
                 f"worst, leader's first hard braking to the last of six ({how}); contacts "
@@ -648,7 +647,7 @@ def _analyse_safety(
     for c in SAFETY_CONTROLLERS:
         rows = agg[agg["controller"] == c]
         claims.append(
-            _claim(
+            claim(
                 f"No contact in urgent-brake runs at any p and outage pattern ({c})",
                 f"{int(rows['contacts'].sum())} contacts in {int(rows['runs'].sum())} runs; "
                 + "; ".join(
@@ -662,7 +661,7 @@ def _analyse_safety(
         )
     idc = agg[(agg["controller"] == "idc") & (agg["pattern"] == "none")]
     claims.append(
-        _claim(
+        claim(
             "p is the share of beacons later than D; the guard acts more often as p grows (idc)",
             "; ".join(
                 f"p={r.p:g}: late {r.beacons_late_share:.4f}, "

@@ -8,6 +8,7 @@ no global matplotlib state (rcParams, current figure) is touched. Save with :fun
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -27,6 +28,23 @@ def _new_axes(title: str) -> tuple[Figure, Axes]:
     return fig, ax
 
 
+def _simulated(
+    ax: Axes, x: np.ndarray, sim: np.ndarray, label: str, color: str, **style: Any
+) -> None:
+    """Simulated values ``sim`` at ``x`` as circle markers, only where finite and positive (the
+    y axis is logarithmic)."""
+    keep = np.isfinite(sim) & (sim > 0)
+    ax.plot(x[keep], sim[keep], marker="o", color=color, label=label, **style)
+
+
+def _log_axes(ax: Axes, xlabel: str, ylabel: str) -> None:
+    """A logarithmic y axis, the axis labels and the legend of a delay figure."""
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize="small", loc="upper right")
+
+
 def ccdf_figure(
     table: pd.DataFrame, title: str, *, time_unit: str = "ms", floor: float = 1e-7
 ) -> Figure:
@@ -43,21 +61,9 @@ def ccdf_figure(
         d = group["delay_s"].to_numpy() * scale
         ax.step(d, group["bound"], where="post", color=color, label=f"{series}: bound")
         sim = group["simulated"].to_numpy(dtype=float)
-        keep = np.isfinite(sim) & (sim > 0)
-        ax.plot(
-            d[keep],
-            sim[keep],
-            linestyle="none",
-            marker="o",
-            markersize=3,
-            color=color,
-            label=f"{series}: simulated",
-        )
-    ax.set_yscale("log")
+        _simulated(ax, d, sim, f"{series}: simulated", color, linestyle="none", markersize=3)
+    _log_axes(ax, f"delay d ({time_unit})", "P(D > d)")
     ax.set_ylim(floor, 2.0)
-    ax.set_xlabel(f"delay d ({time_unit})")
-    ax.set_ylabel("P(D > d)")
-    ax.legend(fontsize="small", loc="upper right")
     return fig
 
 
@@ -74,19 +80,8 @@ def mean_delay_figure(table: pd.DataFrame, title: str) -> Figure:
             lam, group["mean_bound_s"] * 1e3, color=color, marker="s", label=f"{network}: bound"
         )
         sim = group["mean_simulated_s"].to_numpy(dtype=float) * 1e3
-        keep = np.isfinite(sim) & (sim > 0)
-        ax.plot(
-            lam[keep],
-            sim[keep],
-            linestyle="--",
-            marker="o",
-            color=color,
-            label=f"{network}: simulated",
-        )
-    ax.set_yscale("log")
-    ax.set_xlabel("arrival rate λ (packets/s per vehicle)")
-    ax.set_ylabel("mean delay (ms)")
-    ax.legend(fontsize="small", loc="upper right")
+        _simulated(ax, lam, sim, f"{network}: simulated", color, linestyle="--")
+    _log_axes(ax, "arrival rate λ (packets/s per vehicle)", "mean delay (ms)")
     return fig
 
 

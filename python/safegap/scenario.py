@@ -375,8 +375,30 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
     duration = r.number("duration_s", 60.0, lo=0.0, lo_open=True)
     if duration < step:
         raise r.fail("duration_s", f"must be at least one step ({step} s), got {duration}")
+    platoon = _platoon(r.table_of("platoon"))
+    # The sections are read in this order (the first error met is the one raised).
+    scenario = Scenario(
+        name=name,
+        folder=folder,
+        sumocfg=sumocfg,
+        routes=routes,
+        description=description,
+        step_length_s=step,
+        duration_s=duration,
+        platoon=platoon,
+        leader=_leader(r.table_of("leader"), platoon),
+        network=_network(r.table_of("network")),
+        conditions=_conditions(r.table_of("conditions"), folder),
+        communication=_communication(r.table_of("communication")),
+        events=_events(r, file, len(platoon.vehicles)),
+        controllers=_controllers(r),
+        raw=raw,
+    )
+    r.finish()
+    return scenario
 
-    p = r.table_of("platoon")
+
+def _platoon(p: _Reader) -> Platoon:
     vehicles = p.get("vehicles")
     if (
         not isinstance(vehicles, list)
@@ -399,14 +421,17 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         v_max_mps=p.number("v_max_mps", 36.0, lo=0.0, lo_open=True),
     )
     p.finish()
+    return platoon
 
-    lr = r.table_of("leader")
+
+def _leader(lr: _Reader, platoon: Platoon) -> Leader:
     profile_raw = lr.get("profile", [[0.0, platoon.initial_speed_mps]])
-    profile = _points(lr, "profile", profile_raw)
-    leader = Leader(profile=profile)
+    leader = Leader(profile=_points(lr, "profile", profile_raw))
     lr.finish()
+    return leader
 
-    nr = r.table_of("network")
+
+def _network(nr: _Reader) -> Network:
     params = nr.get("params", {})
     if not isinstance(params, Mapping):
         raise nr.fail("params", "must be a table of the network model's keyword parameters")
@@ -415,10 +440,10 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         params=dict(params),
     )
     nr.finish()
+    return network
 
-    conditions = _conditions(r.table_of("conditions"), folder)
 
-    cr = r.table_of("communication")
+def _communication(cr: _Reader) -> Communication:
     loss = None
     if "loss" in cr.table:
         lr = cr.table_of("loss")
@@ -437,7 +462,10 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         emergency=cr.string("emergency", "auto", choices=EMERGENCY_ROUTINGS),
     )
     cr.finish()
+    return communication
 
+
+def _events(r: _Reader, file: str, n_vehicles: int) -> tuple[Event, ...]:
     events_raw = r.get("events", [])
     if not isinstance(events_raw, list):
         raise r.fail("events", "must be an array of tables ([[events]])")
@@ -458,11 +486,14 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
                 time_s=time_s,
                 kind=kind,
                 duration_s=er.number("duration_s", lo=0.0, lo_open=True),
-                vehicles=_outage_vehicles(er, len(platoon.vehicles)),
+                vehicles=_outage_vehicles(er, n_vehicles),
             )
         events.append(event)
         er.finish()
+    return tuple(sorted(events, key=lambda e: e.time_s))
 
+
+def _controllers(r: _Reader) -> dict[str, dict[str, Any]]:
     ctl = r.get("controllers", {})
     if not isinstance(ctl, Mapping) or not all(isinstance(v, Mapping) for v in ctl.values()):
         raise r.fail("controllers", "must be a table of tables, one per controller")
@@ -472,24 +503,7 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
                 f"controllers.{cname}",
                 f"is not a known controller table (one of {', '.join(PARAMETER_TABLES)})",
             )
-    r.finish()
-    return Scenario(
-        name=name,
-        folder=folder,
-        sumocfg=sumocfg,
-        routes=routes,
-        description=description,
-        step_length_s=step,
-        duration_s=duration,
-        platoon=platoon,
-        leader=leader,
-        network=network,
-        conditions=conditions,
-        communication=communication,
-        events=tuple(sorted(events, key=lambda e: e.time_s)),
-        controllers={k: dict(v) for k, v in ctl.items()},
-        raw=raw,
-    )
+    return {k: dict(v) for k, v in ctl.items()}
 
 
 def _outage_vehicles(r: _Reader, n: int) -> tuple[int, ...] | None:
