@@ -344,6 +344,17 @@ pub struct TrainReport {
     pub loss: String,
 }
 
+/// Weights and biases layer by layer, each layer's weights column-major then its biases: the
+/// one parameter order of [`Mlp::parameters`] and [`Gradients::flatten`].
+fn flatten_layers(weights: &[DMatrix<f64>], biases: &[DVector<f64>]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for (w, b) in weights.iter().zip(biases) {
+        out.extend(w.iter());
+        out.extend(b.iter());
+    }
+    out
+}
+
 /// The gradient of the loss with respect to every weight and bias.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gradients {
@@ -356,12 +367,7 @@ pub struct Gradients {
 impl Gradients {
     /// All entries flattened in the order of [`Mlp::parameters`].
     pub fn flatten(&self) -> Vec<f64> {
-        let mut out = Vec::new();
-        for (w, b) in self.weights.iter().zip(&self.biases) {
-            out.extend(w.iter());
-            out.extend(b.iter());
-        }
-        out
+        flatten_layers(&self.weights, &self.biases)
     }
 }
 
@@ -809,12 +815,7 @@ impl Mlp {
 
     /// Every weight and bias, layer by layer (weights column-major, then biases).
     pub fn parameters(&self) -> Vec<f64> {
-        let mut out = Vec::new();
-        for (w, b) in self.weights.iter().zip(&self.biases) {
-            out.extend(w.iter());
-            out.extend(b.iter());
-        }
-        out
+        flatten_layers(&self.weights, &self.biases)
     }
 
     /// Replaces every weight and bias (same order as [`Mlp::parameters`]).

@@ -247,6 +247,23 @@ struct PredictorState {
 }
 
 impl MarkovPredictor {
+    /// The order n, if `values` holds at least one transition of it (n + 1 values): what
+    /// [`MarkovPredictor::fit`] and [`MarkovPredictor::evaluate`] need.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `values` otherwise.
+    fn check_series_length(&self, values: &[f64]) -> Result<usize> {
+        let n = self.config.order;
+        if values.len() < n + 1 {
+            return Err(Error::invalid(
+                "values",
+                format!("{} values", values.len()),
+                format!("at least order + 1 = {} values", n + 1),
+            ));
+        }
+        Ok(n)
+    }
+
     /// An empty predictor.
     ///
     /// # Errors
@@ -444,14 +461,7 @@ impl MarkovPredictor {
     /// [`Error::InvalidParameter`] for fewer than order + 1 values or a non-finite value;
     /// training errors.
     pub fn fit(&mut self, values: &[f64]) -> Result<TrainReport> {
-        let n = self.config.order;
-        if values.len() < n + 1 {
-            return Err(Error::invalid(
-                "values",
-                format!("{} values", values.len()),
-                format!("at least order + 1 = {} values", n + 1),
-            ));
-        }
+        let n = self.check_series_length(values)?;
         let levels = self.levels_of(values)?;
         self.counts.clear();
         self.recent.clear();
@@ -873,15 +883,8 @@ impl MarkovPredictor {
     /// [`Error::InvalidParameter`] for fewer than order + 1 values, a non-finite value, or the
     /// network sources before training.
     pub fn evaluate(&self, values: &[f64], source: Source) -> Result<Evaluation> {
-        let n = self.config.order;
+        let n = self.check_series_length(values)?;
         let k = self.config.levels;
-        if values.len() < n + 1 {
-            return Err(Error::invalid(
-                "values",
-                format!("{} values", values.len()),
-                format!("at least order + 1 = {} values", n + 1),
-            ));
-        }
         if matches!(source, Source::Neural | Source::Predictor) {
             self.trained_network()?;
         }

@@ -1,9 +1,9 @@
 //! Simulators of the hybrid network (DESIGN §5): the splitter over the two component simulators,
 //! or the shared queue of the parallel combination.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::montecarlo::cellular;
-use crate::montecarlo::mmwave::{self, TandemSpec, MAX_SLOTS};
+use crate::montecarlo::mmwave::{self, TandemSpec};
 use crate::network::hybrid::{HybridNetwork, ParallelChain, SplitNetwork};
 
 /// Simulates the hybrid for `slots` mmWave slots of time (the split) or common steps (the
@@ -17,15 +17,9 @@ use crate::network::hybrid::{HybridNetwork, ParallelChain, SplitNetwork};
 /// * parallel: [`mmwave::simulate_tandem`] of the shared-queue tandem.
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] unless 1 ≤ `slots` ≤ 2³²; errors of the component simulators.
+/// [`crate::Error::InvalidParameter`] unless 1 ≤ `slots` ≤ 2³²; errors of the component simulators.
 pub fn simulate(model: &HybridNetwork, slots: u64, seed: u64) -> Result<Vec<f64>> {
-    if !(1..=MAX_SLOTS).contains(&slots) {
-        return Err(Error::invalid(
-            "slots",
-            slots,
-            format!("an integer in [1, {MAX_SLOTS}]"),
-        ));
-    }
+    mmwave::check_slots(slots)?;
     match model {
         HybridNetwork::Split(s) => simulate_split(s, slots, seed),
         HybridNetwork::Parallel(p) => mmwave::simulate_tandem(&parallel_spec(p), slots, seed),

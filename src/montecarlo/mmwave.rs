@@ -23,6 +23,22 @@ use crate::rng::{rng, Rng};
 /// Upper limit on simulated slots per call.
 pub const MAX_SLOTS: u64 = 1 << 32;
 
+/// `slots` if 1 ≤ `slots` ≤ [`MAX_SLOTS`].
+///
+/// # Errors
+/// [`Error::InvalidParameter`] naming `slots` otherwise.
+pub(crate) fn check_slots(slots: u64) -> Result<u64> {
+    if (1..=MAX_SLOTS).contains(&slots) {
+        Ok(slots)
+    } else {
+        Err(Error::invalid(
+            "slots",
+            slots,
+            format!("an integer in [1, {MAX_SLOTS}]"),
+        ))
+    }
+}
+
 /// Draws the packets of one slot from a Poisson law (0 for a zero rate).
 pub(crate) fn poisson_count(law: &Option<Poisson<f64>>, r: &mut Rng) -> f64 {
     law.as_ref().map_or(0.0, |p| p.sample(r))
@@ -210,13 +226,7 @@ pub fn simulate(chain: &MmWaveChain, slots: u64, seed: u64) -> Result<Vec<f64>> 
 /// [`Error::InvalidParameter`] unless 1 ≤ `steps` ≤ 2³²; [`Error::Numerical`] if the tandem
 /// does not drain within 10⁸ extra steps.
 pub fn simulate_tandem(spec: &TandemSpec, steps: u64, seed: u64) -> Result<Vec<f64>> {
-    if !(1..=MAX_SLOTS).contains(&steps) {
-        return Err(Error::invalid(
-            "slots",
-            steps,
-            format!("an integer in [1, {MAX_SLOTS}]"),
-        ));
-    }
+    check_slots(steps)?;
     check::positive("slot_s", spec.step_s)?;
     let mut r = rng(seed);
     let arrivals = poisson_law(spec.arrivals_per_step)?;
