@@ -6,6 +6,8 @@ Every error from the Rust core arrives as one of these (the mapping is in
 
 from __future__ import annotations
 
+import math
+
 __all__ = [
     "InvalidParameterError",
     "ModelFileError",
@@ -62,14 +64,25 @@ class ModelFileError(SafegapError):
 MAX_SEED = 2**31 - 1
 
 
+def invalid(name: str, value: str, expected: str) -> InvalidParameterError:
+    """The :class:`InvalidParameterError` of parameter ``name`` given ``value`` (as shown) where
+    ``expected`` is valid, with the core's message ``NAME = VALUE is invalid: expected ...``."""
+    return InvalidParameterError(
+        f"{name} = {value} is invalid: expected {expected}", name, value, expected
+    )
+
+
 def check_seed(seed: object, name: str = "seed") -> int:
     """``seed`` if it is an integer in [0, :data:`MAX_SEED`]; else
     :class:`InvalidParameterError` naming ``name`` and that range."""
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise InvalidParameterError(
-            f"{name} = {seed!r} is invalid: expected an integer in [0, {MAX_SEED}]",
-            name,
-            repr(seed),
-            f"an integer in [0, {MAX_SEED}]",
-        )
+        raise invalid(name, repr(seed), f"an integer in [0, {MAX_SEED}]")
     return seed
+
+
+def check_positive(value: object, name: str) -> float:
+    """``value`` if it is a finite number > 0; else :class:`InvalidParameterError` naming
+    ``name``."""
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise invalid(name, str(value), "a finite number > 0")
+    return float(value)

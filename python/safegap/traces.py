@@ -20,7 +20,7 @@ import pandas as pd
 
 from safegap import _core
 from safegap._io import atomic_write
-from safegap.errors import InvalidParameterError
+from safegap.errors import InvalidParameterError, check_positive
 
 __all__ = [
     "OPTIONAL_COLUMNS",
@@ -67,21 +67,8 @@ def generate(*, duration_s: float, seed: int = 0, **params: Any) -> pd.DataFrame
     ``params`` are fields of :func:`default_trace_params`; the number of samples is
     ``floor(duration_s / step_s) + 1``.
     """
-    if not (isinstance(duration_s, int | float) and math.isfinite(duration_s) and duration_s > 0):
-        raise InvalidParameterError(
-            f"duration_s = {duration_s} is invalid: expected a finite number > 0",
-            "duration_s",
-            str(duration_s),
-            "a finite number > 0",
-        )
-    step_s = params.get("step_s", default_trace_params()["step_s"])
-    if not (isinstance(step_s, int | float) and math.isfinite(step_s) and step_s > 0):
-        raise InvalidParameterError(
-            f"step_s = {step_s} is invalid: expected a finite number > 0",
-            "step_s",
-            str(step_s),
-            "a finite number > 0",
-        )
+    check_positive(duration_s, "duration_s")
+    step_s = check_positive(params.get("step_s", default_trace_params()["step_s"]), "step_s")
     n_steps = math.floor(duration_s / step_s + 1e-9) + 1
     return generate_trace(n_steps, seed=seed, params=params)
 
