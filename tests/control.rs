@@ -479,6 +479,68 @@ fn scdc_and_vcdc_are_string_stable_in_simulation() {
     }
 }
 
+/// Two vehicles under VCDC (noise off): the predecessor starts at `v_pred`, `gap` ahead of the
+/// follower at `v`, and after `brake_at_s` brakes at `brake` to a stop; returns the smallest
+/// bumper-to-bumper gap over `horizon_s`.
+fn vcdc_min_gap(v: f64, v_pred: f64, gap: f64, brake_at_s: f64, brake: f64, horizon_s: f64) -> f64 {
+    let params = VcdcParams {
+        sigma_gap_m: 0.0,
+        sigma_speed_ms: 0.0,
+        ..VcdcParams::default()
+    };
+    let mut ctrl = Vcdc::new(params).unwrap();
+    let mut platoon = PointMassPlatoon::new(2, v, &[gap], LENGTH).unwrap();
+    platoon.speeds[0] = v_pred;
+    let mut min_gap = gap;
+    for k in 0..(horizon_s / DT).round() as usize {
+        let t = k as f64 * DT;
+        let lead = platoon.speeds[0];
+        let lead = if t >= brake_at_s {
+            (lead - brake * DT).max(0.0)
+        } else {
+            lead
+        };
+        platoon
+            .step(&mut ctrl, DT, conditions(), lead, &[], &[], &[])
+            .unwrap();
+        min_gap = min_gap.min(platoon.gaps()[0]);
+    }
+    min_gap
+}
+
+/// The two situations of VCDC's contacts in the merge bottleneck: a stopped queue at the end of
+/// the acceleration lane found 112 m ahead at 36 m/s (the linear law starts braking only at
+/// 110 m), and a predecessor 65 m ahead at 35.6 m/s that brakes at b to a stop (the linear law
+/// first accelerates on the spacing surplus). The braking constraint stops the follower short.
+#[test]
+fn vcdc_stops_behind_a_stopped_or_hard_braking_predecessor() {
+    let stopped = vcdc_min_gap(36.0, 0.0, 112.0, 0.0, 0.0, 30.0);
+    let braking = vcdc_min_gap(35.6, 35.6, 65.0, 0.0, 6.0, 30.0);
+    eprintln!("VCDC min gap: stopped queue {stopped:.2} m, hard brake {braking:.2} m");
+    assert!(stopped > 0.0, "contact behind a stopped queue: {stopped} m");
+    assert!(braking > 0.0, "contact behind a hard brake: {braking} m");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// From any start at or below VCDC's safe speed, whatever the predecessor brakes (at most b,
+    /// from any moment, down to a stop), the follower never touches it.
+    #[test]
+    fn vcdc_never_collides_from_a_safe_start(
+        v_pred in 0.0f64..36.0,
+        v_share in 0.0f64..=1.0,
+        gap in 0.5f64..150.0,
+        brake_at_s in 0.0f64..10.0,
+        brake in 0.5f64..=6.0,
+    ) {
+        let params = VcdcParams::default();
+        let v = (v_share * params.safe_speed(gap, v_pred)).min(params.v_max);
+        let min_gap = vcdc_min_gap(v, v_pred, gap, brake_at_s, brake, 60.0);
+        prop_assert!(min_gap > 0.0, "contact: min gap {} from v = {}", min_gap, v);
+    }
+}
+
 /// A string-unstable choice (Ploeg's gains with a short headway, sensor only) is rejected.
 #[test]
 fn string_unstable_gains_are_rejected() {

@@ -351,8 +351,10 @@ class Scdc(Controller):
 class Vcdc(Controller):
     """VCDC rebuilt from the cited work's description (its equations are not available).
 
-    Sensor only: a velocity reference saturated to [0, v_max], tracked with limited acceleration
-    through a first-order lag; the gains must be string stable.
+    Sensor only: a velocity reference saturated to [0, v_max] and to the safe speed from which
+    the follower still stops behind a predecessor braking at max_brake (braking at max_brake
+    above it), tracked with limited acceleration through a first-order lag; the gains must be
+    string stable.
     """
 
     def __new__(

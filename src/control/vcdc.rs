@@ -10,9 +10,20 @@
 //! acceleration through a first-order actuation lag τ:
 //!
 //! ```text
-//! e = d̃ − (r + h v),   v_ref = clip(v + Δṽ + k_v e, 0, v_max)
-//! u = clip((v_ref − v)/τ_v, −b, A_a),   a ← a + (u − a)·min(1, dt/τ),   v' = clip(v + a dt, 0, v_max)
+//! e = d̃ − (r + h v),   v_ref = min(clip(v + Δṽ + k_v e, 0, v_max), v_safe)
+//! u = clip((v_ref − v)/τ_v, −b, A_a)  (u = −b when v > v_safe),
+//! a ← a + (u − a)·min(1, dt/τ),   v' = clip(v + a dt, 0, v_max)
+//! v_safe = −bτ + √(b²τ² + (v + Δṽ)² + 2b(d̃ − r))
 //! ```
+//!
+//! The braking constraint v_safe ([`VcdcParams::safe_speed`], Gipps' safe speed with the lag τ
+//! as reaction time) is the speed from which the follower still stops r behind a predecessor
+//! that brakes at b. The linear law alone does not brake for a spacing *surplus*: a follower
+//! 65 m behind a predecessor at 35.6 m/s (e = +27 m) still accelerates when the predecessor
+//! starts braking at b, and one at 36 m/s that finds a stopped vehicle 112 m ahead (the end of
+//! an acceleration lane) does not brake before 110 m, too late for b = 6 m/s² — contacts in
+//! the merge bottleneck before the constraint. In steady following (gap r + h v, h ≥ τ)
+//! v_safe > v, so the constraint leaves the linear loop below unchanged.
 //!
 //! Linearised (no saturation), from the predecessor's position to the follower's:
 //!
@@ -82,6 +93,22 @@ impl VcdcParams {
         string_stability_gain(&[k, 1.0], &[k, 1.0 + k * h, tv, tau * tv])
     }
 
+    /// The braking constraint v_safe = −bτ + √(b²τ² + v_p² + 2b(d̃ − r)) (0 when the root is
+    /// not real or negative): the highest speed from which the follower, reacting after the lag
+    /// τ and then braking at b, stops r behind a predecessor at measured speed v_p = v + Δṽ that
+    /// brakes at b too (Gipps' safe speed). At equal speeds it exceeds v once the gap is above
+    /// r + τ·v, so it never binds in steady following at h ≥ τ.
+    pub fn safe_speed(&self, gap: f64, v_pred: f64) -> f64 {
+        let (b, tau) = (self.max_brake, self.lag_s);
+        let vp = v_pred.max(0.0);
+        let root = b * b * tau * tau + vp * vp + 2.0 * b * (gap - self.standstill_m);
+        if root > 0.0 {
+            (root.sqrt() - b * tau).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// Checks every field, and string stability.
     ///
     /// # Errors
@@ -111,14 +138,24 @@ impl SensorLaw for VcdcParams {
         VcdcParams::validate(self)
     }
 
-    /// Tracks the velocity reference (saturated to [0, v_max]) with limited acceleration.
+    /// Tracks the velocity reference (saturated to [0, min(v_max, v_safe)]) with limited
+    /// acceleration, and brakes at b when faster than v_safe (module formula).
     fn command(&self, v: f64, gap: f64, dv: f64) -> SensorCommand {
         let desired = self.standstill_m + self.headway_s * v;
-        let v_ref = (v + dv + self.kv * (gap - desired)).clamp(0.0, self.v_max);
+        let v_safe = self.safe_speed(gap, v + dv);
+        let v_ref = (v + dv + self.kv * (gap - desired))
+            .clamp(0.0, self.v_max)
+            .min(v_safe);
+        let constrained = v > v_safe;
+        let accel = if constrained {
+            -self.max_brake
+        } else {
+            ((v_ref - v) / self.tracking_s).clamp(-self.max_brake, self.accel)
+        };
         SensorCommand {
-            accel: ((v_ref - v) / self.tracking_s).clamp(-self.max_brake, self.accel),
+            accel,
             desired_m: desired,
-            constrained: false,
+            constrained,
         }
     }
 

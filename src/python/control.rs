@@ -558,8 +558,10 @@ impl PyScdc {
 ///
 /// Rebuilt from the description in Zegers et al. (IEEE TCST 26(5), 2018), whose equations are
 /// not available here (docs/model.md). Sensor only: a velocity reference from the measured
-/// predecessor speed and spacing error, saturated to [0, v_max], tracked with limited
-/// acceleration through a first-order lag; gains must be string stable.
+/// predecessor speed and spacing error, saturated to [0, v_max] and to the safe speed from which
+/// the follower still stops behind a predecessor braking at max_brake (braking at max_brake
+/// above it), tracked with limited acceleration through a first-order lag; gains must be
+/// string stable.
 #[pyclass(module = "safegap._core", name = "Vcdc", extends = PyController, frozen)]
 pub struct PyVcdc {
     params: VcdcParams,
