@@ -219,8 +219,34 @@ def test_analyse_judges_with_the_flows_and_names_the_runs_without_a_queue(tmp_pa
     assert "scdc 100% seed 0" in ten["measured"]
     assert "idc-6g 100%" not in ten["measured"]
     assert target["verdict"] == "confirmed"  # 2.2× and above SCDC
+    # ... against a peer whose run had no queue: named as a lower bound in this row too.
+    assert "scdc 100% seed 0" in target["measured"]
     assert contact["verdict"] == "confirmed"
     agg = pd.read_csv(tmp_path / "bottleneck" / "aggregate.csv")
     top = agg[agg["penetration"] == 1.0].set_index("controller")
     assert top.loc["idc-6g", "ratio_to_human_only"] == pytest.approx(4400 / 2000)
     assert not top.loc["scdc", "queued_in_every_run"]
+
+
+def test_the_report_header_describes_the_bottleneck_sweep_that_ran(tmp_path: Path) -> None:
+    # The bottleneck has its own seeds and run length (quick: 1 seed, 420 s, 180 s warm-up),
+    # not the paper experiments' (quick: 2 seeds, 30 s runs).
+    from safegap.experiments import ReproduceConfig, configuration_lines
+
+    cfg = ReproduceConfig.make(tmp_path, quick=True, seeds=None)
+    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=True, seeds=cfg.seeds)
+    (line,) = configuration_lines(cfg, ["bottleneck"])
+    assert f"{sweep.seeds} seed per point" in line
+    assert f"{sweep.duration_s:g} s runs with the first {sweep.warmup_s:g} s cut" in line
+    assert "0/25/50/75/100 %" in line
+    assert "IDC (6G mmWave)" in line
+    assert "SUMO ACC" in line
+    assert f"{cfg.duration_s:g} s runs" not in line
+    assert f"{cfg.seeds} seeds" not in line
+    paper, own = configuration_lines(cfg, ["stability", "bottleneck"])
+    assert "stability" in paper
+    assert f"{cfg.seeds} seeds per configuration" in paper
+    assert own == line
+    full = ReproduceConfig.make(tmp_path, quick=False, seeds=None)
+    (line,) = configuration_lines(full, ["bottleneck"])
+    assert "3 seeds per point, 1200 s runs with the first 600 s cut" in line

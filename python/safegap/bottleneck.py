@@ -457,6 +457,16 @@ class BottleneckSweep:
             return cls(seeds=1, duration_s=420.0, warmup_s=180.0)
         return cls(seeds=3)
 
+    def describe(self) -> str:
+        """The sweep's configuration in one line (the report's header)."""
+        shares = "/".join(f"{p * 100:g}" for p in self.penetrations)
+        labels = ", ".join(BOTTLENECK_CONTROLLERS[c].label for c in self.controllers)
+        seeds = f"{self.seeds} seed{'s' if self.seeds != 1 else ''}"
+        return (
+            f"{seeds} per point, {self.duration_s:g} s runs with the first {self.warmup_s:g} s "
+            f"cut as warm-up, connected shares {shares} % of {labels} (human-only at 0 %)"
+        )
+
 
 def plan(sweep: BottleneckSweep, experiment: str = "bottleneck") -> list[RunSpec]:
     """The sweep's runs (validated here, before anything runs), the highest connected share
@@ -658,7 +668,8 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
                 f"{BOTTLENECK_CONTROLLERS[best_peer].label} {peers[best_peer]:.0f}"
                 if best_peer
                 else "none"
-            ),
+            )
+            + caveat,
             idc6 >= 2 * human and all(idc6 > v for v in peers.values()),
         )
     )

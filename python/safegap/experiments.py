@@ -27,6 +27,7 @@ __all__ = [
     "EXPERIMENTS",
     "ReproduceConfig",
     "aggregate_series",
+    "configuration_lines",
     "plan",
     "reproduce",
     "speed_changing_vehicles",
@@ -787,7 +788,7 @@ def reproduce(
         claims += EXPERIMENTS[name].analyse(out, cfg, specs)
 
     elapsed = time.perf_counter() - t0
-    _report(out, claims, cfg, result.executed, result.skipped, elapsed)
+    _report(out, claims, cfg, selected, result.executed, result.skipped, elapsed)
     return {
         "claims": claims,
         "executed": result.executed,
@@ -831,10 +832,31 @@ def _safety_figure(agg: pd.DataFrame, path: Path) -> Path:
     return path
 
 
+def configuration_lines(cfg: ReproduceConfig, experiments: Sequence[str]) -> list[str]:
+    """The report's configuration, one line per kind of experiment that ran: the paper's
+    experiments share ``cfg``'s seeds and run length; the bottleneck sweep has its own
+    (:meth:`safegap.bottleneck.BottleneckSweep.for_reproduction`)."""
+    kind = "quick" if cfg.quick else "full"
+    lines = []
+    paper = [e for e in experiments if e != "bottleneck"]
+    if paper:
+        lines.append(
+            f"Configuration ({kind}) of {', '.join(paper)}: {cfg.seeds} seeds per configuration "
+            f"({cfg.safety_seeds} for safety), {cfg.duration_s:g} s runs."
+        )
+    if "bottleneck" in experiments:
+        from safegap import bottleneck
+
+        sweep = bottleneck.BottleneckSweep.for_reproduction(quick=cfg.quick, seeds=cfg.seeds)
+        lines.append(f"Configuration ({kind}) of bottleneck: {sweep.describe()}.")
+    return lines
+
+
 def _report(
     out: Path,
     claims: list[dict[str, Any]],
     cfg: ReproduceConfig,
+    experiments: Sequence[str],
     executed: int,
     skipped: int,
     elapsed: float,
@@ -842,9 +864,8 @@ def _report(
     lines = [
         "# safegap — reproduction of the paper's evaluation",
         "",
-        f"Configuration: {'quick' if cfg.quick else 'full'}, {cfg.seeds} seeds per configuration "
-        f"({cfg.safety_seeds} for safety), {cfg.duration_s:g} s runs. Runs executed: {executed}, "
-        f"skipped (already written): {skipped}; {elapsed:.0f} s.",
+        *configuration_lines(cfg, experiments),
+        f"Runs executed: {executed}, skipped (already written): {skipped}; {elapsed:.0f} s.",
         "",
         "| paper's claim | our measurement | verdict |",
         "| --- | --- | --- |",
