@@ -451,8 +451,8 @@ class BottleneckSweep:
     def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
         """Full: 1200 s runs, 600 s warm-up, 3 seeds (25 configurations × 20 min of traffic
         each); quick: 420 s runs, 180 s warm-up, 1 seed. Both at every penetration (0, 25, 50,
-        75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores (one VCDC run at 100 %
-        about 2 min of it; longer when the cores are shared)."""
+        75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores, 4 min 28 s on 2 cores
+        shared with other jobs (its longest runs, at 100 %, about 1 min each)."""
         if quick:
             return cls(seeds=1, duration_s=420.0, warmup_s=180.0)
         return cls(seeds=3)
@@ -470,8 +470,8 @@ class BottleneckSweep:
 
 def plan(sweep: BottleneckSweep, experiment: str = "bottleneck") -> list[RunSpec]:
     """The sweep's runs (validated here, before anything runs), the highest connected share
-    first: those are the slowest runs (a VCDC run at 100 % took 204 s of a quick sweep's
-    5 min), and started first they overlap the many short ones instead of trailing alone."""
+    first: those are the slowest runs (57–80 s each of a quick sweep's 4 min 28 s on shared
+    cores), and started first they overlap the many short ones instead of trailing alone."""
     shares = sorted((p for p in sweep.penetrations if p > 0), reverse=True)
     runs = [(c, p) for p in shares for c in sweep.controllers]
     runs.append(("human", 0.0))

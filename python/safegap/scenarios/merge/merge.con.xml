@@ -1,7 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Entry lanes 0 and 1 continue, 2 and 3 end at "narrow" (their vehicles change right first);
-     ramp onto the acceleration lane, mainline lanes straight through; the acceleration lane
-     ends (vehicles on it must change left before merge_end). -->
+<!-- Entry lanes straight on; ramp onto the acceleration lane, mainline lanes straight through;
+     the acceleration lane ends (vehicles on it must change left before merge_end). -->
 <connections>
     <connection from="entry" to="up" fromLane="0" toLane="0"/>
     <connection from="entry" to="up" fromLane="1" toLane="1"/>

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Mainline 120 km/h (33.33 m/s), ramp 80 km/h (22.22 m/s). "entry" has four lanes so that
-     SUMO can insert more than any controller's two-lane capacity (insertion on a lane is limited
-     by the inserted vehicle's own safe gap); its lanes 2 and 3 end at "narrow". Lane 0 of
+<!-- Mainline 120 km/h (33.33 m/s), ramp 80 km/h (22.22 m/s). "entry" is where the mainline
+     demand is inserted, anywhere along it (merge.rou.xml); a four-lane entry narrowing to two was
+     tried and rejected (the narrowing became a second bottleneck, docs/experiments.md). Lane 0 of
      "merge" is the acceleration lane fed by the ramp; it has no successor (a lane drop at
      merge_end). -->
 <edges>

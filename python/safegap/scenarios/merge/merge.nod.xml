@@ -1,8 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- A freeway with an on-ramp merge, fed from a wide entry: a 600 m four-lane entry edge (where
-     the demand is inserted) narrows to two lanes 1,400 m before the merge; the ramp joins a
-     326 m acceleration lane (edge "merge", three lanes) that ends at merge_end, where the freeway
-     is two lanes again. Regenerate the network: netconvert -c merge.netccfg -->
+<!-- A two-lane freeway with an on-ramp merge: a 1 km entry edge (where the mainline demand is
+     inserted), 1 km more to the merge; the ramp joins a 326 m acceleration lane (edge "merge",
+     three lanes) that ends at merge_end, where the freeway is two lanes again. Regenerate the
+     network: netconvert -c merge.netccfg -->
 <nodes>
     <node id="start" x="0" y="0"/>
     <node id="narrow" x="1000" y="0"/>

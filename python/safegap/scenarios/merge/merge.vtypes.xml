@@ -4,7 +4,11 @@
      brakes in the safety guards of safegap's controllers. The connected vehicles ("cav") are
      driven by safegap's PlatoonControl; SUMO's own peers are "cav_cacc" (carFollowModel CACC,
      time gap 0.6 s) and "cav_acc" (carFollowModel ACC, time gap 1.1 s), both with the gains of
-     SUMO's defaults (Milanes & Shladover 2014; Xiao, Wang & van Arem 2017). -->
+     SUMO's defaults (Milanes & Shladover 2014; Xiao, Wang & van Arem 2017). Every vType brakes
+     at most at 6 m/s2 (one physical limit for all). SUMO's ACC accepts a lane change in front of
+     an ACC follower at its equilibrium spacing (MSCFModel_ACC::getSecureGap), not at a braking
+     distance; at 6 m/s2 that gave its few contacts in the quick sweep (none at SUMO's default 9,
+     docs/experiments.md). -->
 <routes>
     <vType id="human" vClass="passenger" length="5" minGap="2.5" emergencyDecel="6"
            color="0.7,0.7,0.7"/>
