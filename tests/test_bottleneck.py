@@ -170,6 +170,16 @@ def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path)
     assert any(c["claim"].startswith("No contact") and c["verdict"] == "confirmed" for c in claims)
 
 
+def test_vcdc_at_full_share_has_no_contact_in_the_ramp_queue(tmp_path: Path) -> None:
+    # Before VCDC's braking constraint its ramp vehicles ran at 30-36 m/s into the queue at the
+    # acceleration lane's end: 9 contact pairs in the first 90 s of this run (from 59.7 s on).
+    cfg = bottleneck.BottleneckConfig("vcdc", 1.0, seed=0, duration_s=90.0, warmup_s=60.0)
+    s = bottleneck.run(cfg, tmp_path)
+    assert s["controlled_vehicles"] > 100
+    assert s["control_errors"] == 0
+    assert s["contacts"] == 0, s["contact_pairs"]
+
+
 def test_consecutive_controlled_runs_in_one_process(tmp_path: Path) -> None:
     # A batch worker runs one task after another in the same process: the first run's step
     # listener must not be called by the second (libsumo keeps listeners over close()).
