@@ -452,17 +452,27 @@ class BottleneckSweep:
     def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
         """Full: 1200 s runs, 600 s warm-up, 3 seeds (25 configurations × 20 min of traffic
         each); quick: 420 s runs, 180 s warm-up, 1 seed. Both at every penetration (0, 25, 50,
-        75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores (one VCDC run at 100 %
-        about 2 min of it; longer when the cores are shared)."""
+        75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores, 4 min 28 s on 2 cores
+        shared with other jobs (its longest runs, at 100 %, about 1 min each)."""
         if quick:
             return cls(seeds=1, duration_s=420.0, warmup_s=180.0)
         return cls(seeds=3)
 
+    def describe(self) -> str:
+        """The sweep's configuration in one line (the report's header)."""
+        shares = "/".join(f"{p * 100:g}" for p in self.penetrations)
+        labels = ", ".join(BOTTLENECK_CONTROLLERS[c].label for c in self.controllers)
+        seeds = f"{self.seeds} seed{'s' if self.seeds != 1 else ''}"
+        return (
+            f"{seeds} per point, {self.duration_s:g} s runs with the first {self.warmup_s:g} s "
+            f"cut as warm-up, connected shares {shares} % of {labels} (human-only at 0 %)"
+        )
+
 
 def plan(sweep: BottleneckSweep, experiment: str = "bottleneck") -> list[RunSpec]:
     """The sweep's runs (validated here, before anything runs), the highest connected share
-    first: those are the slowest runs (a VCDC run at 100 % took 204 s of a quick sweep's
-    5 min), and started first they overlap the many short ones instead of trailing alone."""
+    first: those are the slowest runs (57–80 s each of a quick sweep's 4 min 28 s on shared
+    cores), and started first they overlap the many short ones instead of trailing alone."""
     shares = sorted((p for p in sweep.penetrations if p > 0), reverse=True)
     runs = [(c, p) for p in shares for c in sweep.controllers]
     runs.append(("human", 0.0))
@@ -648,7 +658,8 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
                 f"{BOTTLENECK_CONTROLLERS[best_peer].label} {peers[best_peer]:.0f}"
                 if best_peer
                 else "none"
-            ),
+            )
+            + caveat,
             idc6 >= 2 * human and all(idc6 > v for v in peers.values()),
         )
     )
