@@ -351,6 +351,44 @@ impl CellularV2V {
         Ok(Self::from_mix(params, point, mix))
     }
 
+    /// The tagged station's service while exactly `busy_others` of the other stations are
+    /// backlogged, each attempting with the saturated fixed point of `busy_others + 1`
+    /// stations (no other station attempts when `busy_others = 0`). `params.n_vehicles` is
+    /// ignored except as the upper limit of `busy_others` (a state of the Markov-modulated
+    /// load-aware bound).
+    #[doc(hidden)]
+    pub fn busy_state(params: &CellularParams, busy_others: usize) -> Result<Self> {
+        let mut p = params.clone();
+        p.contention = Contention::Saturated;
+        if busy_others == 0 {
+            let p_a = attempt_probability(&p, 0.0);
+            let point = LoadPoint {
+                p_collision: 0.0,
+                p_attempt: p_a,
+                others_busy: 0.0,
+                others_attempt: 0.0,
+            };
+            let mix = SlotMix {
+                idle: 1.0,
+                success: 0.0,
+                collision: 0.0,
+            };
+            return Ok(Self::from_mix(p, point, mix));
+        }
+        p.n_vehicles = busy_others + 1;
+        let (p_c, p_a) = solve_fixed_point(&p)?;
+        Ok(Self::from_fixed_point(p, p_c, p_a))
+    }
+
+    /// The load-aware model with ρ_o ≥ `floor` (prototype).
+    #[doc(hidden)]
+    pub fn new_with_busy_floor(params: CellularParams, floor: f64) -> Result<Self> {
+        params.validate()?;
+        let point = crate::network::contention::solve_load_aware_floor(&params, floor)?;
+        let mix = tagged_mix(&params, point.others_attempt);
+        Ok(Self::from_mix(params, point, mix))
+    }
+
     /// The saturated model (DESIGN §2): every other station attempts with p_a.
     fn from_fixed_point(params: CellularParams, p_c: f64, p_a: f64) -> Self {
         let mix = slot_mix(&params, p_a);
