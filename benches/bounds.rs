@@ -33,7 +33,7 @@ fn cellular(c: &mut Criterion) {
         b.iter(|| model.violation_probability(black_box(0.5)).unwrap())
     });
     // The load-aware model (DESIGN §15, opt-in): the joint fixed point solved in every query,
-    // then the union and martingale bounds. Set explicitly: the default contention is saturated.
+    // the busy-station chain and its bound. Set explicitly: the default contention is saturated.
     let load_aware = CellularParams {
         contention: Contention::LoadAware,
         ..CellularParams::default()

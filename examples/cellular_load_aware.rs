@@ -3,7 +3,7 @@
 //! ρ ∈ {0.05, 0.15, …, 0.95}, ρ the model's utilisation λ·E[δ] (`with_utilisation`).
 //!
 //! ```text
-//! cargo run --release --example cellular_load_aware [packets per point, default 2000000]
+//! cargo run --release --example cellular_load_aware [packets per point, default 2000000] [fresh]
 //! ```
 //!
 //! One Markdown row per point: λ, the simulated utilisation (λ × the simulated mean service
@@ -13,7 +13,7 @@
 
 use _core::montecarlo::cellular::simulate;
 use _core::montecarlo::{compare_tail, tail_quantile};
-use _core::network::cellular::{CellularParams, CellularV2V};
+use _core::network::cellular::{CellularParams, CellularV2V, Contention};
 use _core::network::DelayModel;
 
 const EPSILONS: [f64; 3] = [1e-2, 1e-3, 1e-4];
@@ -23,20 +23,31 @@ fn main() -> Result<(), _core::Error> {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(2_000_000);
+    // `fresh`: points off the grid (other n, ρ and seeds), as a check on cases not tuned for.
+    let fresh = std::env::args().nth(2).as_deref() == Some("fresh");
+    let (ns, rhos, seed0): (&[usize], Vec<f64>, u64) = if fresh {
+        (&[5, 8, 12, 25, 40], vec![0.1, 0.3, 0.6, 0.9], 90_000)
+    } else {
+        (
+            &[2, 3, 4, 6, 10, 15, 20, 30, 50],
+            (0u32..10).map(|i| 0.05 + 0.1 * f64::from(i)).collect(),
+            1000,
+        )
+    };
     println!("| n | ρ | λ (/s) | simulated ρ | ρ_o | p_c | 1e-2 | 1e-3 | 1e-4 | min ε(d)/P̂ |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut ratios: [Vec<f64>; 3] = Default::default();
     let mut unsound = 0;
-    for &n in &[2usize, 3, 4, 6, 10, 15, 20, 30, 50] {
-        for i in 0u32..10 {
-            let rho = 0.05 + 0.1 * f64::from(i);
+    for &n in ns {
+        for (i, &rho) in rhos.iter().enumerate() {
             let model = CellularV2V::new(CellularParams {
                 n_vehicles: n,
+                contention: Contention::LoadAware,
                 ..CellularParams::default()
             })?
             .with_utilisation(rho)?;
             let p = model.params();
-            let sample = simulate(p, packets, 1000 + n as u64 * 17 + u64::from(i), false)?;
+            let sample = simulate(p, packets, seed0 + n as u64 * 17 + i as u64, false)?;
             let served = sample.service_s.iter().sum::<f64>() / sample.service_s.len() as f64;
             let mut cells = Vec::new();
             for (k, &eps) in EPSILONS.iter().enumerate() {

@@ -19,6 +19,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use crate::error::{check, Error, Result};
+use crate::network::busy_chain::BusyChain;
 pub use crate::network::contention::Contention;
 use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
@@ -311,6 +312,8 @@ pub struct CellularV2V {
     var_service: f64,
     /// Edge of the stable θ interval (per slot), when ρ < 1.
     theta_max: Option<f64>,
+    /// The load-aware bound's chain of busy others (`None` when saturated).
+    chain: Option<Box<BusyChain>>,
 }
 
 impl CellularV2V {
@@ -332,7 +335,10 @@ impl CellularV2V {
             Contention::LoadAware => {
                 let point = solve_load_aware(&params)?;
                 let mix = tagged_mix(&params, point.others_attempt);
-                Ok(Self::from_mix(params, point, mix))
+                let chain = BusyChain::new(&params)?;
+                let mut model = Self::from_mix(params, point, mix);
+                model.chain = Some(Box::new(chain));
+                Ok(model)
             }
         }
     }
@@ -355,8 +361,10 @@ impl CellularV2V {
     /// backlogged, each attempting with the saturated fixed point of `busy_others + 1`
     /// stations (no other station attempts when `busy_others = 0`). `params.n_vehicles` is
     /// ignored except as the upper limit of `busy_others` (a state of the Markov-modulated
-    /// load-aware bound).
-    #[doc(hidden)]
+    /// load-aware bound, [`BusyChain`]). The model has no bound of its own (no θ_max).
+    ///
+    /// # Errors
+    /// A failed fixed point (never expected for valid params).
     pub fn busy_state(params: &CellularParams, busy_others: usize) -> Result<Self> {
         let mut p = params.clone();
         p.contention = Contention::Saturated;
@@ -380,15 +388,6 @@ impl CellularV2V {
         Ok(Self::from_fixed_point(p, p_c, p_a))
     }
 
-    /// The load-aware model with ρ_o ≥ `floor` (prototype).
-    #[doc(hidden)]
-    pub fn new_with_busy_floor(params: CellularParams, floor: f64) -> Result<Self> {
-        params.validate()?;
-        let point = crate::network::contention::solve_load_aware_floor(&params, floor)?;
-        let mix = tagged_mix(&params, point.others_attempt);
-        Ok(Self::from_mix(params, point, mix))
-    }
-
     /// The saturated model (DESIGN §2): every other station attempts with p_a.
     fn from_fixed_point(params: CellularParams, p_c: f64, p_a: f64) -> Self {
         let mix = slot_mix(&params, p_a);
@@ -402,26 +401,7 @@ impl CellularV2V {
     }
 
     fn from_mix(params: CellularParams, point: LoadPoint, mix: SlotMix) -> Self {
-        let (p_c, p_a) = (point.p_collision, point.p_attempt);
-        let (s, t_s, t_c) = (
-            params.idle_slots,
-            params.success_slots,
-            params.collision_slots,
-        );
-        let mean_decrement = mix.idle * s + mix.success * t_s + mix.collision * t_c;
-        let (mean_service, var_service) = service_moments(&params, p_c, &mix);
-        let mut model = CellularV2V {
-            params,
-            p_collision: p_c,
-            p_attempt: p_a,
-            others_busy: point.others_busy,
-            others_attempt: point.others_attempt,
-            mix,
-            mean_decrement,
-            mean_service,
-            var_service,
-            theta_max: None,
-        };
+        let mut model = Self::assemble(params, point, mix);
         if model.utilisation() < 1.0 {
             let lam = model.params.arrival_rate_per_slot();
             // ln g(θ) = ln φ_δ(θ) + ln λ' − ln(λ'+θ) is convex and 0 at θ = 0 with slope
@@ -433,6 +413,31 @@ impl CellularV2V {
             model.theta_max = stable_theta_limit(stable, start, 1e6).ok();
         }
         model
+    }
+
+    /// The model's moments for a contention point and slot mix, without the stable θ interval.
+    fn assemble(params: CellularParams, point: LoadPoint, mix: SlotMix) -> Self {
+        let (p_c, p_a) = (point.p_collision, point.p_attempt);
+        let (s, t_s, t_c) = (
+            params.idle_slots,
+            params.success_slots,
+            params.collision_slots,
+        );
+        let mean_decrement = mix.idle * s + mix.success * t_s + mix.collision * t_c;
+        let (mean_service, var_service) = service_moments(&params, p_c, &mix);
+        CellularV2V {
+            params,
+            p_collision: p_c,
+            p_attempt: p_a,
+            others_busy: point.others_busy,
+            others_attempt: point.others_attempt,
+            mix,
+            mean_decrement,
+            mean_service,
+            var_service,
+            theta_max: None,
+            chain: None,
+        }
     }
 
     /// The same vehicles and protocol at another arrival rate (packets/s per vehicle). The
@@ -556,6 +561,16 @@ impl CellularV2V {
     /// Variance of the service time, s².
     pub fn service_time_var_s2(&self) -> f64 {
         self.var_service * self.params.slot_s * self.params.slot_s
+    }
+
+    /// Variance of the service time, slots².
+    pub fn service_time_var_slots2(&self) -> f64 {
+        self.var_service
+    }
+
+    /// The busy-station chain of the load-aware bound (`None` when saturated).
+    pub fn busy_chain(&self) -> Option<&BusyChain> {
+        self.chain.as_deref()
     }
 
     /// Mean service time in slots.
@@ -720,32 +735,6 @@ impl CellularV2V {
         ln_residual + ln_phi - (-ln_g.exp()).ln_1p()
     }
 
-    /// The θ-dependent factor of the martingale (Kingman) bound, ln k_m(θ), with
-    /// ε_m(d) = inf_{0<θ≤θ_max} e^{−θ d} k_m(θ) (d in slots, r_max = max(σ, t_s, t_c)):
-    ///
-    /// ```text
-    /// k_m(θ) = e^{θ r_max} φ_δ(θ)
-    /// ```
-    ///
-    /// From D ≤ δ + r_max + W with W = sup_m Σ (δ_i − T_i) independent of the packet's own δ, and
-    /// Doob's inequality for the supermartingale e^{θ S_m} (E[e^{θ(δ−T)}] = φ_δ λ'/(λ'+θ) ≤ 1):
-    /// P(W > x) ≤ e^{−θx}. Used by the load-aware model together with the union bound
-    /// ([`ln_bound_kernel`](Self::ln_bound_kernel)); +∞ outside (0, θ_max].
-    pub fn ln_martingale_kernel(&self, theta: f64) -> f64 {
-        match self.theta_max {
-            Some(t) if theta > 0.0 && theta <= t => {
-                theta * self.params.longest_slot() + self.ln_service_mgf(theta)
-            }
-            _ => f64::INFINITY,
-        }
-    }
-
-    /// True when the bound is the smaller of the union and the martingale bound (load-aware);
-    /// the saturated model keeps DESIGN §2's union bound alone.
-    fn uses_martingale(&self) -> bool {
-        self.params.contention == Contention::LoadAware
-    }
-
     /// The edge θ_max (per slot) of the stable interval, where φ_δ(θ) λ'/(λ'+θ) = 1.
     ///
     /// # Errors
@@ -835,50 +824,55 @@ impl CellularV2V {
 }
 
 impl DelayModel for CellularV2V {
-    /// The MGF bound, d in seconds; saturated: the union (Chernoff) bound alone, load-aware: the
-    /// smaller of it and the martingale bound (both are upper bounds):
+    /// The MGF bound, d in seconds. Saturated: the union (Chernoff) bound of DESIGN §2;
+    /// load-aware: the Markov-modulated martingale bound of its busy-station chain
+    /// ([`BusyChain::ln_kernel`], θ* its stable edge):
     ///
     /// ```text
-    /// ε(d) = min(1, inf_{0<θ<θ_max} e^{−θ d/slot_s} k(θ))       (k: ln_bound_kernel)
-    /// ε(d) = min(ε(d), inf_{0<θ≤θ_max} e^{−θ d/slot_s} k_m(θ))  (load-aware; ln_martingale_kernel)
+    /// saturated:   ε(d) = min(1, inf_{0<θ<θ_max} e^{−θ d/slot_s} k(θ))     (k: ln_bound_kernel)
+    /// load-aware:  ε(d) = min(1, inf_{0<θ≤θ*} e^{−θ d/slot_s} k_B(θ))      (k_B: BusyChain)
     /// ```
     fn violation_probability(&self, delay_s: f64) -> Result<f64> {
         check_delay(delay_s)?;
-        let theta_max = self.theta_max()?;
         let d = delay_s / self.params.slot_s;
-        let union = chernoff_violation(|t| -t * d + self.ln_bound_kernel(t), theta_max);
-        if !self.uses_martingale() {
-            return Ok(union);
+        if let Some(chain) = &self.chain {
+            let star = chain.stable_theta()?;
+            return Ok(chernoff_violation(
+                |t| -t * d + chain.ln_kernel(t),
+                star / (1.0 - THETA_EDGE),
+            ));
         }
-        let martingale = chernoff_violation(
-            |t| -t * d + self.ln_martingale_kernel(t),
-            theta_max / (1.0 - THETA_EDGE),
-        );
-        Ok(union.min(martingale))
+        let theta_max = self.theta_max()?;
+        Ok(chernoff_violation(
+            |t| -t * d + self.ln_bound_kernel(t),
+            theta_max,
+        ))
     }
 
-    /// max(E\[δ\], slot_s/θ_max): the bound decays like e^{−θd} with θ < θ_max, so 1/θ_max is its
-    /// decay length; it exceeds E\[δ\] by orders of magnitude when rare late stages have huge
-    /// windows, and the tail integration must step on that scale.
+    /// max(E\[δ\], slot_s/θ_edge), θ_edge = θ_max (saturated) or θ* (load-aware): the bound decays
+    /// like e^{−θd} with θ below that edge, so its inverse is the bound's decay length; it exceeds
+    /// E\[δ\] by orders of magnitude when rare late stages have huge windows, and the tail
+    /// integration must step on that scale.
     fn delay_scale_s(&self) -> f64 {
-        let decay = self.theta_max.map_or(0.0, |t| self.params.slot_s / t);
+        let edge = match &self.chain {
+            Some(chain) => chain.theta_star(),
+            None => self.theta_max,
+        };
+        let decay = edge.map_or(0.0, |t| self.params.slot_s / t);
         self.service_time_mean_s().max(decay)
     }
 
     /// Closed-form inversion per θ: d(ε) = inf_θ (ln k(θ) − ln ε)/θ, one golden-section search.
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
-        let theta_max = self.theta_max()?;
-        let mut d = chernoff_delay_bound(|t| self.ln_bound_kernel(t), theta_max, epsilon);
-        if self.uses_martingale() {
-            // min of two valid bounds: the smaller of their inverses.
-            let m = chernoff_delay_bound(
-                |t| self.ln_martingale_kernel(t),
-                theta_max / (1.0 - THETA_EDGE),
+        let d = match &self.chain {
+            Some(chain) => chernoff_delay_bound(
+                |t| chain.ln_kernel(t),
+                chain.stable_theta()? / (1.0 - THETA_EDGE),
                 epsilon,
-            );
-            d = d.min(m);
-        }
+            ),
+            None => chernoff_delay_bound(|t| self.ln_bound_kernel(t), self.theta_max()?, epsilon),
+        };
         Ok(d * self.params.slot_s)
     }
 }

@@ -1,8 +1,8 @@
 //! How busy the other stations of the cellular channel are (DESIGN §15): the contention model of
 //! [`CellularV2V`](crate::network::cellular::CellularV2V).
 //!
-//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in until sound on the whole grid)
-//! lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
+//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in; its
+//! delay bound is the busy-station chain of [`busy_chain`](crate::network::busy_chain)) lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
 //! with the collision probability, and takes ρ_o *given that the tagged station is backlogged*
 //! (the conditioning that makes the decoupled model conservative; docs/model.md, "Load-aware
 //! contention"):
@@ -31,8 +31,9 @@ use crate::prec::{MAX_ITER, ROOT_TOL};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Contention {
     /// Each other station is backlogged with the probability ρ_o of the load-aware fixed point,
-    /// conditioned on the tagged station being backlogged (DESIGN §15; opt-in until it is sound
-    /// on the whole grid, docs/model.md).
+    /// conditioned on the tagged station being backlogged, and the delay bound of the
+    /// busy-station chain (DESIGN §15; opt-in until it is sound at every point checked,
+    /// docs/model.md).
     LoadAware,
     /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model
     /// (default).

@@ -6,6 +6,7 @@
 //! mean-delay bound ∫ min(1, ε(d)) dd. The numerical routines (θ optimisation, stable θ interval,
 //! inversion, tail integration) live once, in [`kernel`].
 
+pub mod busy_chain;
 pub mod cellular;
 pub mod contention;
 pub mod hybrid;
