@@ -1,8 +1,8 @@
 //! How busy the other stations of the cellular channel are (DESIGN §15): the contention model of
 //! [`CellularV2V`](crate::network::cellular::CellularV2V).
 //!
-//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in until sound on the whole grid)
-//! lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
+//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in; its
+//! delay bound is the busy-station chain of [`busy_chain`](crate::network::busy_chain)) lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
 //! with the collision probability, and takes ρ_o *given that the tagged station is backlogged*
 //! (the conditioning that makes the decoupled model conservative; docs/model.md, "Load-aware
 //! contention"):
@@ -31,8 +31,9 @@ use crate::prec::{MAX_ITER, ROOT_TOL};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Contention {
     /// Each other station is backlogged with the probability ρ_o of the load-aware fixed point,
-    /// conditioned on the tagged station being backlogged (DESIGN §15; opt-in until it is sound
-    /// on the whole grid, docs/model.md).
+    /// conditioned on the tagged station being backlogged, and the delay bound of the
+    /// busy-station chain (DESIGN §15; opt-in until it is sound at every point checked,
+    /// docs/model.md).
     LoadAware,
     /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model
     /// (default).
@@ -139,13 +140,20 @@ fn other_mix(params: &CellularParams, p_tagged: f64, tau: f64) -> SlotMix {
 /// Everything of the conditioned load-aware model as a function of τ; `gap` is
 /// ρ_o(τ)·p_a(p_co(τ)) − τ, whose root is the fixed point.
 fn conditioned_at(params: &CellularParams, tau: f64) -> (LoadPoint, f64) {
+    conditioned_floor_at(params, tau, 0.0)
+}
+
+/// [`conditioned_at`] with ρ_o at least `floor`.
+fn conditioned_floor_at(params: &CellularParams, tau: f64, floor: f64) -> (LoadPoint, f64) {
     let tagged = tagged_mix(params, tau);
     let p_c = 1.0 - tagged.idle;
     let p_a = attempt_probability(params, p_c);
     let other = other_mix(params, p_a, tau);
     let p_co = 1.0 - other.idle;
     let (mean_o, _) = service_moments(params, p_co, &other);
-    let rho = (params.arrival_rate_per_slot() * mean_o).min(1.0);
+    let rho = (params.arrival_rate_per_slot() * mean_o)
+        .max(floor)
+        .min(1.0);
     let gap = rho * attempt_probability(params, p_co) - tau;
     (
         LoadPoint {
@@ -200,6 +208,12 @@ pub fn solve_load_aware(params: &CellularParams) -> Result<LoadPoint> {
 /// As [`solve_load_aware`].
 pub fn solve_decoupled(params: &CellularParams) -> Result<LoadPoint> {
     solve(params, decoupled_at)
+}
+
+/// The conditioned fixed point with ρ_o ≥ `floor` (prototype).
+#[doc(hidden)]
+pub fn solve_load_aware_floor(params: &CellularParams, floor: f64) -> Result<LoadPoint> {
+    solve(params, |p, t| conditioned_floor_at(p, t, floor))
 }
 
 /// The gap g(τ) of the conditioned fixed point (for the uniqueness check on a grid).
