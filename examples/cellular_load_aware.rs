@@ -40,12 +40,9 @@ fn main() -> Result<(), _core::Error> {
     let mut unsound = 0;
     for &n in ns {
         for (i, &rho) in rhos.iter().enumerate() {
-            let model = CellularV2V::new(CellularParams {
-                n_vehicles: n,
-                contention: Contention::LoadAware,
-                ..CellularParams::default()
-            })?
-            .with_utilisation(rho)?;
+            let model =
+                CellularV2V::new(CellularParams::for_vehicles(n, 1.0, Contention::LoadAware))?
+                    .with_utilisation(rho)?;
             let p = model.params();
             let sample = simulate(p, packets, seed0 + n as u64 * 17 + i as u64, false)?;
             let served = sample.service_s.iter().sum::<f64>() / sample.service_s.len() as f64;

@@ -129,12 +129,8 @@ fn main() -> Result<(), _core::Error> {
         (30, 8),
     ] {
         let rho = 0.05 + 0.1 * f64::from(i);
-        let model = CellularV2V::new(CellularParams {
-            n_vehicles: n,
-            contention: Contention::LoadAware,
-            ..CellularParams::default()
-        })?
-        .with_utilisation(rho)?;
+        let model = CellularV2V::new(CellularParams::for_vehicles(n, 1.0, Contention::LoadAware))?
+            .with_utilisation(rho)?;
         let sample = run(model.params(), packets, 1000 + n as u64 * 17 + u64::from(i));
         let mut sorted: Vec<f64> = sample.iter().map(|s| s.0).collect();
         sorted.sort_by(f64::total_cmp);

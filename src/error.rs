@@ -202,6 +202,36 @@ pub mod check {
     }
 }
 
+/// `name()` and [`FromStr`](std::str::FromStr) for an enum of named choices, read through
+/// [`check::named`] (the error names `$param` and lists the valid names):
+///
+/// ```text
+/// named_choices!(Contention, "contention", { LoadAware => "load-aware", Saturated => "saturated" });
+/// ```
+#[macro_export]
+macro_rules! named_choices {
+    ($ty:ident, $param:literal, { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Every choice, in declaration order.
+            pub const CHOICES: &'static [$ty] = &[$($ty::$variant),+];
+
+            /// The name the public API uses.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+        }
+
+        impl std::str::FromStr for $ty {
+            type Err = $crate::error::Error;
+            fn from_str(s: &str) -> $crate::error::Result<Self> {
+                $crate::error::check::named($param, s, $ty::CHOICES, $ty::name)
+            }
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

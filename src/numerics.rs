@@ -9,6 +9,29 @@
 use crate::error::{Error, Result};
 use crate::prec::{DELAY_REL_TOL, MAX_ITER, THETA_REL_TOL};
 
+/// Bisection on a bracket [lo, hi] whose left part satisfies `is_left` (a monotone predicate):
+/// halves the bracket until `done(lo, hi)` or [`MAX_ITER`] steps, and
+/// returns the final (lo, hi), `is_left(lo)` and `!is_left(hi)` kept throughout.
+pub fn bisect(
+    is_left: impl Fn(f64) -> bool,
+    mut lo: f64,
+    mut hi: f64,
+    done: impl Fn(f64, f64) -> bool,
+) -> (f64, f64) {
+    for _ in 0..MAX_ITER {
+        let mid = 0.5 * (lo + hi);
+        if is_left(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if done(lo, hi) {
+            break;
+        }
+    }
+    (lo, hi)
+}
+
 /// Golden-section minimisation of a unimodal `f` on `(lo, hi)`; returns `(x*, f(x*))`.
 ///
 /// `f` may return `+∞` (e.g. outside the region where a bound is finite); the search treats it

@@ -14,12 +14,7 @@ use proptest::prelude::*;
 use rand::Rng as _;
 
 fn params(n: usize, lambda: f64) -> CellularParams {
-    CellularParams {
-        n_vehicles: n,
-        arrival_rate: lambda,
-        contention: Contention::Saturated,
-        ..CellularParams::default()
-    }
+    CellularParams::for_vehicles(n, lambda, Contention::Saturated)
 }
 
 /// Independent solution for W = 4, m = 3, M = 5: bisection on p_a of p_a = τ(F(p_a)), with τ

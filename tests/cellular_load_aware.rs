@@ -15,12 +15,7 @@ use _core::network::{DelayModel, MmWaveChain, MmWaveParams};
 use _core::Error;
 
 fn params(n: usize, lambda: f64) -> CellularParams {
-    CellularParams {
-        n_vehicles: n,
-        arrival_rate: lambda,
-        contention: Contention::LoadAware,
-        ..CellularParams::default()
-    }
+    CellularParams::for_vehicles(n, lambda, Contention::LoadAware)
 }
 
 fn model(n: usize, lambda: f64) -> CellularV2V {

@@ -35,8 +35,8 @@
 
 use crate::error::{Error, Result};
 use crate::network::cellular::{CellularParams, CellularV2V};
-use crate::numerics::log_sum_exp;
-use crate::prec::{MAX_ITER, ROOT_TOL};
+use crate::numerics::{bisect, log_sum_exp};
+use crate::prec::ROOT_TOL;
 
 /// ln φ above which a state's MGF is treated as infinite (e^700 is near f64's limit).
 const LN_PHI_CAP: f64 = 700.0;
@@ -193,17 +193,12 @@ impl BusyChain {
             }
             count
         };
-        for _ in 0..MAX_ITER {
-            let mid = 0.5 * (lo + hi);
-            if above(mid) > 0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi - lo <= ROOT_TOL * (hi.abs() + lo.abs()).max(f64::MIN_POSITIVE) {
-                break;
-            }
-        }
+        let (_, hi) = bisect(
+            |x| above(x) > 0,
+            lo,
+            hi,
+            |lo, hi| hi - lo <= ROOT_TOL * (hi.abs() + lo.abs()).max(f64::MIN_POSITIVE),
+        );
         hi
     }
 
@@ -247,17 +242,12 @@ impl BusyChain {
             lo = hi;
             hi *= 2.0;
         }
-        for _ in 0..MAX_ITER {
-            let mid = 0.5 * (lo + hi);
-            if self.perron_root(mid) < 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            if hi - lo <= ROOT_TOL * hi {
-                break;
-            }
-        }
+        let (lo, _) = bisect(
+            |t| self.perron_root(t) < 0.0,
+            lo,
+            hi,
+            |lo, hi| hi - lo <= ROOT_TOL * hi,
+        );
         Some(lo)
     }
 

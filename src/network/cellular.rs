@@ -16,7 +16,6 @@
 //! (`slot_s` seconds per slot), except where a name says `_slots` or θ is "per slot".
 
 use std::fmt;
-use std::str::FromStr;
 
 use crate::error::{check, Error, Result};
 use crate::network::busy_chain::BusyChain;
@@ -25,7 +24,7 @@ use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
     check_delay, chernoff_delay_bound, chernoff_violation, stable_theta_limit, DelayModel,
 };
-use crate::numerics::log_sum_exp;
+use crate::numerics::{bisect, log_sum_exp};
 use crate::prec::{MAX_ITER, ROOT_TOL, THETA_EDGE};
 
 /// Valid range of `n_vehicles`.
@@ -81,30 +80,7 @@ pub enum CollisionModel {
     Poisson,
 }
 
-impl CollisionModel {
-    /// The name the public API uses (`"exact"`, `"poisson"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            CollisionModel::Exact => "exact",
-            CollisionModel::Poisson => "poisson",
-        }
-    }
-}
-
-impl FromStr for CollisionModel {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "exact" => Ok(CollisionModel::Exact),
-            "poisson" => Ok(CollisionModel::Poisson),
-            _ => Err(Error::invalid(
-                "collision_model",
-                format!("{s:?}"),
-                "\"exact\" or \"poisson\"",
-            )),
-        }
-    }
-}
+crate::named_choices!(CollisionModel, "collision_model", { Exact => "exact", Poisson => "poisson" });
 
 /// Which cellular delay bound to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,30 +93,7 @@ pub enum BoundMethod {
     Hoeffding,
 }
 
-impl BoundMethod {
-    /// The name the public API uses (`"mgf"`, `"hoeffding"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            BoundMethod::Mgf => "mgf",
-            BoundMethod::Hoeffding => "hoeffding",
-        }
-    }
-}
-
-impl FromStr for BoundMethod {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "mgf" => Ok(BoundMethod::Mgf),
-            "hoeffding" => Ok(BoundMethod::Hoeffding),
-            _ => Err(Error::invalid(
-                "method",
-                format!("{s:?}"),
-                "\"mgf\" or \"hoeffding\"",
-            )),
-        }
-    }
-}
+crate::named_choices!(BoundMethod, "method", { Mgf => "mgf", Hoeffding => "hoeffding" });
 
 /// Parameters of the cellular V2V link (paper's values as defaults, DESIGN §2).
 ///
@@ -197,6 +150,17 @@ impl Default for CellularParams {
 }
 
 impl CellularParams {
+    /// The paper's protocol ([`Default`]) for `n_vehicles` vehicles at `arrival_rate` packets/s
+    /// each, under `contention` (not validated here: [`CellularV2V::new`] does).
+    pub fn for_vehicles(n_vehicles: usize, arrival_rate: f64, contention: Contention) -> Self {
+        CellularParams {
+            n_vehicles,
+            arrival_rate,
+            contention,
+            ..CellularParams::default()
+        }
+    }
+
     /// Checks every field against its valid range.
     ///
     /// # Errors
@@ -987,18 +951,12 @@ fn collision_probability(params: &CellularParams, p_a: f64) -> f64 {
 /// so the root is unique.
 fn solve_fixed_point(params: &CellularParams) -> Result<(f64, f64)> {
     let f = |p_c: f64| collision_probability(params, attempt_probability(params, p_c)) - p_c;
-    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-    for _ in 0..MAX_ITER {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo <= ROOT_TOL * hi {
-            break;
-        }
-    }
+    let (lo, hi) = bisect(
+        |p_c| f(p_c) > 0.0,
+        0.0,
+        1.0,
+        |lo, hi| hi - lo <= ROOT_TOL * hi,
+    );
     let p_c = 0.5 * (lo + hi);
     let p_a = attempt_probability(params, p_c);
     if !(p_c > 0.0 && p_c < 1.0 && p_a > 0.0 && p_a < 1.0) {

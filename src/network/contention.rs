@@ -19,7 +19,6 @@
 //! of τ, so the joint point is one root in τ ∈ (0, 1), found by a bracketing method.
 
 use std::fmt;
-use std::str::FromStr;
 
 use crate::error::{Error, Result};
 use crate::network::cellular::{
@@ -41,34 +40,14 @@ pub enum Contention {
     Saturated,
 }
 
-impl Contention {
-    /// The name the public API uses (`"load-aware"`, `"saturated"`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Contention::LoadAware => "load-aware",
-            Contention::Saturated => "saturated",
-        }
-    }
-}
+crate::named_choices!(Contention, "contention", {
+    LoadAware => "load-aware",
+    Saturated => "saturated",
+});
 
 impl fmt::Display for Contention {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
-    }
-}
-
-impl FromStr for Contention {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "load-aware" => Ok(Contention::LoadAware),
-            "saturated" => Ok(Contention::Saturated),
-            _ => Err(Error::invalid(
-                "contention",
-                format!("{s:?}"),
-                "\"load-aware\" or \"saturated\"",
-            )),
-        }
     }
 }
 

@@ -16,10 +16,10 @@
 
 use crate::error::{check, Error, Result};
 use crate::numerics::{
-    integrate_tail, invert_decreasing, invert_decreasing_steps, log_sum_exp, minimize_unimodal,
-    minimize_unimodal_to, sum_tail_steps,
+    bisect, integrate_tail, invert_decreasing, invert_decreasing_steps, log_sum_exp,
+    minimize_unimodal, minimize_unimodal_to, sum_tail_steps,
 };
-use crate::prec::{MAX_ITER, THETA_EDGE, THETA_REL_TOL};
+use crate::prec::{THETA_EDGE, THETA_REL_TOL};
 
 /// A stochastic delay bound for one tagged flow.
 ///
@@ -104,17 +104,7 @@ pub fn stable_theta_limit(is_stable: impl Fn(f64) -> bool, start: f64, cap: f64)
             return Ok(cap);
         }
     }
-    for _ in 0..MAX_ITER {
-        let mid = 0.5 * (lo + hi);
-        if is_stable(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-        if hi - lo <= THETA_REL_TOL * lo {
-            break;
-        }
-    }
+    let (lo, _) = bisect(is_stable, lo, hi, |lo, hi| hi - lo <= THETA_REL_TOL * lo);
     Ok(lo)
 }
 
