@@ -36,7 +36,7 @@
 use crate::error::{Error, Result};
 use crate::network::cellular::{CellularParams, CellularV2V};
 use crate::numerics::{bisect, log_sum_exp};
-use crate::prec::ROOT_TOL;
+use crate::prec::{MAX_ITER, ROOT_TOL, THETA_REL_TOL};
 
 /// ln φ above which a state's MGF is treated as infinite (e^700 is near f64's limit).
 const LN_PHI_CAP: f64 = 700.0;
@@ -230,24 +230,63 @@ impl BusyChain {
     }
 
     /// θ* per slot: the root of η(θ) on (0, ∞); η is convex with η(0) = 0, so it is the one
-    /// sign change from − to +. `None` when η ≥ 0 just above 0 (the chain's load ≥ 1).
+    /// sign change from − to +, found by the Illinois method (bracketing regula falsi), which
+    /// keeps η(lo) < 0: the θ* returned never exceeds the root. `None` when η ≥ 0 just above 0
+    /// (the chain's load ≥ 1).
     fn solve_theta_star(&self) -> Option<f64> {
         let scale = 1.0 / self.states.last()?.service_time_mean_slots();
         let mut lo = scale * 1e-9;
-        if self.perron_root(lo) >= 0.0 {
+        let mut f_lo = self.perron_root(lo);
+        if f_lo >= 0.0 {
             return None;
         }
+        // A bracket within a factor 2 (doubling or halving from the scale), then Illinois.
         let mut hi = scale;
-        while self.perron_root(hi) < 0.0 {
-            lo = hi;
-            hi *= 2.0;
+        let mut f_hi = self.perron_root(hi);
+        if f_hi < 0.0 {
+            while f_hi < 0.0 {
+                (lo, f_lo) = (hi, f_hi);
+                hi *= 2.0;
+                f_hi = self.perron_root(hi);
+            }
+        } else {
+            loop {
+                let mid = 0.5 * hi;
+                let f_mid = self.perron_root(mid);
+                if f_mid < 0.0 {
+                    (lo, f_lo) = (mid, f_mid);
+                    break;
+                }
+                (hi, f_hi) = (mid, f_mid);
+            }
         }
-        let (lo, _) = bisect(
-            |t| self.perron_root(t) < 0.0,
-            lo,
-            hi,
-            |lo, hi| hi - lo <= ROOT_TOL * hi,
-        );
+        let mut side = 0i8;
+        for _ in 0..MAX_ITER {
+            if hi - lo <= THETA_REL_TOL * hi {
+                break;
+            }
+            // An infinite η (an overflowing MGF) gives no secant: bisect.
+            let c = if f_hi.is_finite() {
+                (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            } else {
+                f64::NAN
+            };
+            let c = if c > lo && c < hi { c } else { 0.5 * (lo + hi) };
+            let f_c = self.perron_root(c);
+            if f_c < 0.0 {
+                (lo, f_lo) = (c, f_c);
+                if side == -1 {
+                    f_hi *= 0.5;
+                }
+                side = -1;
+            } else {
+                (hi, f_hi) = (c, f_c);
+                if side == 1 {
+                    f_lo *= 0.5;
+                }
+                side = 1;
+            }
+        }
         Some(lo)
     }
 

@@ -24,7 +24,7 @@ use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
     check_delay, chernoff_delay_bound, chernoff_violation, stable_theta_limit, DelayModel,
 };
-use crate::numerics::{bisect, log_sum_exp};
+use crate::numerics::{bisect, log_sum_exp, minimize_unimodal_to};
 use crate::prec::{MAX_ITER, ROOT_TOL, THETA_EDGE};
 
 /// Valid range of `n_vehicles`.
@@ -800,11 +800,10 @@ impl DelayModel for CellularV2V {
         check_delay(delay_s)?;
         let d = delay_s / self.params.slot_s;
         if let Some(chain) = &self.chain {
-            let star = chain.stable_theta()?;
-            return Ok(chernoff_violation(
-                |t| -t * d + chain.ln_kernel(t),
-                star / (1.0 - THETA_EDGE),
-            ));
+            let (lo, hi) = chain_theta_interval(chain)?;
+            let (_, v) =
+                minimize_unimodal_to(|t| -t * d + chain.ln_kernel(t), lo, hi, CHAIN_THETA_TOL);
+            return Ok(if v.is_nan() { 1.0 } else { v.exp().min(1.0) });
         }
         let theta_max = self.theta_max()?;
         Ok(chernoff_violation(
@@ -830,15 +829,32 @@ impl DelayModel for CellularV2V {
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
         let d = match &self.chain {
-            Some(chain) => chernoff_delay_bound(
-                |t| chain.ln_kernel(t),
-                chain.stable_theta()? / (1.0 - THETA_EDGE),
-                epsilon,
-            ),
+            Some(chain) => {
+                let (lo, hi) = chain_theta_interval(chain)?;
+                let ln_eps = epsilon.ln();
+                let (_, d) = minimize_unimodal_to(
+                    |t| (chain.ln_kernel(t) - ln_eps) / t,
+                    lo,
+                    hi,
+                    CHAIN_THETA_TOL,
+                );
+                d.max(0.0)
+            }
             None => chernoff_delay_bound(|t| self.ln_bound_kernel(t), self.theta_max()?, epsilon),
         };
         Ok(d * self.params.slot_s)
     }
+}
+
+/// Relative precision of the θ search of the load-aware bound. Every θ in (0, θ*] gives a valid
+/// bound, so a coarser search only costs tightness, here a relative O(1e-8) at the flat optimum,
+/// and saves a third of the (expensive: a Perron vector per θ) kernel evaluations.
+const CHAIN_THETA_TOL: f64 = 1e-4;
+
+/// The θ interval (0, θ*] of the chain's bound, kept `THETA_EDGE·θ*` from 0.
+fn chain_theta_interval(chain: &BusyChain) -> Result<(f64, f64)> {
+    let star = chain.stable_theta()?;
+    Ok((star * THETA_EDGE, star))
 }
 
 /// The Hoeffding bound of a [`CellularV2V`] model (a view; built by
