@@ -63,11 +63,13 @@ pub struct BusyChain {
 }
 
 impl BusyChain {
-    /// The chain of `params` (its n, λ and protocol).
+    /// The chain of `params` (its n, λ and protocol). `theta_hint` (per slot), when given, is
+    /// where the search for θ* starts (e.g. the stationary model's θ_max: θ* is usually within
+    /// a few factors of 2 of it); it does not change the result.
     ///
     /// # Errors
     /// Propagates a failed per-state fixed point (never expected for valid params).
-    pub fn new(params: &CellularParams) -> Result<Self> {
+    pub fn new(params: &CellularParams, theta_hint: Option<f64>) -> Result<Self> {
         let n = params.n_vehicles;
         let lam = params.arrival_rate_per_slot();
         let all: Vec<CellularV2V> = (0..n)
@@ -112,7 +114,7 @@ impl BusyChain {
             first,
             theta_star: None,
         };
-        chain.theta_star = chain.solve_theta_star();
+        chain.theta_star = chain.solve_theta_star(theta_hint);
         Ok(chain)
     }
 
@@ -233,7 +235,7 @@ impl BusyChain {
     /// sign change from − to +, found by the Illinois method (bracketing regula falsi), which
     /// keeps η(lo) < 0: the θ* returned never exceeds the root. `None` when η ≥ 0 just above 0
     /// (the chain's load ≥ 1).
-    fn solve_theta_star(&self) -> Option<f64> {
+    fn solve_theta_star(&self, hint: Option<f64>) -> Option<f64> {
         let scale = 1.0 / self.states.last()?.service_time_mean_slots();
         let mut lo = scale * 1e-9;
         let mut f_lo = self.perron_root(lo);
@@ -241,7 +243,7 @@ impl BusyChain {
             return None;
         }
         // A bracket within a factor 2 (doubling or halving from the scale), then Illinois.
-        let mut hi = scale;
+        let mut hi = hint.filter(|h| h.is_finite() && *h > lo).unwrap_or(scale);
         let mut f_hi = self.perron_root(hi);
         if f_hi < 0.0 {
             while f_hi < 0.0 {

@@ -299,8 +299,8 @@ impl CellularV2V {
             Contention::LoadAware => {
                 let point = solve_load_aware(&params)?;
                 let mix = tagged_mix(&params, point.others_attempt);
-                let chain = BusyChain::new(&params)?;
                 let mut model = Self::from_mix(params, point, mix);
+                let chain = BusyChain::new(&model.params, model.theta_max)?;
                 model.chain = Some(Box::new(chain));
                 Ok(model)
             }
