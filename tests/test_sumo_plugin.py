@@ -21,6 +21,8 @@ DURATION_S = 40.0
 #: The cut-in: h_cut drives beside the gap between platoon members p1 and p2.
 PLATOON = ("p0", "p1", "p2", "p3")
 PLATOON_FRONTS_M = (120.0, 105.0, 90.0, 75.0)
+#: SUMO's own default seed (the random departure lanes of the human flow depend on it).
+SUMO_SEED = 23423
 
 
 def _write_scenario(folder: Path) -> Path:
@@ -85,25 +87,17 @@ def _write_scenario(folder: Path) -> Path:
     return cfg
 
 
+def _command(cfg: Path) -> list[str]:
+    """The plugin's own SUMO command (contact-only collisions, counted), without warnings, with
+    the seed the cut-in timing was laid out for."""
+    from safegap.sumo.plugin import sumo_command
+
+    return sumo_command(cfg, seed=SUMO_SEED, extra=["--no-warnings", "true"])
+
+
 @pytest.fixture(scope="module")
 def scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _write_scenario(tmp_path_factory.mktemp("plugin"))
-
-
-def _command(binary: str, cfg: Path) -> list[str]:
-    return [
-        binary,
-        "-c",
-        str(cfg),
-        "--collision.action",
-        "warn",
-        "--collision.mingap-factor",
-        "0",
-        "--no-step-log",
-        "true",
-        "--no-warnings",
-        "true",
-    ]
 
 
 def _gap_beside(api: Any) -> str | None:
@@ -131,8 +125,7 @@ def _run(api: Any, cfg: Path, **control_options: Any) -> dict[str, Any]:
     REMOVE_AT_S; SUMO's collisions are counted every step."""
     from safegap.sumo import PlatoonControl
 
-    binary = "sumo"
-    api.start(_command(binary, cfg))
+    api.start(_command(cfg))
     listener_id = None
     try:
         api.simulationStep()  # the platoon departs at t = 0
@@ -278,7 +271,7 @@ def test_unknown_vtype_is_a_clear_error(scenario: Path) -> None:
 
     from safegap.sumo import PlatoonControl
 
-    libsumo.start(_command("sumo", scenario))
+    libsumo.start(_command(scenario))
     try:
         with pytest.raises(InvalidParameterError, match="no_such_type") as info:
             PlatoonControl(libsumo, vtypes=["cav", "no_such_type"])
@@ -289,16 +282,18 @@ def test_unknown_vtype_is_a_clear_error(scenario: Path) -> None:
         libsumo.close()
 
 
-def test_asking_for_sensed_speeds_gives_the_table_of_subscribing_them(
+def test_asking_for_leaders_and_sensed_speeds_gives_the_table_of_subscribing_them(
     scenario: Path, local: dict[str, Any]
 ) -> None:
-    """libsumo asks for a sensed leader's speed instead of subscribing every other vehicle (for
-    speed): the same run, row for row, as with the subscriptions."""
+    """libsumo asks for every controlled vehicle's leader and a sensed leader's speed instead of
+    subscribing them (leaders, and every other vehicle for speed): the same run, row for row,
+    as with the subscriptions."""
     import libsumo
 
-    subscribed = _run(libsumo, scenario, subscribe_others=True)
-    assert subscribed["result"].config["plugin"]["subscribe_others"] is True
-    assert local["result"].config["plugin"]["subscribe_others"] is False
+    subscribed = _run(libsumo, scenario, subscribe_others=True, subscribe_leaders=True)
+    for option in ("subscribe_others", "subscribe_leaders"):
+        assert subscribed["result"].config["plugin"][option] is True
+        assert local["result"].config["plugin"][option] is False
     sensed = local["result"].table["mode"] == "sensor"
     assert sensed.any()
     pd.testing.assert_frame_equal(subscribed["result"].table, local["result"].table)

@@ -713,6 +713,7 @@ class TrafficSession:
         results: Mapping[str, Mapping[int, Any]],
         time_s: float,
         speed_of: Callable[[str], float] | None = None,
+        leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
     ) -> tuple[list[tuple[str, float]], list[str], list[tuple[str, str]], list[str]]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...

@@ -40,7 +40,7 @@ pub use scdc::{Scdc, ScdcParams};
 pub use sensor::{SensorCommand, SensorController, SensorLaw};
 pub use session::{
     BrakeEvent, ConditionSeries, DelayPools, PlatoonSession, PlatoonState, Record, SessionSetup,
-    SpeedProfile,
+    SpeedProfile, VehicleColumns,
 };
 pub use traffic::{
     Leader, Mode, TrafficCommands, TrafficConditions, TrafficDelays, TrafficRecord, TrafficSession,

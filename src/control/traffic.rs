@@ -49,11 +49,10 @@
 //! uniformly from a pool of delays simulated by the network's Monte Carlo simulator for the
 //! platoon's conditions ([`TrafficDelays`]), built on first use of each distinct condition.
 
-use std::collections::HashMap;
-
 use rand::Rng as _;
+use rustc_hash::FxHashMap;
 
-use super::session::{ConditionSeries, TIME_TOLERANCE_S};
+use super::session::{check_lengths, ConditionSeries, VehicleColumns, TIME_TOLERANCE_S};
 use super::{Conditions, Controller, EmergencyRouting, StepInput};
 use crate::error::{check, Error, Result};
 use crate::montecarlo;
@@ -212,29 +211,10 @@ pub struct TrafficRecord {
     pub predecessor: Vec<u64>,
     /// The mode code ([`Mode`]).
     pub mode: Vec<u8>,
-    /// Odometer, m.
-    pub position_m: Vec<f64>,
-    /// Speed, m/s.
-    pub speed_mps: Vec<f64>,
-    /// Acceleration, m/s².
-    pub acceleration: Vec<f64>,
-    /// Fuel consumption, mg/s.
-    pub fuel_mg_per_s: Vec<f64>,
-    /// Gap to the leader, m (NaN: none within range).
-    pub gap: Vec<f64>,
-    /// Own speed − leader's, m/s (NaN: none).
-    pub closing_speed_mps: Vec<f64>,
-    /// The controller's safe distance or desired spacing, m (NaN: free).
-    pub safe_distance: Vec<f64>,
-    /// The delay IDC planned with, s (NaN where none).
-    pub delay_bound_s: Vec<f64>,
-    /// The commanded speed, m/s (NaN: left to the simulator).
-    pub commanded_speed_mps: Vec<f64>,
-    /// Braking at the maximum for an emergency.
-    pub emergency_braking: Vec<bool>,
-    /// IDC's guard overrode the band.
-    pub guard_active: Vec<bool>,
-    /// Conditions the platoon planned with.
+    /// The measurements (position: the odometer; gap and closing speed to the predecessor, NaN
+    /// with none within range) and the decisions (NaN and false where free).
+    pub vehicle: VehicleColumns,
+    /// Conditions the platoon planned with: mean SNR, dB.
     pub snr_db: Vec<f64>,
     /// Packets/s per vehicle.
     pub arrival_rate: Vec<f64>,
@@ -257,20 +237,20 @@ pub struct TrafficSession {
     sensor_range_m: f64,
     conditions: TrafficConditions,
     delays: Option<TrafficDelays>,
-    pools: HashMap<(i64, u64, usize), Vec<f64>>,
+    pools: FxHashMap<(i64, u64, usize), Vec<f64>>,
     draws: Rng,
     template: Box<dyn Controller>,
     keep_record: bool,
     record: TrafficRecord,
     /// Platoons by head key.
-    platoons: HashMap<u64, Platoon>,
+    platoons: FxHashMap<u64, Platoon>,
     next_id: u64,
     formations: u64,
     failures: u64,
     last_failure: Option<String>,
     last_time: Option<f64>,
-    in_force: HashMap<u64, f64>,
-    last_mode: HashMap<u64, Mode>,
+    in_force: FxHashMap<u64, f64>,
+    last_mode: FxHashMap<u64, Mode>,
     set: Vec<(usize, f64)>,
     release: Vec<usize>,
     modes: Vec<(usize, Mode)>,
@@ -324,19 +304,19 @@ impl TrafficSession {
             sensor_range_m: setup.sensor_range_m,
             conditions: setup.conditions,
             delays: setup.delays,
-            pools: HashMap::new(),
+            pools: FxHashMap::default(),
             draws: rng(child_seed(seed, DRAW_STREAM)),
             template: setup.controller,
             keep_record: setup.record,
             record: TrafficRecord::default(),
-            platoons: HashMap::new(),
+            platoons: FxHashMap::default(),
             next_id: 0,
             formations: 0,
             failures: 0,
             last_failure: None,
             last_time: None,
-            in_force: HashMap::new(),
-            last_mode: HashMap::new(),
+            in_force: FxHashMap::default(),
+            last_mode: FxHashMap::default(),
             set: Vec::new(),
             release: Vec::new(),
             modes: Vec::new(),
@@ -387,24 +367,20 @@ impl TrafficSession {
     /// [`TrafficSession::failures`]; neither is an error.
     pub fn step(&mut self, time_s: f64, state: &TrafficState<'_>) -> Result<TrafficCommands<'_>> {
         let n = state.keys.len();
-        for (name, len) in [
-            ("odometer_m", state.odometer_m.len()),
-            ("speeds", state.speeds.len()),
-            ("accelerations", state.accelerations.len()),
-            ("lengths", state.lengths.len()),
-            ("x", state.x.len()),
-            ("y", state.y.len()),
-            ("fuel_mg_per_s", state.fuel_mg_per_s.len()),
-            ("leaders", state.leaders.len()),
-        ] {
-            if len != n {
-                return Err(Error::invalid(
-                    name,
-                    format!("an array of length {len}"),
-                    format!("an array of length {n} (one entry per controlled vehicle, like keys)"),
-                ));
-            }
-        }
+        check_lengths(
+            &[
+                ("odometer_m", state.odometer_m.len()),
+                ("speeds", state.speeds.len()),
+                ("accelerations", state.accelerations.len()),
+                ("lengths", state.lengths.len()),
+                ("x", state.x.len()),
+                ("y", state.y.len()),
+                ("fuel_mg_per_s", state.fuel_mg_per_s.len()),
+                ("leaders", state.leaders.len()),
+            ],
+            n,
+            "one entry per controlled vehicle, like keys",
+        )?;
         check::finite("time_s", time_s)?;
         if let Some(t) = self.last_time {
             if time_s < t - TIME_TOLERANCE_S {
@@ -415,7 +391,7 @@ impl TrafficSession {
                 ));
             }
         }
-        let mut seen = HashMap::with_capacity(n);
+        let mut seen = FxHashMap::with_capacity_and_hasher(n, Default::default());
         for (i, &k) in state.keys.iter().enumerate() {
             if seen.insert(k, i).is_some() {
                 return Err(Error::invalid("keys", k, "distinct keys, one per vehicle"));
@@ -512,7 +488,7 @@ impl TrafficSession {
         self.set.clear();
         self.release.clear();
         self.modes.clear();
-        let mut platoons = HashMap::with_capacity(chains.len());
+        let mut platoons = FxHashMap::with_capacity_and_hasher(chains.len(), Default::default());
         for chain in chains {
             let head = chain[0];
             let head_key = state.keys[head];
@@ -714,17 +690,18 @@ impl TrafficSession {
                     r.index.push(k as u32);
                     r.predecessor.push(pred);
                     r.mode.push(mode as u8);
-                    r.position_m.push(state.odometer_m[i]);
-                    r.speed_mps.push(state.speeds[i]);
-                    r.acceleration.push(state.accelerations[i]);
-                    r.fuel_mg_per_s.push(state.fuel_mg_per_s[i]);
-                    r.gap.push(gap);
-                    r.closing_speed_mps.push(closing);
-                    r.safe_distance.push(s);
-                    r.delay_bound_s.push(d);
-                    r.commanded_speed_mps.push(command.unwrap_or(nan));
-                    r.emergency_braking.push(e);
-                    r.guard_active.push(g);
+                    let c = &mut r.vehicle;
+                    c.position_m.push(state.odometer_m[i]);
+                    c.speed_mps.push(state.speeds[i]);
+                    c.acceleration.push(state.accelerations[i]);
+                    c.fuel_mg_per_s.push(state.fuel_mg_per_s[i]);
+                    c.gap.push(gap);
+                    c.closing_speed_mps.push(closing);
+                    c.safe_distance.push(s);
+                    c.delay_bound_s.push(d);
+                    c.commanded_speed_mps.push(command.unwrap_or(nan));
+                    c.emergency_braking.push(e);
+                    c.guard_active.push(g);
                     r.snr_db.push(conditions.snr_db);
                     r.arrival_rate.push(conditions.arrival_rate);
                     r.n_vehicles.push(conditions.n_vehicles as u32);
@@ -821,7 +798,7 @@ fn simulate_pool(delays: &TrafficDelays, c: &Conditions, seed: u64) -> Result<Ve
 /// gathered once per occupied cell rather than looked up per vehicle).
 fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usize> {
     let cell = |v: f64| (v / range).floor() as i64;
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    let mut grid: FxHashMap<(i64, i64), Vec<usize>> = FxHashMap::default();
     for i in (0..x.len()).filter(|&i| valid[i]) {
         grid.entry((cell(x[i]), cell(y[i]))).or_default().push(i);
     }
@@ -854,6 +831,8 @@ fn neighbour_counts(x: &[f64], y: &[f64], valid: &[bool], range: f64) -> Vec<usi
 #[cfg(test)]
 mod tests {
     use std::sync::Arc;
+
+    use std::collections::HashMap;
 
     use super::*;
     use crate::control::{FixedBound, Idc, IdcParams, NoForecast};
@@ -967,7 +946,7 @@ mod tests {
         assert_eq!((s.platoons(), s.formations()), (1, 1));
         // The controller's gap is the simulator's gap.
         let r = s.record();
-        assert_eq!(&r.gap[..3], &[40.0, 20.0, 20.0]);
+        assert_eq!(&r.vehicle.gap[..3], &[40.0, 20.0, 20.0]);
         // Same chain next step: same controller, no formation, nothing changed to resend.
         let c = s.step(0.1, &w.state()).unwrap();
         assert!(c.modes.is_empty());

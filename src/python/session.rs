@@ -16,26 +16,20 @@ use super::control::PyController;
 use super::convert::{self, count, f64_vec};
 use crate::control::{
     BrakeEvent, DelayPools, EmergencyRouting, GilbertElliott, LossChannel, Outage, PlatoonSession,
-    PlatoonState, SessionSetup, SpeedProfile,
+    PlatoonState, SessionSetup, SpeedProfile, VehicleColumns,
 };
 use crate::rng::child_seed;
 use crate::Error;
 
-/// The record's per-vehicle columns (arrays of shape (steps, vehicles)), in order.
-const VEHICLE_COLUMNS: [&str; 12] = [
-    "position_m",
-    "speed_mps",
-    "acceleration",
-    "fuel_mg_per_s",
-    "gap",
-    "closing_speed_mps",
-    "safe_distance",
-    "delay_bound_s",
-    "commanded_speed_mps",
-    "beacon_delay_s",
-    "emergency_braking",
-    "guard_active",
-];
+/// The record's per-vehicle columns (arrays of shape (steps, vehicles)), in order: the
+/// measurements and decisions both records share, the beacon delays, the flags.
+fn vehicle_columns() -> Vec<&'static str> {
+    VehicleColumns::FLOAT_NAMES
+        .into_iter()
+        .chain(["beacon_delay_s"])
+        .chain(VehicleColumns::FLAG_NAMES)
+        .collect()
+}
 
 /// An outage as Python passes it: (start_s, duration_s, vehicle indices or None for all).
 type OutageArgs = (f64, f64, Option<Vec<usize>>);
@@ -43,8 +37,9 @@ type OutageArgs = (f64, f64, Option<Vec<usize>>);
 /// The child stream of the session's seed that the loss channel draws from (`rng::child_seed`).
 const LOSS_STREAM: u64 = 0x1055_c4a7;
 
-/// The record's per-step columns (arrays of shape (steps,)), in order.
-const STEP_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
+/// The conditions in force, in order: the record's per-step columns (arrays of shape (steps,)),
+/// and the traffic record's per-row ones.
+pub(super) const CONDITION_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
 
 /// One SUMO run's per-step work: conditions, delays, the leader's command, the controller and
 /// the record.
@@ -239,7 +234,7 @@ impl PyPlatoonSession {
     #[classattr]
     #[allow(non_snake_case)]
     fn RECORD_COLUMNS() -> (Vec<&'static str>, Vec<&'static str>) {
-        (VEHICLE_COLUMNS.to_vec(), STEP_COLUMNS.to_vec())
+        (vehicle_columns(), CONDITION_COLUMNS.to_vec())
     }
 
     /// The record so far: a dict of numpy arrays, shape (steps, vehicles) per vehicle column and
@@ -249,32 +244,23 @@ impl PyPlatoonSession {
         let r = guard.session.record();
         let shape = (r.steps, r.vehicles);
         let out = PyDict::new(py);
-        let grid = |v: &Vec<f64>| {
-            Array2::from_shape_vec(shape, v.clone()).expect("the record is steps × vehicles")
+        let grid = |v: &[f64]| {
+            Array2::from_shape_vec(shape, v.to_vec()).expect("the record is steps × vehicles")
         };
-        let floats = [
-            &r.position_m,
-            &r.speed_mps,
-            &r.acceleration,
-            &r.fuel_mg_per_s,
-            &r.gap,
-            &r.closing_speed_mps,
-            &r.safe_distance,
-            &r.delay_bound_s,
-            &r.commanded_speed_mps,
-            &r.beacon_delay_s,
-        ];
-        for (name, column) in VEHICLE_COLUMNS.iter().zip(floats) {
+        for (name, column) in VehicleColumns::FLOAT_NAMES.iter().zip(r.vehicle.floats()) {
             out.set_item(name, grid(column).into_pyarray(py))?;
         }
-        let flag_columns = [&r.emergency_braking, &r.guard_active];
-        for (name, column) in VEHICLE_COLUMNS[floats.len()..].iter().zip(flag_columns) {
-            let flags = Array2::from_shape_vec(shape, column.clone())
+        out.set_item("beacon_delay_s", grid(&r.beacon_delay_s).into_pyarray(py))?;
+        for (name, column) in VehicleColumns::FLAG_NAMES.iter().zip(r.vehicle.flags()) {
+            let flags = Array2::from_shape_vec(shape, column.to_vec())
                 .expect("the record is steps × vehicles");
             out.set_item(name, flags.into_pyarray(py))?;
         }
         let n: Vec<f64> = r.n_vehicles.iter().map(|&n| n as f64).collect();
-        for (name, column) in STEP_COLUMNS.iter().zip([&r.snr_db, &r.arrival_rate, &n]) {
+        for (name, column) in CONDITION_COLUMNS
+            .iter()
+            .zip([&r.snr_db, &r.arrival_rate, &n])
+        {
             out.set_item(name, PyArray1::from_slice(py, column))?;
         }
         Ok(out)

@@ -1,23 +1,25 @@
 //! Binding of the traffic session (`crate::control::traffic`), the SUMO plugin's per-step call.
 //!
 //! Conversions only: SUMO's subscription results (vehicle id → variable code → value, the
-//! leader as `(id, distance)`) become the session's state arrays and leaders; the commands come
-//! back as lists of `(vehicle id, value)`.
+//! leader as `(id, distance)`, or the leader asked for by a callable such as libsumo's
+//! `vehicle.getLeader`) become the session's state arrays and leaders; the commands come back
+//! as lists of `(vehicle id, value)`.
 
 use std::collections::hash_map::DefaultHasher;
-use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::sync::{Mutex, MutexGuard};
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString};
+use pyo3::types::{PyDict, PyFloat, PyList, PyString, PyTuple};
+use rustc_hash::FxHashMap;
 
 use super::control::{network_profile, PyController};
 use super::convert::{count, f64_vec};
+use super::session::CONDITION_COLUMNS;
 use crate::control::{
     ConditionSeries, Conditions, Leader, Mode, TrafficConditions, TrafficDelays, TrafficSession,
-    TrafficSetup, TrafficState,
+    TrafficSetup, TrafficState, VehicleColumns,
 };
 use crate::Error;
 
@@ -35,10 +37,10 @@ struct Vehicle {
 struct Inner {
     session: TrafficSession,
     vehicles: Vec<Vehicle>,
-    by_id: HashMap<String, usize>,
+    by_id: FxHashMap<String, usize>,
     next_key: u64,
     /// Every id a key stood for (for the record).
-    names: HashMap<u64, String>,
+    names: FxHashMap<u64, String>,
 }
 
 /// Platoons formed from the traffic: one call per step for every controlled vehicle.
@@ -47,6 +49,8 @@ pub struct PyTrafficSession {
     inner: Mutex<Inner>,
     /// Codes of odometer, speed, acceleration, position (x, y), fuel and leader, in order.
     variables: [Py<PyAny>; 6],
+    /// How far ahead a leader is asked for, m (the sensor range).
+    lookahead_m: f64,
 }
 
 impl PyTrafficSession {
@@ -59,6 +63,24 @@ fn sensed_key(id: &str) -> u64 {
     let mut h = DefaultHasher::new();
     id.hash(&mut h);
     h.finish() | SENSED_BIT
+}
+
+/// `d[code]` as a number (NaN: absent or not a number).
+fn number(d: &Bound<'_, PyDict>, code: &Bound<'_, PyAny>) -> PyResult<f64> {
+    Ok(match d.get_item(code)? {
+        Some(value) => value.extract::<f64>().unwrap_or(f64::NAN),
+        None => f64::NAN,
+    })
+}
+
+/// A leader as SUMO reports it, `(id, distance)`, if there is one (`None`, an empty id or a
+/// distance that is not finite: none).
+fn leader_of_value<'py>(value: &Bound<'py, PyAny>) -> Option<(Bound<'py, PyString>, f64)> {
+    let pair = value.cast::<PyTuple>().ok().filter(|t| t.len() == 2)?;
+    let id = pair.get_item(0).ok()?.cast_into::<PyString>().ok()?;
+    let distance = pair.get_item(1).ok()?.extract::<f64>().ok()?;
+    let named = id.to_str().is_ok_and(|s| !s.is_empty());
+    (named && distance.is_finite()).then_some((id, distance))
 }
 
 #[pymethods]
@@ -159,11 +181,12 @@ impl PyTrafficSession {
             inner: Mutex::new(Inner {
                 session,
                 vehicles: Vec::new(),
-                by_id: HashMap::new(),
+                by_id: FxHashMap::default(),
                 next_key: 0,
-                names: HashMap::new(),
+                names: FxHashMap::default(),
             }),
             variables: variables.map(Bound::unbind),
+            lookahead_m: sensor_range_m,
         })
     }
 
@@ -220,20 +243,25 @@ impl PyTrafficSession {
     }
 
     /// One step at `time_s` from SUMO's subscription `results` (every controlled vehicle with
-    /// the six `variables`; any other vehicle with at least the speed, or, with `speed_of`, a
-    /// callable `speed_of(id)` asked for the speed of each sensed leader not in `results`, so
-    /// that libsumo users need not subscribe every other vehicle). Returns `(set, release,
-    /// modes, missing)`: `(id, speed)` commands that changed, ids to hand back to SUMO, `(id,
-    /// mode)` for vehicles whose mode changed, and the controlled ids missing from `results`
-    /// (skipped: they left the simulation).
+    /// the five state `variables`, and the sixth, its leader, unless `leader_of` is given; any
+    /// other vehicle with at least the speed, or, with `speed_of`, a callable `speed_of(id)`
+    /// asked for the speed of each sensed leader not in `results`). `leader_of(id,
+    /// sensor_range_m)`: a callable returning a vehicle's leader as `(id, distance)` (`None` or
+    /// `("", …)`: none), such as libsumo's `vehicle.getLeader`, so that libsumo users need not
+    /// subscribe every controlled vehicle to its leader nor any other vehicle to its speed.
+    /// Returns `(set, release, modes, missing)`: `(id, speed)` commands that changed, ids to
+    /// hand back to SUMO, `(id, mode)` for vehicles whose mode changed, and the controlled ids
+    /// missing from `results` or whose leader could not be asked for (skipped: they left the
+    /// simulation).
     #[allow(clippy::type_complexity)]
-    #[pyo3(signature = (results, time_s, speed_of=None))]
+    #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
         results: &Bound<'py, PyDict>,
         time_s: f64,
         speed_of: Option<&Bound<'py, PyAny>>,
+        leader_of: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -251,104 +279,108 @@ impl PyTrafficSession {
         let [odo_c, speed_c, acc_c, pos_c, fuel_c, leader_c] =
             self.variables.each_ref().map(|c| c.bind(py));
         let n = vehicles.len();
-        let (mut keys, mut odo, mut v, mut a, mut len, mut x, mut y, mut fuel) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
+        let mut columns: [Vec<f64>; 7] = std::array::from_fn(|_| Vec::with_capacity(n));
+        let mut keys = Vec::with_capacity(n);
         let mut slots = Vec::with_capacity(n);
-        let mut raw_leaders: Vec<Option<(String, f64)>> = Vec::with_capacity(n);
+        let mut raw_leaders: Vec<Option<(Bound<'py, PyString>, f64)>> = Vec::with_capacity(n);
         let mut index_of_slot = vec![usize::MAX; n];
         let missing = PyList::empty(py);
-        let get = |d: &Bound<'py, PyDict>, c: &Bound<'py, PyAny>| -> PyResult<f64> {
-            Ok(match d.get_item(c)? {
-                Some(value) => value.extract::<f64>().unwrap_or(f64::NAN),
-                None => f64::NAN,
-            })
-        };
+        let lookahead = PyFloat::new(py, self.lookahead_m);
         for (slot, veh) in vehicles.iter().enumerate() {
-            let Some(values) = results.get_item(veh.id.bind(py))? else {
-                missing.append(veh.id.bind(py))?;
+            let id = veh.id.bind(py);
+            let Some(values) = results.get_item(id)? else {
+                missing.append(id)?;
                 continue;
             };
             let Ok(values) = values.cast_into::<PyDict>() else {
                 continue;
             };
+            let leader = match leader_of {
+                Some(f) => match f.call1((id, &lookahead)) {
+                    Ok(l) => l,
+                    // SUMO does not know it any more: gone mid-step.
+                    Err(_) => {
+                        missing.append(id)?;
+                        continue;
+                    }
+                },
+                None => match values.get_item(leader_c)? {
+                    Some(l) => l,
+                    None => py.None().into_bound(py),
+                },
+            };
+            raw_leaders.push(leader_of_value(&leader).map(|(id, d)| (id, d + veh.min_gap_m)));
             index_of_slot[slot] = keys.len();
             slots.push(slot);
             keys.push(veh.key);
-            odo.push(get(&values, odo_c)?);
-            v.push(get(&values, speed_c)?);
-            a.push(get(&values, acc_c)?);
-            len.push(veh.length_m);
-            let (px, py_) = match values.get_item(pos_c)? {
+            let (x, y) = match values.get_item(pos_c)? {
                 Some(p) => p.extract::<(f64, f64)>().unwrap_or((f64::NAN, f64::NAN)),
                 None => (f64::NAN, f64::NAN),
             };
-            x.push(px);
-            y.push(py_);
-            fuel.push(get(&values, fuel_c)?);
-            let leader = match values.get_item(leader_c)? {
-                Some(l) => l
-                    .extract::<(String, f64)>()
-                    .ok()
-                    .filter(|(id, d)| !id.is_empty() && d.is_finite()),
-                None => None,
-            };
-            raw_leaders.push(leader.map(|(id, d)| (id, d + veh.min_gap_m)));
+            let row = [
+                number(&values, odo_c)?,
+                number(&values, speed_c)?,
+                number(&values, acc_c)?,
+                veh.length_m,
+                x,
+                y,
+                number(&values, fuel_c)?,
+            ];
+            for (column, value) in columns.iter_mut().zip(row) {
+                column.push(value);
+            }
         }
         let mut leaders = Vec::with_capacity(keys.len());
         for raw in &raw_leaders {
-            leaders.push(match raw {
-                None => Leader::None,
-                Some((id, gap_m)) => match by_id.get(id).map(|&s| index_of_slot[s]) {
-                    Some(index) if index != usize::MAX => Leader::Controlled {
+            let Some((leader, gap_m)) = raw else {
+                leaders.push(Leader::None);
+                continue;
+            };
+            let id = leader.to_str()?;
+            if let Some(index) = by_id.get(id).map(|&s| index_of_slot[s]) {
+                if index != usize::MAX {
+                    leaders.push(Leader::Controlled {
                         index,
                         gap_m: *gap_m,
-                    },
-                    _ => {
-                        let key = sensed_key(id);
-                        names.entry(key).or_insert_with(|| id.clone());
-                        let speed_mps = match (results.get_item(id.as_str())?, speed_of) {
-                            (Some(d), _) => match d.cast_into::<PyDict>() {
-                                Ok(d) => get(&d, speed_c)?,
-                                Err(_) => f64::NAN,
-                            },
-                            // A vehicle that cannot be asked (gone): unknown speed.
-                            (None, Some(f)) => f
-                                .call1((id.as_str(),))
-                                .and_then(|s| s.extract::<f64>())
-                                .unwrap_or(f64::NAN),
-                            (None, None) => f64::NAN,
-                        };
-                        Leader::Sensed {
-                            key,
-                            gap_m: *gap_m,
-                            // Unknown speed: a standing obstacle.
-                            speed_mps: if speed_mps.is_finite() {
-                                speed_mps
-                            } else {
-                                0.0
-                            },
-                        }
-                    }
+                    });
+                    continue;
+                }
+            }
+            let key = sensed_key(id);
+            names.entry(key).or_insert_with(|| id.to_owned());
+            let speed_mps = match (results.get_item(leader)?, speed_of) {
+                (Some(d), _) => match d.cast_into::<PyDict>() {
+                    Ok(d) => number(&d, speed_c)?,
+                    Err(_) => f64::NAN,
+                },
+                // A vehicle that cannot be asked (gone): unknown speed.
+                (None, Some(f)) => f
+                    .call1((leader,))
+                    .and_then(|s| s.extract::<f64>())
+                    .unwrap_or(f64::NAN),
+                (None, None) => f64::NAN,
+            };
+            leaders.push(Leader::Sensed {
+                key,
+                gap_m: *gap_m,
+                // Unknown speed: a standing obstacle.
+                speed_mps: if speed_mps.is_finite() {
+                    speed_mps
+                } else {
+                    0.0
                 },
             });
         }
+        let [odo, v, a, len, x, y, fuel] = &columns;
         let state = TrafficState {
             keys: &keys,
-            odometer_m: &odo,
-            speeds: &v,
-            accelerations: &a,
-            lengths: &len,
-            x: &x,
-            y: &y,
-            fuel_mg_per_s: &fuel,
+            odometer_m: odo,
+            speeds: v,
+            accelerations: a,
+            lengths: len,
+            x,
+            y,
+            fuel_mg_per_s: fuel,
             leaders: &leaders,
         };
         let commands = session.step(time_s, &state)?;
@@ -407,11 +439,10 @@ impl PyTrafficSession {
     #[allow(non_snake_case)]
     fn RECORD_COLUMNS() -> Vec<&'static str> {
         KEY_COLUMNS
-            .iter()
-            .chain(&VEHICLE_FLOAT_COLUMNS)
-            .chain(&FLAG_COLUMNS)
-            .chain(&CONDITION_COLUMNS)
-            .copied()
+            .into_iter()
+            .chain(VehicleColumns::FLOAT_NAMES)
+            .chain(VehicleColumns::FLAG_NAMES)
+            .chain(CONDITION_COLUMNS)
             .collect()
     }
 
@@ -432,23 +463,12 @@ impl PyTrafficSession {
         out.set_item("platoon", PyArray1::from_slice(py, &r.platoon))?;
         out.set_item("index", PyArray1::from_slice(py, &r.index))?;
         out.set_item("mode", PyArray1::from_slice(py, &r.mode))?;
-        let vehicle_floats = [
-            &r.position_m,
-            &r.speed_mps,
-            &r.acceleration,
-            &r.fuel_mg_per_s,
-            &r.gap,
-            &r.closing_speed_mps,
-            &r.safe_distance,
-            &r.delay_bound_s,
-            &r.commanded_speed_mps,
-        ];
-        for (k, col) in VEHICLE_FLOAT_COLUMNS.iter().zip(vehicle_floats) {
+        for (k, col) in VehicleColumns::FLOAT_NAMES.iter().zip(r.vehicle.floats()) {
             out.set_item(k, PyArray1::from_slice(py, col))?;
         }
-        let [braking, guard] = FLAG_COLUMNS;
-        out.set_item(braking, PyArray1::from_slice(py, &r.emergency_braking))?;
-        out.set_item(guard, PyArray1::from_slice(py, &r.guard_active))?;
+        for (k, col) in VehicleColumns::FLAG_NAMES.iter().zip(r.vehicle.flags()) {
+            out.set_item(k, PyArray1::from_slice(py, col))?;
+        }
         let [snr, rate, n] = CONDITION_COLUMNS;
         out.set_item(snr, PyArray1::from_slice(py, &r.snr_db))?;
         out.set_item(rate, PyArray1::from_slice(py, &r.arrival_rate))?;
@@ -466,22 +486,6 @@ const KEY_COLUMNS: [&str; 6] = [
     "predecessor",
     "mode",
 ];
-/// The record's per-vehicle measurements and decisions.
-const VEHICLE_FLOAT_COLUMNS: [&str; 9] = [
-    "position_m",
-    "speed_mps",
-    "acceleration",
-    "fuel_mg_per_s",
-    "gap",
-    "closing_speed_mps",
-    "safe_distance",
-    "delay_bound_s",
-    "commanded_speed_mps",
-];
-/// The record's flags.
-const FLAG_COLUMNS: [&str; 2] = ["emergency_braking", "guard_active"];
-/// The conditions each platoon planned with.
-const CONDITION_COLUMNS: [&str; 3] = ["snr_db", "arrival_rate", "n_vehicles"];
 
 /// Adds the traffic session class to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -14,11 +14,12 @@ SUMO)::
     control.result().write("out")
 
 After each SUMO step it registers the vehicles that departed (controlled: of the given vTypes
-or accepted by ``select``), reads every controlled vehicle's state and leader by subscription,
-and hands them all to the Rust core's :class:`safegap._core.TrafficSession` in one call, which
-forms the platoons, draws the delays, calls the controllers and returns the speed commands that
-changed. What remains here are the libsumo/TraCI calls: ``setSpeed`` for changed commands,
-speed mode 32 while a vehicle is commanded (SUMO's own mode restored when it is handed back).
+or accepted by ``select``), and hands every controlled vehicle's state (by subscription) to the
+Rust core's :class:`safegap._core.TrafficSession` in one call, which reads the leaders (asked
+for with ``vehicle.getLeader`` under libsumo, by subscription over TraCI), forms the platoons,
+draws the delays, calls the controllers and returns the speed commands that changed. What
+remains here are the libsumo/TraCI calls: ``setSpeed`` for changed commands, speed mode 32
+while a vehicle is commanded (SUMO's own mode restored when it is handed back).
 """
 
 from __future__ import annotations
@@ -87,7 +88,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
-    trip).
+    trip). ``subscribe_leaders``: whether every controlled vehicle is subscribed to its leader
+    (``subscribeLeader`` within ``sensor_range_m``); by default not with libsumo (the core asks
+    ``vehicle.getLeader`` with the same look-ahead after the step: the same leader and gap, at
+    a third of the cost of the subscription) and yes over TraCI.
     """
 
     def __init__(
@@ -111,6 +115,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         record: bool = True,
         seed: int = 0,
         subscribe_others: bool | None = None,
+        subscribe_leaders: bool | None = None,
     ) -> None:
         self.traci = traci_module
         self.tc = traci_module.constants
@@ -235,9 +240,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         # is one, a direct call; subscribing every other vehicle to its speed cost more than
         # the whole control (≈ 1,000 human drivers: +25 % on SUMO's step and the fetch). Over
         # TraCI each call is a round trip, so there every other vehicle is subscribed.
+        remote = getattr(traci_module, "__name__", "").split(".")[0] != "libsumo"
         if subscribe_others is None:
-            subscribe_others = getattr(traci_module, "__name__", "").split(".")[0] != "libsumo"
+            subscribe_others = remote
+        if subscribe_leaders is None:
+            subscribe_leaders = remote
         self._speed_of = None if subscribe_others else traci_module.vehicle.getSpeed
+        self._leader_of = None if subscribe_leaders else traci_module.vehicle.getLeader
         self.config = {
             "vtypes": sorted(self.vtypes),
             "select": getattr(select, "__name__", None) if select else None,
@@ -253,6 +262,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "params": dict(params or {}),
             "keep_lane": keep_lane,
             "subscribe_others": bool(subscribe_others),
+            "subscribe_leaders": bool(subscribe_leaders),
             "seed": self.seed,
             "step_length_s": self.dt,
         }
@@ -282,7 +292,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        set_cmds, release, modes, missing = self.session.step(results, now, self._speed_of)
+        set_cmds, release, modes, missing = self.session.step(
+            results, now, self._speed_of, self._leader_of
+        )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
             self.session.remove(v)
@@ -323,9 +335,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         return True
 
     def _register(self, ids: Iterable[str]) -> None:
-        """Subscribes newly departed vehicles: the controlled ones to their state and leader;
-        over TraCI every other one to its speed (the sensed speed of a leader; libsumo asks
-        for it when needed)."""
+        """Subscribes newly departed vehicles: the controlled ones to their state (and, over
+        TraCI, their leader); over TraCI every other one to its speed (the sensed speed of a
+        leader; libsumo asks for leaders and speeds when needed)."""
         vehicle = self.traci.vehicle
         tc = self.tc
         for v in ids:
@@ -336,7 +348,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     vehicle.subscribe(v, (tc.VAR_SPEED,))
                 continue
             vehicle.subscribe(v, self._variables[:-1])
-            vehicle.subscribeLeader(v, self.sensor_range_m)
+            if self._leader_of is None:
+                vehicle.subscribeLeader(v, self.sensor_range_m)
             self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v))
             self._own_speed_mode[v] = vehicle.getSpeedMode(v)
             if self.keep_lane:

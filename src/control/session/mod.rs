@@ -37,7 +37,7 @@
 mod record;
 mod schedule;
 
-pub use record::Record;
+pub use record::{Record, VehicleColumns};
 pub use schedule::{BrakeEvent, ConditionSeries, DelayPools, SpeedProfile, TIME_TOLERANCE_S};
 
 use super::loss::{LossChannel, Outage};
@@ -161,7 +161,7 @@ impl PlatoonSession {
     /// let commands = session.step(4.9, &state)?;
     /// assert_eq!(commands.speeds, &[7.5 + 2.5 * 5.0 / 10.0]);
     /// assert_eq!(commands.changed, &[0]);
-    /// assert_eq!(session.record().gap[1], 10.0);
+    /// assert_eq!(session.record().vehicle.gap[1], 10.0);
     /// # Ok::<(), _core::Error>(())
     /// ```
     pub fn new(setup: SessionSetup) -> Result<Self> {
@@ -276,20 +276,16 @@ impl PlatoonSession {
     /// the controller's errors (an invalid state value, time going backwards, …).
     pub fn step(&mut self, time_s: f64, state: &PlatoonState<'_>) -> Result<Commands<'_>> {
         let n = self.lengths.len();
-        for (name, len) in [
-            ("positions", state.positions.len()),
-            ("speeds", state.speeds.len()),
-            ("accelerations", state.accelerations.len()),
-            ("fuel_mg_per_s", state.fuel_mg_per_s.len()),
-        ] {
-            if len != n {
-                return Err(Error::invalid(
-                    name,
-                    format!("an array of length {len}"),
-                    format!("an array of length {n} (one entry per platoon vehicle)"),
-                ));
-            }
-        }
+        check_lengths(
+            &[
+                ("positions", state.positions.len()),
+                ("speeds", state.speeds.len()),
+                ("accelerations", state.accelerations.len()),
+                ("fuel_mg_per_s", state.fuel_mg_per_s.len()),
+            ],
+            n,
+            "one entry per platoon vehicle",
+        )?;
         check::finite("time_s", time_s)?;
         check::non_negative("speeds", state.speeds[0])?;
         let piece = self.conditions.piece_at(time_s);
@@ -364,25 +360,26 @@ impl PlatoonSession {
         };
 
         let r = &mut self.record;
-        r.position_m.extend_from_slice(state.positions);
-        r.speed_mps.extend_from_slice(state.speeds);
-        r.acceleration.extend_from_slice(state.accelerations);
-        r.fuel_mg_per_s.extend_from_slice(state.fuel_mg_per_s);
-        r.gap.push(f64::NAN);
-        r.closing_speed_mps.push(f64::NAN);
+        let c = &mut r.vehicle;
+        c.position_m.extend_from_slice(state.positions);
+        c.speed_mps.extend_from_slice(state.speeds);
+        c.acceleration.extend_from_slice(state.accelerations);
+        c.fuel_mg_per_s.extend_from_slice(state.fuel_mg_per_s);
+        c.gap.push(f64::NAN);
+        c.closing_speed_mps.push(f64::NAN);
         for i in 1..n {
             let rear = state.positions[i - 1] - self.lengths[i - 1];
-            r.gap.push(rear - state.positions[i]);
-            r.closing_speed_mps
+            c.gap.push(rear - state.positions[i]);
+            c.closing_speed_mps
                 .push(state.speeds[i] - state.speeds[i - 1]);
         }
         match &decision {
             Some(d) => {
-                r.safe_distance.extend_from_slice(&d.safe_distance);
-                r.delay_bound_s.extend_from_slice(&d.delay_bound);
-                r.emergency_braking.extend_from_slice(&d.emergency_braking);
-                r.guard_active.extend_from_slice(&d.guard_active);
-                r.commanded_speed_mps.extend_from_slice(&self.commands);
+                c.safe_distance.extend_from_slice(&d.safe_distance);
+                c.delay_bound_s.extend_from_slice(&d.delay_bound);
+                c.emergency_braking.extend_from_slice(&d.emergency_braking);
+                c.guard_active.extend_from_slice(&d.guard_active);
+                c.commanded_speed_mps.extend_from_slice(&self.commands);
                 if self.beacon_delays.is_empty() {
                     r.beacon_delay_s.extend(std::iter::repeat_n(0.0, n));
                 } else {
@@ -391,13 +388,13 @@ impl PlatoonSession {
             }
             None => {
                 let nan = std::iter::repeat_n(f64::NAN, n);
-                r.safe_distance.extend(nan.clone());
-                r.delay_bound_s.extend(nan.clone());
-                r.emergency_braking.extend(std::iter::repeat_n(false, n));
-                r.guard_active.extend(std::iter::repeat_n(false, n));
+                c.safe_distance.extend(nan.clone());
+                c.delay_bound_s.extend(nan.clone());
+                c.emergency_braking.extend(std::iter::repeat_n(false, n));
+                c.guard_active.extend(std::iter::repeat_n(false, n));
                 r.beacon_delay_s.extend(nan.clone());
-                r.commanded_speed_mps.push(leader_command);
-                r.commanded_speed_mps.extend(nan.skip(1));
+                c.commanded_speed_mps.push(leader_command);
+                c.commanded_speed_mps.extend(nan.skip(1));
             }
         }
         r.snr_db.push(conditions.snr_db);
@@ -468,6 +465,21 @@ impl PlatoonSession {
     /// Ends the session and hands back its record.
     pub fn into_record(self) -> Record {
         self.record
+    }
+}
+
+/// Checks that every `(name, length)` is `n` long (`each`: what an entry stands for).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] naming the first array whose length is not `n`.
+pub(crate) fn check_lengths(arrays: &[(&'static str, usize)], n: usize, each: &str) -> Result<()> {
+    match arrays.iter().find(|&&(_, len)| len != n) {
+        Some(&(name, len)) => Err(Error::invalid(
+            name,
+            format!("an array of length {len}"),
+            format!("an array of length {n} ({each})"),
+        )),
+        None => Ok(()),
     }
 }
 
@@ -655,7 +667,7 @@ mod tests {
         assert!(seen.iter().all(|s| !s.emergency[1..].iter().any(|&f| f)));
         // The record holds the leader's command, not the controller's.
         let r = session.record();
-        assert_eq!(r.commanded_speed_mps[3], 7.5 - 6.0 * DT);
+        assert_eq!(r.vehicle.commanded_speed_mps[3], 7.5 - 6.0 * DT);
     }
 
     #[test]
@@ -709,23 +721,29 @@ mod tests {
         session.step(1.0 - 1e-10, &st.view()).unwrap();
         let r = session.into_record();
         assert_eq!((r.vehicles, r.steps), (3, 2));
-        assert_eq!(&r.position_m[3..], &[510.0, 496.0, 480.0]);
-        assert_eq!(&r.speed_mps[..3], &[8.0, 7.5, 7.5]);
-        assert_eq!(&r.acceleration[..3], &[-0.0, -0.1, -0.2]);
-        assert_eq!(&r.fuel_mg_per_s[..3], &[1000.0, 1001.0, 1002.0]);
+        assert_eq!(&r.vehicle.position_m[3..], &[510.0, 496.0, 480.0]);
+        assert_eq!(&r.vehicle.speed_mps[..3], &[8.0, 7.5, 7.5]);
+        assert_eq!(&r.vehicle.acceleration[..3], &[-0.0, -0.1, -0.2]);
+        assert_eq!(&r.vehicle.fuel_mg_per_s[..3], &[1000.0, 1001.0, 1002.0]);
         // gap = x[i−1] − len[i−1] − x[i]; closing speed = v[i] − v[i−1].
-        assert!(r.gap[0].is_nan() && r.gap[3].is_nan());
-        assert_eq!(&r.gap[1..3], &[500.0 - 4.0 - 485.0, 485.0 - 5.0 - 470.0]);
-        assert_eq!(&r.gap[4..6], &[510.0 - 4.0 - 496.0, 496.0 - 5.0 - 480.0]);
-        assert!(r.closing_speed_mps[0].is_nan());
-        assert_eq!(&r.closing_speed_mps[1..3], &[-0.5, 0.0]);
-        assert_eq!(&r.safe_distance[..3], &[0.0, 1.0, 2.0]);
-        assert_eq!(&r.delay_bound_s[..3], &[0.0, 10.0, 20.0]);
-        assert_eq!(&r.emergency_braking[..3], &[false, true, false]);
-        assert_eq!(&r.guard_active[3..6], &[false, false, true]);
+        assert!(r.vehicle.gap[0].is_nan() && r.vehicle.gap[3].is_nan());
+        assert_eq!(
+            &r.vehicle.gap[1..3],
+            &[500.0 - 4.0 - 485.0, 485.0 - 5.0 - 470.0]
+        );
+        assert_eq!(
+            &r.vehicle.gap[4..6],
+            &[510.0 - 4.0 - 496.0, 496.0 - 5.0 - 480.0]
+        );
+        assert!(r.vehicle.closing_speed_mps[0].is_nan());
+        assert_eq!(&r.vehicle.closing_speed_mps[1..3], &[-0.5, 0.0]);
+        assert_eq!(&r.vehicle.safe_distance[..3], &[0.0, 1.0, 2.0]);
+        assert_eq!(&r.vehicle.delay_bound_s[..3], &[0.0, 10.0, 20.0]);
+        assert_eq!(&r.vehicle.emergency_braking[..3], &[false, true, false]);
+        assert_eq!(&r.vehicle.guard_active[3..6], &[false, false, true]);
         // No pools: every beacon is delivered at once.
         assert_eq!(r.beacon_delay_s, vec![0.0; 6]);
-        assert_eq!(&r.commanded_speed_mps[..3], &[7.5, 8.5, 8.5]);
+        assert_eq!(&r.vehicle.commanded_speed_mps[..3], &[7.5, 8.5, 8.5]);
         // The second step is within the tolerance of the second piece.
         assert_eq!(r.arrival_rate, vec![1.8, 3.25]);
         assert_eq!(r.snr_db, vec![20.0, 20.0]);
@@ -757,7 +775,7 @@ mod tests {
         st.speeds[1] = 7.5;
         assert!(session.step(0.5, &st.view()).unwrap().changed.is_empty());
         // The record keeps every command, changed or not.
-        assert_eq!(session.record().commanded_speed_mps.len(), 4 * 3);
+        assert_eq!(session.record().vehicle.commanded_speed_mps.len(), 4 * 3);
     }
 
     #[test]
@@ -765,14 +783,16 @@ mod tests {
         let mut session = PlatoonSession::new(setup(3)).unwrap();
         session.step(0.1, &States::new(3, 7.5).view()).unwrap();
         let r = session.record();
-        assert_eq!(r.commanded_speed_mps[0], 7.5);
-        assert!(r.commanded_speed_mps[1..].iter().all(|v| v.is_nan()));
-        assert!(r.safe_distance.iter().all(|v| v.is_nan()));
-        assert!(r.delay_bound_s.iter().all(|v| v.is_nan()));
-        assert_eq!(r.emergency_braking, vec![false; 3]);
-        assert_eq!(r.guard_active, vec![false; 3]);
+        assert_eq!(r.vehicle.commanded_speed_mps[0], 7.5);
+        assert!(r.vehicle.commanded_speed_mps[1..]
+            .iter()
+            .all(|v| v.is_nan()));
+        assert!(r.vehicle.safe_distance.iter().all(|v| v.is_nan()));
+        assert!(r.vehicle.delay_bound_s.iter().all(|v| v.is_nan()));
+        assert_eq!(r.vehicle.emergency_braking, vec![false; 3]);
+        assert_eq!(r.vehicle.guard_active, vec![false; 3]);
         assert!(r.beacon_delay_s.iter().all(|d| d.is_nan()));
-        assert_eq!(r.gap[1], 10.0);
+        assert_eq!(r.vehicle.gap[1], 10.0);
     }
 
     #[test]
@@ -973,7 +993,7 @@ mod tests {
         (1..n)
             .map(|i| {
                 (0..r.steps)
-                    .find(|&k| r.emergency_braking[k * n + i])
+                    .find(|&k| r.vehicle.emergency_braking[k * n + i])
                     .map_or(f64::NAN, |k| k as f64 * dt)
             })
             .collect()
@@ -1128,9 +1148,9 @@ mod tests {
             "speeds"
         );
         assert_eq!(session.record().steps, 0);
-        assert!(session.record().position_m.is_empty());
+        assert!(session.record().vehicle.position_m.is_empty());
         session.step(1.0, &st.view()).unwrap();
         assert_eq!(session.record().steps, 1);
-        assert_eq!(session.record().gap.len(), 3);
+        assert_eq!(session.record().vehicle.gap.len(), 3);
     }
 }
