@@ -189,6 +189,9 @@ pub struct TrafficCommands<'a> {
     /// `(index, speed)`: speeds that differ from the command in force for that vehicle (or that
     /// it had none), m/s.
     pub set: &'a [(usize, f64)],
+    /// Indices of vehicles in `set` that had no command in force (taken from the simulator:
+    /// the caller switches its own safety checks off for them).
+    pub taken: &'a [usize],
     /// Indices of vehicles that had a command in force and are now left to the simulator.
     pub release: &'a [usize],
     /// `(index, mode)` for vehicles whose mode differs from the previous step's (every vehicle
@@ -252,6 +255,7 @@ pub struct TrafficSession {
     in_force: FxHashMap<u64, f64>,
     last_mode: FxHashMap<u64, Mode>,
     set: Vec<(usize, f64)>,
+    taken: Vec<usize>,
     release: Vec<usize>,
     modes: Vec<(usize, Mode)>,
     scratch: Scratch,
@@ -318,6 +322,7 @@ impl TrafficSession {
             in_force: FxHashMap::default(),
             last_mode: FxHashMap::default(),
             set: Vec::new(),
+            taken: Vec::new(),
             release: Vec::new(),
             modes: Vec::new(),
             scratch: Scratch::default(),
@@ -486,6 +491,7 @@ impl TrafficSession {
         };
 
         self.set.clear();
+        self.taken.clear();
         self.release.clear();
         self.modes.clear();
         let mut platoons = FxHashMap::with_capacity_and_hasher(chains.len(), Default::default());
@@ -653,6 +659,9 @@ impl TrafficSession {
                         if held.map(f64::to_bits) != Some(v.to_bits()) {
                             self.set.push((i, v));
                         }
+                        if held.is_none() {
+                            self.taken.push(i);
+                        }
                     }
                     None => {
                         if self.in_force.remove(&key).is_some() {
@@ -721,6 +730,7 @@ impl TrafficSession {
         self.last_time = Some(time_s);
         Ok(TrafficCommands {
             set: &self.set,
+            taken: &self.taken,
             release: &self.release,
             modes: &self.modes,
         })
@@ -938,6 +948,9 @@ mod tests {
         let mut set: Vec<usize> = c.set.iter().map(|&(i, _)| i).collect();
         set.sort_unstable();
         assert_eq!(set, vec![0, 1, 2]);
+        let mut taken = c.taken.to_vec();
+        taken.sort_unstable();
+        assert_eq!(taken, set);
         assert!(c.release.is_empty());
         let rows = last_rows(&s, 3);
         assert_eq!(rows[&10], (Mode::Sensor as u8, 0, 99));
@@ -949,7 +962,7 @@ mod tests {
         assert_eq!(&r.vehicle.gap[..3], &[40.0, 20.0, 20.0]);
         // Same chain next step: same controller, no formation, nothing changed to resend.
         let c = s.step(0.1, &w.state()).unwrap();
-        assert!(c.modes.is_empty());
+        assert!(c.modes.is_empty() && c.taken.is_empty());
         assert_eq!(s.formations(), 1);
     }
 
@@ -975,7 +988,9 @@ mod tests {
         assert_eq!(rows[&12], (Mode::Free as u8, 1, u64::MAX));
         // A merge: 2 follows 1 again and joins platoon 0; its own id ends.
         w.leaders[2] = ctl(1, 20.0);
-        s.step(0.2, &w.state()).unwrap();
+        let c = s.step(0.2, &w.state()).unwrap();
+        // Taken from the simulator again.
+        assert_eq!(c.taken, &[2]);
         assert_eq!(last_rows(&s, 3)[&12], (Mode::Cooperative as u8, 0, 11));
         assert_eq!(s.platoons(), 1);
     }

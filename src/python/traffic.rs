@@ -249,10 +249,12 @@ impl PyTrafficSession {
     /// sensor_range_m)`: a callable returning a vehicle's leader as `(id, distance)` (`None` or
     /// `("", …)`: none), such as libsumo's `vehicle.getLeader`, so that libsumo users need not
     /// subscribe every controlled vehicle to its leader nor any other vehicle to its speed.
-    /// Returns `(set, release, modes, missing)`: `(id, speed)` commands that changed, ids to
-    /// hand back to SUMO, `(id, mode)` for vehicles whose mode changed, and the controlled ids
-    /// missing from `results` or whose leader could not be asked for (skipped: they left the
-    /// simulation).
+    /// Returns `(ids, speeds, taken, release, modes, missing)`: the commands that changed (the
+    /// vehicles' ids and their speeds, m/s, two lists in the same order, ready for
+    /// `map(setSpeed, ids, speeds)`), the ids among them that had no command in force (taken
+    /// from SUMO), ids to hand back to SUMO, `(id, mode)` for vehicles whose mode changed, and
+    /// the controlled ids missing from `results` or whose leader could not be asked for
+    /// (skipped: they left the simulation).
     #[allow(clippy::type_complexity)]
     #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None))]
     fn step<'py>(
@@ -263,6 +265,8 @@ impl PyTrafficSession {
         speed_of: Option<&Bound<'py, PyAny>>,
         leader_of: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
+        Bound<'py, PyList>,
+        Bound<'py, PyList>,
         Bound<'py, PyList>,
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -385,19 +389,15 @@ impl PyTrafficSession {
         };
         let commands = session.step(time_s, &state)?;
         let id = |i: usize| vehicles[slots[i]].id.bind(py);
-        let set = PyList::empty(py);
-        for &(i, speed) in commands.set {
-            set.append((id(i), speed))?;
-        }
-        let release = PyList::empty(py);
-        for &i in commands.release {
-            release.append(id(i))?;
-        }
+        let ids = PyList::new(py, commands.set.iter().map(|&(i, _)| id(i)))?;
+        let speeds = PyList::new(py, commands.set.iter().map(|&(_, speed)| speed))?;
+        let taken = PyList::new(py, commands.taken.iter().map(|&i| id(i)))?;
+        let release = PyList::new(py, commands.release.iter().map(|&i| id(i)))?;
         let modes = PyList::empty(py);
         for &(i, mode) in commands.modes {
             modes.append((id(i), mode.name()))?;
         }
-        Ok((set, release, modes, missing))
+        Ok((ids, speeds, taken, release, modes, missing))
     }
 
     /// Platoon formations so far.

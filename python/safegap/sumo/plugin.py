@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -292,7 +293,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        set_cmds, release, modes, missing = self.session.step(
+        ids, speeds, taken, release, modes, missing = self.session.step(
             results, now, self._speed_of, self._leader_of
         )
         for v in missing:
@@ -303,14 +304,23 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         vehicle = traci.vehicle
         error = traci.TraCIException
         commanded = self._commanded
-        for v, speed in set_cmds:
+        for v in taken:
             try:
-                if v not in commanded:
-                    vehicle.setSpeedMode(v, CONTROLLED_SPEED_MODE)
-                    commanded.add(v)
-                vehicle.setSpeed(v, speed)
+                vehicle.setSpeedMode(v, CONTROLLED_SPEED_MODE)
+                commanded.add(v)
             except error as exc:
-                self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
+                self.errors.append(f"t = {now:.2f} s: setSpeedMode({v}): {exc}")
+        try:
+            # Every changed command at C speed (no Python loop per vehicle)...
+            deque(map(vehicle.setSpeed, ids, speeds), maxlen=0)
+        except error:
+            # ...and after a failure each one again, alone (setting a speed twice is setting
+            # it once), to record which failed and still send the others.
+            for v, speed in zip(ids, speeds, strict=True):
+                try:
+                    vehicle.setSpeed(v, speed)
+                except error as exc:
+                    self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
         for v in release:
             try:
                 vehicle.setSpeed(v, -1)

@@ -101,7 +101,12 @@ def _scenario(folder: Path, controlled: int, humans: int) -> Path:
 
 
 def _time_steps(
-    cfg: Path, steps: int, plugin: bool, total: int, controller: str = "idc"
+    cfg: Path,
+    steps: int,
+    plugin: bool,
+    total: int,
+    controller: str = "idc",
+    observe: bool = True,
 ) -> dict[str, Any]:
     """One libsumo session: :data:`WARMUP_STEPS` untimed steps, then ``steps`` timed ones.
 
@@ -109,8 +114,10 @@ def _time_steps(
     (odometer, speed, acceleration, position, fuel) and each step is one ``simulationStep()``
     plus one ``getAllSubscriptionResults()``: the least a coupled driver must do to see the
     controlled vehicles, as :meth:`PlatoonRun.run_bare`. With the plugin: the same scenario
-    with a :class:`PlatoonControl` step listener on the cavs (its leader subscriptions, the
-    humans' speed subscriptions, the Rust step, the ``setSpeed`` calls)."""
+    with a :class:`PlatoonControl` step listener on the cavs (the same state subscriptions and
+    fetch, then one Rust step that asks libsumo for every cav's leader and each sensed
+    leader's speed, then the ``setSpeed`` calls). Bare without ``observe``: SUMO alone, one
+    ``simulationStep()`` per step and nothing read (the strictest reference)."""
     import libsumo
 
     from safegap.sumo.plugin import PlatoonControl, sumo_command
@@ -126,7 +133,7 @@ def _time_steps(
                 libsumo, vtypes=["cav"], controller=controller, record=False, delay_samples=2000
             )
             listener = libsumo.addStepListener(control)
-        else:
+        elif observe:
             state = (
                 tc.VAR_DISTANCE,
                 tc.VAR_SPEED,
@@ -139,7 +146,7 @@ def _time_steps(
                     libsumo.vehicle.subscribe(v, state)
         for _ in range(WARMUP_STEPS):
             libsumo.simulationStep()
-            if not plugin:
+            if not plugin and observe:
                 libsumo.vehicle.getAllSubscriptionResults()
         vehicles = libsumo.vehicle.getIDCount()
         if vehicles != total:
@@ -151,7 +158,7 @@ def _time_steps(
         step = libsumo.simulationStep
         formed = control.session.formations if control else 0
         t0, c0 = time.perf_counter(), time.process_time()
-        if plugin:
+        if plugin or not observe:
             for _ in range(steps):
                 step()
         else:
@@ -186,10 +193,13 @@ def bench_plugin(
     repeats: int = 3,
 ) -> dict[str, Any]:
     """Mean wall time of one ``simulationStep()`` with and without the plugin, alternating
-    bare and plugin sessions ``repeats`` times in this process; ``ratio`` is the fastest
-    plugin step over the fastest bare step (the least disturbed by other load), ``ratios``
-    each repeat's own ratio (target ≤ :data:`TARGET_PLUGIN_RATIO`)."""
+    SUMO-alone, bare and plugin sessions ``repeats`` times in this process; ``ratio`` is the
+    fastest plugin step over the fastest bare step (the least disturbed by other load),
+    ``ratios`` each repeat's own ratio and ``median_ratio`` their median (target ≤
+    :data:`TARGET_PLUGIN_RATIO`); ``median_ratio_to_pure`` the median of the plugin step over
+    SUMO alone (nothing read), for reference."""
     total = controlled + humans
+    pure_s: list[float] = []
     bare_s: list[float] = []
     plugin_s: list[float] = []
     bare_cpu: list[float] = []
@@ -198,6 +208,7 @@ def bench_plugin(
     with tempfile.TemporaryDirectory(prefix="safegap-bench-plugin-") as tmp:
         cfg = _scenario(Path(tmp), controlled, humans)
         for _ in range(repeats):
+            pure_s.append(_time_steps(cfg, steps, False, total, observe=False)["step_s"])
             bare = _time_steps(cfg, steps, False, total)
             bare_s.append(bare["step_s"])
             bare_cpu.append(bare["cpu_step_s"])
@@ -223,5 +234,9 @@ def bench_plugin(
         "plugin_cpu_step_s": min(plugin_cpu),
         "ratios": [p / b for p, b in zip(plugin_s, bare_s, strict=True)],
         "median_ratio": statistics.median(p / b for p, b in zip(plugin_s, bare_s, strict=True)),
+        "pure_sumo_step_s": min(pure_s),
+        "median_ratio_to_pure": statistics.median(
+            p / b for p, b in zip(plugin_s, pure_s, strict=True)
+        ),
         "target_ratio": TARGET_PLUGIN_RATIO,
     }
