@@ -246,8 +246,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             subscribe_others = remote
         if subscribe_leaders is None:
             subscribe_leaders = remote
-        self._speed_of = None if subscribe_others else traci_module.vehicle.getSpeed
-        self._leader_of = None if subscribe_leaders else traci_module.vehicle.getLeader
+        # libsumo's own compiled functions when it has them: the same calls without the frame
+        # of their Python wrappers (≈ 1,500 calls a step at 1,000 cavs).
+        compiled = getattr(traci_module, "_libsumo", None)
+        get_speed = getattr(compiled, "vehicle_getSpeed", traci_module.vehicle.getSpeed)
+        get_leader = getattr(compiled, "vehicle_getLeader", traci_module.vehicle.getLeader)
+        self._speed_of = None if subscribe_others else get_speed
+        self._leader_of = None if subscribe_leaders else get_leader
         self.config = {
             "vtypes": sorted(self.vtypes),
             "select": getattr(select, "__name__", None) if select else None,
