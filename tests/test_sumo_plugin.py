@@ -297,3 +297,28 @@ def test_asking_for_leaders_and_sensed_speeds_gives_the_table_of_subscribing_the
     sensed = local["result"].table["mode"] == "sensor"
     assert sensed.any()
     pd.testing.assert_frame_equal(subscribed["result"].table, local["result"].table)
+
+
+def test_send_speeds_sends_all_but_the_failing_and_names_them() -> None:
+    """The plugin's setSpeed of the changed commands: a vehicle SUMO does not know (gone
+    mid-step) is reported, every other one still gets its speed, the last value sent being
+    its own."""
+    from safegap.sumo.plugin import send_speeds
+
+    sent: dict[str, float] = {}
+
+    class Gone(Exception):
+        pass
+
+    def set_speed(v: str, speed: float) -> None:
+        if v == "gone":
+            raise Gone(f"Vehicle '{v}' is not known.")
+        sent[v] = speed
+
+    ids, speeds = ["a", "gone", "b", "c"], [1.0, 2.0, 3.0, 4.0]
+    failed = send_speeds(set_speed, ids, speeds, Gone)
+    assert [(v, str(e)) for v, e in failed] == [("gone", "Vehicle 'gone' is not known.")]
+    assert sent == {"a": 1.0, "b": 3.0, "c": 4.0}
+    sent.clear()
+    assert send_speeds(set_speed, ["a", "b"], [5.0, 6.0], Gone) == []
+    assert sent == {"a": 5.0, "b": 6.0}

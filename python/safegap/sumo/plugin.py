@@ -247,10 +247,11 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         if subscribe_leaders is None:
             subscribe_leaders = remote
         # libsumo's own compiled functions when it has them: the same calls without the frame
-        # of their Python wrappers (≈ 1,500 calls a step at 1,000 cavs).
+        # of their Python wrappers (≈ 2,000 calls a step at 1,000 cavs).
         compiled = getattr(traci_module, "_libsumo", None)
         get_speed = getattr(compiled, "vehicle_getSpeed", traci_module.vehicle.getSpeed)
         get_leader = getattr(compiled, "vehicle_getLeader", traci_module.vehicle.getLeader)
+        self._set_speed = getattr(compiled, "vehicle_setSpeed", traci_module.vehicle.setSpeed)
         self._speed_of = None if subscribe_others else get_speed
         self._leader_of = None if subscribe_leaders else get_leader
         self.config = {
@@ -315,17 +316,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 commanded.add(v)
             except error as exc:
                 self.errors.append(f"t = {now:.2f} s: setSpeedMode({v}): {exc}")
-        try:
-            # Every changed command at C speed (no Python loop per vehicle)...
-            deque(map(vehicle.setSpeed, ids, speeds), maxlen=0)
-        except error:
-            # ...and after a failure each one again, alone (setting a speed twice is setting
-            # it once), to record which failed and still send the others.
-            for v, speed in zip(ids, speeds, strict=True):
-                try:
-                    vehicle.setSpeed(v, speed)
-                except error as exc:
-                    self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
+        for v, exc in send_speeds(self._set_speed, ids, speeds, error):
+            self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
         for v in release:
             try:
                 vehicle.setSpeed(v, -1)
@@ -462,6 +454,30 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             self.seed,
             {"plugin": self.config},
         )
+
+
+def send_speeds(
+    set_speed: Callable[[str, float], Any],
+    ids: list[str],
+    speeds: list[float],
+    error: type[Exception],
+) -> list[tuple[str, Exception]]:
+    """Calls ``set_speed(id, speed)`` for every pair, in order, and returns the ``(id,
+    exception)`` of those that raised ``error`` (the others are all sent). One ``map`` at C
+    speed, no Python loop per vehicle; after a failure every pair again, one by one (setting a
+    speed twice is setting it once), to know which failed."""
+    try:
+        deque(map(set_speed, ids, speeds), maxlen=0)
+        return []
+    except error:
+        pass
+    failed = []
+    for v, speed in zip(ids, speeds, strict=True):
+        try:
+            set_speed(v, speed)
+        except error as exc:
+            failed.append((v, exc))
+    return failed
 
 
 def sumo_command(

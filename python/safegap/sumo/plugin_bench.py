@@ -193,11 +193,11 @@ def bench_plugin(
     repeats: int = 3,
 ) -> dict[str, Any]:
     """Mean wall time of one ``simulationStep()`` with and without the plugin, alternating
-    SUMO-alone, bare and plugin sessions ``repeats`` times in this process; ``ratio`` is the
-    fastest plugin step over the fastest bare step (the least disturbed by other load),
-    ``ratios`` each repeat's own ratio and ``median_ratio`` their median (target ≤
-    :data:`TARGET_PLUGIN_RATIO`); ``median_ratio_to_pure`` the median of the plugin step over
-    SUMO alone (nothing read), for reference."""
+    SUMO-alone, bare and plugin sessions ``repeats`` times in this process (in reverse order
+    every other repeat); ``ratio`` is the fastest plugin step over the fastest bare step (the
+    least disturbed by other load), ``ratios`` each repeat's own ratio and ``median_ratio``
+    their median (target ≤ :data:`TARGET_PLUGIN_RATIO`); ``median_ratio_to_pure`` the median
+    of the plugin step over SUMO alone (nothing read), for reference."""
     total = controlled + humans
     pure_s: list[float] = []
     bare_s: list[float] = []
@@ -207,14 +207,21 @@ def bench_plugin(
     last: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="safegap-bench-plugin-") as tmp:
         cfg = _scenario(Path(tmp), controlled, humans)
-        for _ in range(repeats):
-            pure_s.append(_time_steps(cfg, steps, False, total, observe=False)["step_s"])
-            bare = _time_steps(cfg, steps, False, total)
-            bare_s.append(bare["step_s"])
-            bare_cpu.append(bare["cpu_step_s"])
-            last = _time_steps(cfg, steps, True, total, controller=controller)
-            plugin_s.append(last["step_s"])
-            plugin_cpu.append(last["cpu_step_s"])
+        for k in range(repeats):
+            # Sessions later in a process run slower (≈ 5-10 % after a few, bare and plugin
+            # alike): every other repeat reverses the order, so that the drift does not
+            # always fall on the same side.
+            for kind in ("pure", "bare", "plugin")[:: 1 if k % 2 == 0 else -1]:
+                if kind == "pure":
+                    pure_s.append(_time_steps(cfg, steps, False, total, observe=False)["step_s"])
+                elif kind == "bare":
+                    bare = _time_steps(cfg, steps, False, total)
+                    bare_s.append(bare["step_s"])
+                    bare_cpu.append(bare["cpu_step_s"])
+                else:
+                    last = _time_steps(cfg, steps, True, total, controller=controller)
+                    plugin_s.append(last["step_s"])
+                    plugin_cpu.append(last["cpu_step_s"])
     return {
         "controller": controller,
         "controlled": last["controlled"],
