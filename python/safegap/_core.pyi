@@ -715,7 +715,8 @@ class TrafficSession:
         results: Mapping[str, Mapping[int, Any]],
         time_s: float,
         speed_of: Callable[[str], float] | None = None,
-    ) -> tuple[list[tuple[str, float]], list[str], list[tuple[str, str]], list[str]]: ...
+        leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
+    ) -> tuple[list[str], list[float], list[str], list[str], list[tuple[str, str]], list[str]]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...
     @property
