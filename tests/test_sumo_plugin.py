@@ -322,3 +322,44 @@ def test_send_speeds_sends_all_but_the_failing_and_names_them() -> None:
     sent.clear()
     assert send_speeds(set_speed, ["a", "b"], [5.0, 6.0], Gone) == []
     assert sent == {"a": 5.0, "b": 6.0}
+
+
+def test_colour_by_mode_shows_s_and_d_of_each_vehicle_as_parameters(scenario: Path) -> None:
+    """With ``colour_by_mode`` (sumo-gui) every controlled vehicle carries the safe distance S,
+    the bound D and the mode of the last step as parameters, equal to the record's row."""
+    import libsumo
+
+    from safegap.sumo import PlatoonControl
+    from safegap.sumo.plugin import GUI_PARAMETERS
+
+    libsumo.start(_command(scenario))
+    listener = None
+    try:
+        libsumo.simulationStep()
+        control = PlatoonControl(
+            libsumo, vtypes=["cav"], controller="idc", delay_samples=2000, colour_by_mode=True
+        )
+        listener = libsumo.addStepListener(control)
+        for _ in range(30):
+            libsumo.simulationStep()
+        ids, safe, bound, modes = control.session.last_step()
+        table = control.result().table
+        last = table[table["time_s"] == table["time_s"].max()].set_index("vehicle")
+        assert sorted(ids) == sorted(last.index)
+        cooperative = [v for v, m in zip(ids, modes, strict=True) if m == 2]
+        assert cooperative, "no cooperative vehicle after 3 s"
+        assert len(safe) == len(bound) == len(ids)
+        for v, s in zip(ids, safe, strict=True):
+            got = [libsumo.vehicle.getParameter(v, key) for key in GUI_PARAMETERS]
+            assert got[2] == last.loc[v, "mode"]
+            if np.isnan(s):
+                assert got[:2] == ["", ""]
+            else:
+                assert float(got[0]) == pytest.approx(last.loc[v, "safe_distance"], abs=1e-3)
+                assert float(got[1]) == pytest.approx(last.loc[v, "delay_bound_s"], abs=1e-3)
+        shown = [float(libsumo.vehicle.getParameter(v, GUI_PARAMETERS[0])) for v in cooperative]
+        assert min(shown) > 0
+    finally:
+        if listener is not None:
+            libsumo.removeStepListener(listener)
+        libsumo.close()

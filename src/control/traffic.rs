@@ -225,6 +225,25 @@ pub struct TrafficRecord {
     pub n_vehicles: Vec<u32>,
 }
 
+impl TrafficRecord {
+    /// The rows of the last recorded step: the trailing rows that share the latest `time_s`
+    /// (empty before the first step, or when nothing is recorded).
+    pub fn last_step(&self) -> std::ops::Range<usize> {
+        let n = self.time_s.len();
+        match self.time_s.last() {
+            None => 0..0,
+            Some(&t) => {
+                let start = self
+                    .time_s
+                    .iter()
+                    .rposition(|&x| x != t)
+                    .map_or(0, |i| i + 1);
+                start..n
+            }
+        }
+    }
+}
+
 /// A platoon kept from one step to the next.
 struct Platoon {
     id: u64,

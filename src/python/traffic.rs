@@ -446,6 +446,23 @@ impl PyTrafficSession {
             .collect()
     }
 
+    /// The last recorded step, for a display: (vehicle ids, safe distance S in m, delay bound
+    /// D in s, mode codes (:attr:`MODES`)), one entry per controlled vehicle of that step (NaN
+    /// where free); empty lists without a record.
+    #[allow(clippy::type_complexity)]
+    fn last_step(&self) -> (Vec<String>, Vec<f64>, Vec<f64>, Vec<u8>) {
+        let g = self.lock();
+        let r = g.session.record();
+        let rows = r.last_step();
+        let name = |k: &u64| g.names.get(k).cloned().unwrap_or_default();
+        (
+            r.key[rows.clone()].iter().map(name).collect(),
+            r.vehicle.safe_distance[rows.clone()].to_vec(),
+            r.vehicle.delay_bound_s[rows.clone()].to_vec(),
+            r.mode[rows].to_vec(),
+        )
+    }
+
     /// The record so far: one row per controlled vehicle and step; `vehicle` and `predecessor`
     /// as lists of ids (`""`: no predecessor), `mode` as codes (:attr:`MODES`), the rest numpy
     /// arrays.

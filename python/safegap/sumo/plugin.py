@@ -64,6 +64,10 @@ MODE_COLOURS = {
     "cooperative": (0, 150, 255, 255),
 }
 
+#: Vehicle parameters set with ``colour_by_mode`` (sumo-gui shows them in a vehicle's parameter
+#: dialog): the safe distance S and the delay bound D the controller planned with, and the mode.
+GUI_PARAMETERS = ("safegap.safe_distance_m", "safegap.delay_bound_s", "safegap.mode")
+
 #: Columns of the plugin's per-step table, in order: the step, the session record's own
 #: columns, and the flag derived from them.
 PLUGIN_COLUMNS = ("step", *_core.TrafficSession.RECORD_COLUMNS, "speed_change")
@@ -85,7 +89,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     message delay from the network's Monte Carlo simulator (``delay_samples`` per distinct
     condition), ``"none"`` delivers at once. A leader further than ``sensor_range_m`` is not
     followed (the vehicle is left to SUMO). ``keep_lane`` disables SUMO's lane changes of
-    controlled vehicles; ``colour_by_mode`` colours them by mode (for sumo-gui).
+    controlled vehicles; ``colour_by_mode`` colours them by mode and sets :data:`GUI_PARAMETERS`
+    (S, D and the mode, from the record) on each (for sumo-gui).
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
@@ -331,6 +336,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     vehicle.setColor(v, MODE_COLOURS[mode])
                 except error as exc:
                     self.errors.append(f"t = {now:.2f} s: setColor({v}): {exc}")
+            self._show_parameters(now)
         for c in sim.getCollisions():
             if c.collider in self.session or c.victim in self.session:
                 self.collisions.append(
@@ -340,6 +346,19 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.steps += 1
         self.step_wall_s += time.perf_counter() - wall0
         return True
+
+    def _show_parameters(self, now: float) -> None:
+        """Sets :data:`GUI_PARAMETERS` on every vehicle controlled in the last step (from the
+        record; nothing without one): S and D as numbers with 3 decimals, "" where free."""
+        vehicle = self.traci.vehicle
+        names = _core.TrafficSession.MODES
+        for v, s, d, mode in zip(*self.session.last_step(), strict=True):
+            values = ("" if s != s else f"{s:.3f}", "" if d != d else f"{d:.3f}", names[mode])
+            try:
+                for key, value in zip(GUI_PARAMETERS, values, strict=True):
+                    vehicle.setParameter(v, key, value)
+            except self.traci.TraCIException as exc:
+                self.errors.append(f"t = {now:.2f} s: setParameter({v}): {exc}")
 
     def _register(self, ids: Iterable[str]) -> None:
         """Subscribes newly departed vehicles: the controlled ones to their state (and, over
