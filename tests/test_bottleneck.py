@@ -244,7 +244,7 @@ def test_the_report_header_describes_the_bottleneck_sweep_that_ran(tmp_path: Pat
     from safegap.experiments import ReproduceConfig, configuration_lines
 
     cfg = ReproduceConfig.make(tmp_path, quick=True, seeds=None)
-    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=True, seeds=cfg.seeds)
+    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=True)
     (line,) = configuration_lines(cfg, ["bottleneck"])
     assert f"{sweep.seeds} seed per point" in line
     assert f"{sweep.duration_s:g} s runs with the first {sweep.warmup_s:g} s cut" in line
@@ -260,3 +260,15 @@ def test_the_report_header_describes_the_bottleneck_sweep_that_ran(tmp_path: Pat
     full = ReproduceConfig.make(tmp_path, quick=False, seeds=None)
     (line,) = configuration_lines(full, ["bottleneck"])
     assert "3 seeds per point, 1200 s runs with the first 600 s cut" in line
+
+
+def test_seeds_given_on_the_command_line_reach_the_bottleneck_sweep(tmp_path: Path) -> None:
+    """``--seeds N`` sets the bottleneck sweep's seed count too (it was silently ignored: the
+    full sweep always ran 3), quick or full; without it each keeps its own default."""
+    from safegap.experiments import ReproduceConfig, selected_plan
+
+    for quick, default in ((True, 1), (False, 3)):
+        for seeds, expected in ((None, default), (2, 2)):
+            cfg = ReproduceConfig.make(tmp_path, quick=quick, seeds=seeds)
+            specs = selected_plan(cfg, ["bottleneck"])["bottleneck"]
+            assert {s.seed for s in specs} == set(range(expected)), (quick, seeds)

@@ -449,14 +449,15 @@ class BottleneckSweep:
     warmup_s: float = 600.0
 
     @classmethod
-    def for_reproduction(cls, *, quick: bool, seeds: int) -> BottleneckSweep:
+    def for_reproduction(cls, *, quick: bool, seeds: int | None = None) -> BottleneckSweep:
         """Full: 1200 s runs, 600 s warm-up, 3 seeds (25 configurations × 20 min of traffic
-        each); quick: 420 s runs, 180 s warm-up, 1 seed. Both at every penetration (0, 25, 50,
+        each); quick: 420 s runs, 180 s warm-up, 1 seed; ``seeds`` (``--seeds``) replaces the
+        seed count of either. Both at every penetration (0, 25, 50,
         75, 100 %): the quick sweep took 2 min 31 s on 2 idle cores, 4 min 28 s on 2 cores
         shared with other jobs (its longest runs, at 100 %, about 1 min each)."""
         if quick:
-            return cls(seeds=1, duration_s=420.0, warmup_s=180.0)
-        return cls(seeds=3)
+            return cls(seeds=seeds or 1, duration_s=420.0, warmup_s=180.0)
+        return cls(seeds=seeds or 3)
 
     def describe(self) -> str:
         """The sweep's configuration in one line (the report's header)."""

@@ -66,12 +66,27 @@ class ReproduceConfig:
     duration_s: float = 60.0
     violation_probabilities: tuple[float, ...] = (0.001, 0.01, 0.1, 0.3)
     outage_patterns: tuple[str, ...] = ("none", "leader-outage", "repeated-outages", "bursts")
+    #: Seeds of the bottleneck sweep when given explicitly (``--seeds``); ``None``: its own
+    #: default (:meth:`safegap.bottleneck.BottleneckSweep.for_reproduction`).
+    bottleneck_seeds: int | None = None
 
     @classmethod
     def make(cls, out: Path, *, quick: bool, seeds: int | None) -> ReproduceConfig:
         if quick:
-            return cls(out=out, quick=True, seeds=seeds or 2, safety_seeds=1, duration_s=30.0)
-        return cls(out=out, seeds=seeds or 5, safety_seeds=max(2 * (seeds or 5), 10))
+            return cls(
+                out=out,
+                quick=True,
+                seeds=seeds or 2,
+                safety_seeds=1,
+                duration_s=30.0,
+                bottleneck_seeds=seeds,
+            )
+        return cls(
+            out=out,
+            seeds=seeds or 5,
+            safety_seeds=max(2 * (seeds or 5), 10),
+            bottleneck_seeds=seeds,
+        )
 
 
 def _plan_stability(cfg: ReproduceConfig) -> list[RunSpec]:
@@ -706,7 +721,7 @@ def safety_aggregate(summaries: pd.DataFrame) -> pd.DataFrame:
 def _plan_bottleneck(cfg: ReproduceConfig) -> list[RunSpec]:
     from safegap import bottleneck
 
-    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=cfg.quick, seeds=cfg.seeds)
+    sweep = bottleneck.BottleneckSweep.for_reproduction(quick=cfg.quick, seeds=cfg.bottleneck_seeds)
     return bottleneck.plan(sweep)
 
 
@@ -846,7 +861,9 @@ def configuration_lines(cfg: ReproduceConfig, experiments: Sequence[str]) -> lis
     if "bottleneck" in experiments:
         from safegap import bottleneck
 
-        sweep = bottleneck.BottleneckSweep.for_reproduction(quick=cfg.quick, seeds=cfg.seeds)
+        sweep = bottleneck.BottleneckSweep.for_reproduction(
+            quick=cfg.quick, seeds=cfg.bottleneck_seeds
+        )
         lines.append(f"Configuration ({kind}) of bottleneck: {sweep.describe()}.")
     return lines
 
