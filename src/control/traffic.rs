@@ -866,6 +866,16 @@ mod tests {
     use super::*;
     use crate::control::{FixedBound, Idc, IdcParams, NoForecast};
 
+    #[test]
+    fn last_step_is_the_rows_of_the_latest_time() {
+        let mut r = TrafficRecord::default();
+        assert_eq!(r.last_step(), 0..0);
+        r.time_s = vec![0.0, 0.0, 0.1, 0.1, 0.1];
+        assert_eq!(r.last_step(), 2..5);
+        r.time_s = vec![0.2];
+        assert_eq!(r.last_step(), 0..1);
+    }
+
     fn idc() -> Box<dyn Controller> {
         let bound = Arc::new(FixedBound::new(0.05).unwrap());
         Box::new(Idc::new(IdcParams::default(), bound, Box::new(NoForecast)).unwrap())
