@@ -9,6 +9,46 @@
 use crate::error::{Error, Result};
 use crate::prec::{DELAY_REL_TOL, MAX_ITER, THETA_REL_TOL};
 
+/// Illinois (modified regula falsi) on a bracket [a, b] whose ends `fa = f(a)`, `fb = f(b)` have
+/// opposite signs: the secant point (bisection where the secant leaves the open bracket or is
+/// not finite) replaces the end of its sign, and the value kept at the other end is halved when
+/// the same end moves twice running. Stops when `done(a, b)`, at an exact zero (returned as
+/// (c, c)) or after [`MAX_ITER`] steps; returns the final bracket, whose ends keep the signs of
+/// `fa` and `fb`.
+pub fn illinois(
+    f: impl Fn(f64) -> f64,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    done: impl Fn(f64, f64) -> bool,
+) -> (f64, f64) {
+    let mut side = 0i8;
+    for _ in 0..MAX_ITER {
+        if done(a, b) {
+            break;
+        }
+        let c = (a * fb - b * fa) / (fb - fa);
+        let c = if c > a && c < b { c } else { 0.5 * (a + b) };
+        let fc = f(c);
+        if fc == 0.0 {
+            return (c, c);
+        }
+        if fc.signum() == fa.signum() {
+            (a, fa) = (c, fc);
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        } else {
+            (b, fb) = (c, fc);
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    (a, b)
+}
+
 /// Bisection on a bracket [lo, hi] whose left part satisfies `is_left` (a monotone predicate):
 /// halves the bracket until `done(lo, hi)` or [`MAX_ITER`] steps, and
 /// returns the final (lo, hi), `is_left(lo)` and `!is_left(hi)` kept throughout.

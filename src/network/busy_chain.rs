@@ -35,8 +35,8 @@
 
 use crate::error::{Error, Result};
 use crate::network::cellular::{CellularParams, CellularV2V};
-use crate::numerics::{bisect, log_sum_exp};
-use crate::prec::{MAX_ITER, ROOT_TOL, THETA_REL_TOL};
+use crate::numerics::{bisect, illinois, log_sum_exp};
+use crate::prec::{ROOT_TOL, THETA_REL_TOL};
 
 /// ln φ above which a state's MGF is treated as infinite (e^700 is near f64's limit).
 const LN_PHI_CAP: f64 = 700.0;
@@ -232,8 +232,8 @@ impl BusyChain {
     }
 
     /// θ* per slot: the root of η(θ) on (0, ∞); η is convex with η(0) = 0, so it is the one
-    /// sign change from − to +, found by the Illinois method (bracketing regula falsi), which
-    /// keeps η(lo) < 0: the θ* returned never exceeds the root. `None` when η ≥ 0 just above 0
+    /// sign change from − to +, found by [`illinois`], whose lower end keeps η(lo) < 0 (or is an
+    /// exact zero): the θ* returned never exceeds the root. `None` when η ≥ 0 just above 0
     /// (the chain's load ≥ 1).
     fn solve_theta_star(&self, hint: Option<f64>) -> Option<f64> {
         let scale = 1.0 / self.states.last()?.service_time_mean_slots();
@@ -262,33 +262,12 @@ impl BusyChain {
                 (hi, f_hi) = (mid, f_mid);
             }
         }
-        let mut side = 0i8;
-        for _ in 0..MAX_ITER {
-            if hi - lo <= THETA_REL_TOL * hi {
-                break;
-            }
-            // An infinite η (an overflowing MGF) gives no secant: bisect.
-            let c = if f_hi.is_finite() {
-                (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            } else {
-                f64::NAN
-            };
-            let c = if c > lo && c < hi { c } else { 0.5 * (lo + hi) };
-            let f_c = self.perron_root(c);
-            if f_c < 0.0 {
-                (lo, f_lo) = (c, f_c);
-                if side == -1 {
-                    f_hi *= 0.5;
-                }
-                side = -1;
-            } else {
-                (hi, f_hi) = (c, f_c);
-                if side == 1 {
-                    f_lo *= 0.5;
-                }
-                side = 1;
-            }
-        }
+        let (lo, _) = illinois(
+            |t| self.perron_root(t),
+            (lo, f_lo),
+            (hi, f_hi),
+            |lo, hi| hi - lo <= THETA_REL_TOL * hi,
+        );
         Some(lo)
     }
 

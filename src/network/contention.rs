@@ -24,7 +24,8 @@ use crate::error::{Error, Result};
 use crate::network::cellular::{
     attempt_probability, service_moments, CellularParams, CollisionModel, SlotMix,
 };
-use crate::prec::{MAX_ITER, ROOT_TOL};
+use crate::numerics::illinois;
+use crate::prec::ROOT_TOL;
 
 /// How busy the n − 1 other stations are assumed to be.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -200,51 +201,22 @@ pub fn load_aware_gap(params: &CellularParams, tau: f64) -> f64 {
     conditioned_at(params, tau).1
 }
 
-/// Illinois (modified regula falsi) on τ ∈ (0, 1): bracketing, superlinear, the bracket always
-/// holds the sign change of `gap`.
+/// [`illinois`] on τ ∈ (0, 1): bracketing, superlinear, the bracket always holds the sign change
+/// of `gap`.
 fn solve(
     params: &CellularParams,
     at: impl Fn(&CellularParams, f64) -> (LoadPoint, f64),
 ) -> Result<LoadPoint> {
     let f = |t: f64| at(params, t).1;
-    let (mut a, mut b) = (0.0f64, 1.0f64);
-    let (mut fa, mut fb) = (f(a), f(b));
+    let (a, b) = (0.0f64, 1.0f64);
+    let (fa, fb) = (f(a), f(b));
     if !(fa > 0.0 && fb < 0.0) {
         return Err(Error::Numerical {
             routine: "load-aware fixed point",
             detail: format!("no sign change on (0, 1): g(0) = {fa}, g(1) = {fb}"),
         });
     }
-    let mut side = 0i8;
-    for _ in 0..MAX_ITER {
-        let c = (a * fb - b * fa) / (fb - fa);
-        // Fall back to bisection if the secant leaves the open bracket.
-        let c = if c > a && c < b { c } else { 0.5 * (a + b) };
-        let fc = f(c);
-        if fc == 0.0 {
-            a = c;
-            b = c;
-            break;
-        }
-        if fc > 0.0 {
-            a = c;
-            fa = fc;
-            if side == 1 {
-                fb *= 0.5;
-            }
-            side = 1;
-        } else {
-            b = c;
-            fb = fc;
-            if side == -1 {
-                fa *= 0.5;
-            }
-            side = -1;
-        }
-        if b - a <= ROOT_TOL * b {
-            break;
-        }
-    }
+    let (a, b) = illinois(f, (a, fa), (b, fb), |a, b| b - a <= ROOT_TOL * b);
     let tau = 0.5 * (a + b);
     let (point, _) = at(params, tau);
     let ok = |x: f64| x > 0.0 && x < 1.0;
