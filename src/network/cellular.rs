@@ -22,9 +22,10 @@ use crate::network::busy_chain::BusyChain;
 pub use crate::network::contention::Contention;
 use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
-    check_delay, chernoff_delay_bound, chernoff_violation, stable_theta_limit, DelayModel,
+    check_delay, chernoff_delay_bound, chernoff_delay_bound_to, chernoff_violation,
+    chernoff_violation_to, stable_theta_limit, DelayModel,
 };
-use crate::numerics::{bisect, log_sum_exp, minimize_unimodal_to};
+use crate::numerics::{bisect, log_sum_exp};
 use crate::prec::{MAX_ITER, ROOT_TOL, THETA_EDGE};
 
 /// Valid range of `n_vehicles`.
@@ -330,37 +331,23 @@ impl CellularV2V {
     /// # Errors
     /// A failed fixed point (never expected for valid params).
     pub fn busy_state(params: &CellularParams, busy_others: usize) -> Result<Self> {
-        let mut p = params.clone();
-        p.contention = Contention::Saturated;
-        if busy_others == 0 {
-            let p_a = attempt_probability(&p, 0.0);
-            let point = LoadPoint {
-                p_collision: 0.0,
-                p_attempt: p_a,
-                others_busy: 0.0,
-                others_attempt: 0.0,
-            };
-            let mix = SlotMix {
-                idle: 1.0,
-                success: 0.0,
-                collision: 0.0,
-            };
-            return Ok(Self::from_mix(p, point, mix));
-        }
-        p.n_vehicles = busy_others + 1;
-        let (p_c, p_a) = solve_fixed_point(&p)?;
-        Ok(Self::from_fixed_point(p, p_c, p_a))
+        let p = CellularParams {
+            n_vehicles: busy_others + 1,
+            contention: Contention::Saturated,
+            ..params.clone()
+        };
+        let (p_c, p_a) = if busy_others == 0 {
+            (0.0, attempt_probability(&p, 0.0))
+        } else {
+            solve_fixed_point(&p)?
+        };
+        let (point, mix) = saturated_point(&p, p_c, p_a);
+        Ok(Self::assemble(p, point, mix))
     }
 
     /// The saturated model (DESIGN §2): every other station attempts with p_a.
     fn from_fixed_point(params: CellularParams, p_c: f64, p_a: f64) -> Self {
-        let mix = slot_mix(&params, p_a);
-        let point = LoadPoint {
-            p_collision: p_c,
-            p_attempt: p_a,
-            others_busy: 1.0,
-            others_attempt: p_a,
-        };
+        let (point, mix) = saturated_point(&params, p_c, p_a);
         Self::from_mix(params, point, mix)
     }
 
@@ -800,10 +787,11 @@ impl DelayModel for CellularV2V {
         check_delay(delay_s)?;
         let d = delay_s / self.params.slot_s;
         if let Some(chain) = &self.chain {
-            let (lo, hi) = chain_theta_interval(chain)?;
-            let (_, v) =
-                minimize_unimodal_to(|t| -t * d + chain.ln_kernel(t), lo, hi, CHAIN_THETA_TOL);
-            return Ok(if v.is_nan() { 1.0 } else { v.exp().min(1.0) });
+            return Ok(chernoff_violation_to(
+                |t| -t * d + chain.ln_kernel(t),
+                chain_theta_edge(chain)?,
+                CHAIN_THETA_TOL,
+            ));
         }
         let theta_max = self.theta_max()?;
         Ok(chernoff_violation(
@@ -829,17 +817,12 @@ impl DelayModel for CellularV2V {
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
         let d = match &self.chain {
-            Some(chain) => {
-                let (lo, hi) = chain_theta_interval(chain)?;
-                let ln_eps = epsilon.ln();
-                let (_, d) = minimize_unimodal_to(
-                    |t| (chain.ln_kernel(t) - ln_eps) / t,
-                    lo,
-                    hi,
-                    CHAIN_THETA_TOL,
-                );
-                d.max(0.0)
-            }
+            Some(chain) => chernoff_delay_bound_to(
+                |t| chain.ln_kernel(t),
+                chain_theta_edge(chain)?,
+                epsilon,
+                CHAIN_THETA_TOL,
+            ),
             None => chernoff_delay_bound(|t| self.ln_bound_kernel(t), self.theta_max()?, epsilon),
         };
         Ok(d * self.params.slot_s)
@@ -851,10 +834,10 @@ impl DelayModel for CellularV2V {
 /// and saves a third of the (expensive: a Perron vector per θ) kernel evaluations.
 const CHAIN_THETA_TOL: f64 = 1e-4;
 
-/// The θ interval (0, θ*] of the chain's bound, kept `THETA_EDGE·θ*` from 0.
-fn chain_theta_interval(chain: &BusyChain) -> Result<(f64, f64)> {
-    let star = chain.stable_theta()?;
-    Ok((star * THETA_EDGE, star))
+/// The edge passed to the shared Chernoff searches for the chain's bound: θ*/(1 − THETA_EDGE),
+/// so that their interval ends at θ* itself (the kernel is finite there, η(θ*) = 0).
+fn chain_theta_edge(chain: &BusyChain) -> Result<f64> {
+    Ok(chain.stable_theta()? / (1.0 - THETA_EDGE))
 }
 
 /// The Hoeffding bound of a [`CellularV2V`] model (a view; built by
@@ -982,6 +965,18 @@ fn solve_fixed_point(params: &CellularParams) -> Result<(f64, f64)> {
         });
     }
     Ok((p_c, p_a))
+}
+
+/// The saturated contention point and slot mix at (p_c, p_a): every other station backlogged,
+/// attempting with p_a (with `n_vehicles = 1`, no other station: an idle channel).
+fn saturated_point(params: &CellularParams, p_c: f64, p_a: f64) -> (LoadPoint, SlotMix) {
+    let point = LoadPoint {
+        p_collision: p_c,
+        p_attempt: p_a,
+        others_busy: 1.0,
+        others_attempt: p_a,
+    };
+    (point, slot_mix(params, p_a))
 }
 
 fn slot_mix(params: &CellularParams, p_a: f64) -> SlotMix {

@@ -17,7 +17,7 @@
 use crate::error::{check, Error, Result};
 use crate::numerics::{
     bisect, integrate_tail, invert_decreasing, invert_decreasing_steps, log_sum_exp,
-    minimize_unimodal, minimize_unimodal_to, sum_tail_steps,
+    minimize_unimodal_to, sum_tail_steps,
 };
 use crate::prec::{THETA_EDGE, THETA_REL_TOL};
 
@@ -116,8 +116,14 @@ pub fn theta_interval(theta_max: f64) -> (f64, f64) {
 /// ε(d) = min(1, inf_θ exp(ln_k(θ))) over the stable interval (0, θ_max): the Chernoff bound for
 /// a given `ln_k(θ) = ln K(θ, d)` at fixed d.
 pub fn chernoff_violation(ln_k: impl Fn(f64) -> f64, theta_max: f64) -> f64 {
+    chernoff_violation_to(ln_k, theta_max, THETA_REL_TOL)
+}
+
+/// [`chernoff_violation`] with the θ search stopped at `rel_tol` of the interval: every θ gives
+/// a valid bound, so a coarser search only loses tightness at the flat optimum.
+pub fn chernoff_violation_to(ln_k: impl Fn(f64) -> f64, theta_max: f64, rel_tol: f64) -> f64 {
     let (lo, hi) = theta_interval(theta_max);
-    let (_, v) = minimize_unimodal(ln_k, lo, hi);
+    let (_, v) = minimize_unimodal_to(ln_k, lo, hi, rel_tol);
     if v.is_nan() {
         1.0
     } else {
@@ -133,9 +139,20 @@ pub fn chernoff_violation(ln_k: impl Fn(f64) -> f64, theta_max: f64) -> f64 {
 ///
 /// in the units of `d` the kernel uses (e.g. slots).
 pub fn chernoff_delay_bound(ln_k: impl Fn(f64) -> f64, theta_max: f64, epsilon: f64) -> f64 {
+    chernoff_delay_bound_to(ln_k, theta_max, epsilon, THETA_REL_TOL)
+}
+
+/// [`chernoff_delay_bound`] with the θ search stopped at `rel_tol` of the interval (as
+/// [`chernoff_violation_to`]).
+pub fn chernoff_delay_bound_to(
+    ln_k: impl Fn(f64) -> f64,
+    theta_max: f64,
+    epsilon: f64,
+    rel_tol: f64,
+) -> f64 {
     let ln_eps = epsilon.ln();
     let (lo, hi) = theta_interval(theta_max);
-    let (_, d) = minimize_unimodal(|t| (ln_k(t) - ln_eps) / t, lo, hi);
+    let (_, d) = minimize_unimodal_to(|t| (ln_k(t) - ln_eps) / t, lo, hi, rel_tol);
     d.max(0.0)
 }
 
