@@ -44,20 +44,21 @@ const LN_PHI_CAP: f64 = 700.0;
 /// The chain of busy other stations and the per-state services of the tagged station.
 #[derive(Debug, Clone)]
 pub struct BusyChain {
-    /// The tagged station's service in each state b (the first state is `first`).
+    /// The tagged station's service in each state kept (all b = 0 … n−1, or the closed top
+    /// state alone when a busy station cannot empty).
     states: Vec<CellularV2V>,
     /// Rates between consecutive states, per slot: up[i] from state i to i+1, down[i] from
-    /// i+1 to i.
+    /// i+1 to i; `exit[i]` the total rate out of state i, `coupling[i] = up[i]·down[i]` (the
+    /// squared off-diagonal of the symmetrised Q).
     up: Vec<f64>,
     down: Vec<f64>,
+    exit: Vec<f64>,
+    coupling: Vec<f64>,
     /// ln π of each state.
     ln_pi: Vec<f64>,
     /// λ' (per slot) and the longest medium slot r_max.
     lam: f64,
     r_max: f64,
-    /// The number of busy others of the first state kept (> 0 when a busy station cannot
-    /// empty: the top state is then closed and carries all the mass).
-    first: usize,
     /// θ* (per slot), where η(θ*) = 0; `None` when no θ > 0 has η < 0 (unstable).
     theta_star: Option<f64>,
 }
@@ -104,14 +105,20 @@ impl BusyChain {
         }
         let norm = log_sum_exp(&ln_pi);
         ln_pi.iter_mut().for_each(|x| *x -= norm);
+        let k = n - first;
+        let exit = (0..k)
+            .map(|i| up.get(i).copied().unwrap_or(0.0) + if i > 0 { down[i - 1] } else { 0.0 })
+            .collect();
+        let coupling = up.iter().zip(&down).map(|(u, d)| u * d).collect();
         let mut chain = BusyChain {
             states: all.into_iter().skip(first).collect(),
             up,
             down,
+            exit,
+            coupling,
             ln_pi,
             lam,
             r_max: params.longest_slot(),
-            first,
             theta_star: None,
         };
         chain.theta_star = chain.solve_theta_star(theta_hint);
@@ -121,20 +128,6 @@ impl BusyChain {
     /// θ* per slot, when the load is stable under the chain.
     pub fn theta_star(&self) -> Option<f64> {
         self.theta_star
-    }
-
-    /// The stationary mean fraction of the n − 1 other stations that are busy.
-    pub fn mean_busy_fraction(&self) -> f64 {
-        let others = (self.first + self.states.len() - 1) as f64;
-        if others == 0.0 {
-            return 0.0;
-        }
-        self.ln_pi
-            .iter()
-            .enumerate()
-            .map(|(i, lp)| (self.first + i) as f64 * lp.exp())
-            .sum::<f64>()
-            / others
     }
 
     /// ln φ_b(θ) of every state, or `None` when one exceeds [`LN_PHI_CAP`].
@@ -150,11 +143,7 @@ impl BusyChain {
     /// The diagonal of Q(θ): −(rates out) + λ'(φ_b − 1) − θ.
     fn diagonal(&self, theta: f64, ln_phi: &[f64]) -> Vec<f64> {
         (0..self.states.len())
-            .map(|i| {
-                let out = self.up.get(i).copied().unwrap_or(0.0)
-                    + if i > 0 { self.down[i - 1] } else { 0.0 };
-                -out + self.lam * ln_phi[i].exp_m1() - theta
-            })
+            .map(|i| -self.exit[i] + self.lam * ln_phi[i].exp_m1() - theta)
             .collect()
     }
 
@@ -169,7 +158,7 @@ impl BusyChain {
     /// Largest eigenvalue of Q (diagonal `a`, off-diagonals up/down), from its symmetric form
     /// (off-diagonal √(up_i down_i), similar to Q by detailed balance) by Sturm bisection.
     fn root_of(&self, a: &[f64]) -> f64 {
-        let c2: Vec<f64> = self.up.iter().zip(&self.down).map(|(u, d)| u * d).collect();
+        let c2 = &self.coupling;
         let k = a.len();
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
         for i in 0..k {

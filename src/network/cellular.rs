@@ -519,11 +519,6 @@ impl CellularV2V {
         self.var_service
     }
 
-    /// The busy-station chain of the load-aware bound (`None` when saturated).
-    pub fn busy_chain(&self) -> Option<&BusyChain> {
-        self.chain.as_deref()
-    }
-
     /// Mean service time in slots.
     pub fn service_time_mean_slots(&self) -> f64 {
         self.mean_service

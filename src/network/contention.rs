@@ -2,8 +2,9 @@
 //! [`CellularV2V`](crate::network::cellular::CellularV2V).
 //!
 //! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in; its
-//! delay bound is the busy-station chain of [`busy_chain`](crate::network::busy_chain)) lets each other station be non-empty with a probability ρ_o that closes a joint fixed point
-//! with the collision probability, and takes ρ_o *given that the tagged station is backlogged*
+//! delay bound is the busy-station chain of [`busy_chain`](crate::network::busy_chain)) lets
+//! each other station be non-empty with a probability ρ_o that closes a joint fixed point with
+//! the collision probability, and takes ρ_o *given that the tagged station is backlogged*
 //! (the conditioning that makes the decoupled model conservative; docs/model.md, "Load-aware
 //! contention"):
 //!
