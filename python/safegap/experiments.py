@@ -116,31 +116,29 @@ COMPARED = ("idc", "scdc", "vcdc", "sumo-cacc", "plexe-ploeg")
 NETWORKS = {"": ("straight", "urgent-brake"), " (6G)": ("straight-6g", "urgent-brake-6g")}
 
 
-def _plan_distances(cfg: ReproduceConfig) -> list[RunSpec]:
-    dur = {"duration_s": cfg.duration_s}
+def _plan_compared(
+    cfg: ReproduceConfig, experiment: str, which: int, overrides: dict[str, Any]
+) -> list[RunSpec]:
+    """Every :data:`COMPARED` controller on both :data:`NETWORKS` (``which``: 0 the straight
+    scenario, 1 the urgent-brake one), × seeds."""
     return [
         spec
-        for suffix, (scenario, _) in NETWORKS.items()
+        for suffix, scenarios in NETWORKS.items()
         for spec in replicate(
-            "distances",
-            scenario,
-            [(c, CONTROLLERS[c].label + suffix, dur) for c in COMPARED],
+            experiment,
+            scenarios[which],
+            [(c, CONTROLLERS[c].label + suffix, overrides) for c in COMPARED],
             cfg.seeds,
         )
     ]
+
+
+def _plan_distances(cfg: ReproduceConfig) -> list[RunSpec]:
+    return _plan_compared(cfg, "distances", 0, {"duration_s": cfg.duration_s})
 
 
 def _plan_urgent_brake(cfg: ReproduceConfig) -> list[RunSpec]:
-    return [
-        spec
-        for suffix, (_, scenario) in NETWORKS.items()
-        for spec in replicate(
-            "urgent_brake",
-            scenario,
-            [(c, CONTROLLERS[c].label + suffix, {}) for c in COMPARED],
-            cfg.seeds,
-        )
-    ]
+    return _plan_compared(cfg, "urgent_brake", 1, {})
 
 
 #: The urgent brake of the safety runs (the bundled ``urgent-brake`` scenario's).
