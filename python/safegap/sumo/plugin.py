@@ -280,6 +280,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         }
         self._own_speed_mode: dict[str, int] = {}
         self._commanded: set[str] = set()
+        #: The GUI_PARAMETERS values last set on each vehicle (only changes are sent).
+        self._shown: dict[str, tuple[str, str, str]] = {}
         self._times: list[float] = []
         self.collisions: list[dict[str, Any]] = []
         self.teleports: list[str] = []
@@ -298,8 +300,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         sim = traci.simulation
         for v in sim.getArrivedIDList():
             if self.session.remove(v):
-                self._commanded.discard(v)
-                self._own_speed_mode.pop(v, None)
+                self._forget(v)
         self._register(sim.getDepartedIDList())
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
@@ -310,7 +311,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
             self.session.remove(v)
-            self._commanded.discard(v)
+            self._forget(v)
             self.vanished.append(v)
         vehicle = traci.vehicle
         error = traci.TraCIException
@@ -347,16 +348,26 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.step_wall_s += time.perf_counter() - wall0
         return True
 
+    def _forget(self, v: str) -> None:
+        """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
+        self._commanded.discard(v)
+        self._own_speed_mode.pop(v, None)
+        self._shown.pop(v, None)
+
     def _show_parameters(self, now: float) -> None:
         """Sets :data:`GUI_PARAMETERS` on every vehicle controlled in the last step (from the
-        record; nothing without one): S and D as numbers with 3 decimals, "" where free."""
+        record; nothing without one): S and D as numbers with 3 decimals, "" where free. Only
+        values that changed since the last step are sent (one TraCI call each)."""
         vehicle = self.traci.vehicle
         names = _core.TrafficSession.MODES
         for v, s, d, mode in zip(*self.session.last_step(), strict=True):
             values = ("" if s != s else f"{s:.3f}", "" if d != d else f"{d:.3f}", names[mode])
+            before = self._shown.get(v, ("\0", "\0", "\0"))
             try:
-                for key, value in zip(GUI_PARAMETERS, values, strict=True):
-                    vehicle.setParameter(v, key, value)
+                for key, value, old in zip(GUI_PARAMETERS, values, before, strict=True):
+                    if value != old:
+                        vehicle.setParameter(v, key, value)
+                self._shown[v] = values
             except self.traci.TraCIException as exc:
                 self.errors.append(f"t = {now:.2f} s: setParameter({v}): {exc}")
 
@@ -389,7 +400,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         it), and controlled vehicles are subscribed."""
         vehicle = self.traci.vehicle
         if self.session.remove(vehicle_id):
-            self._commanded.discard(vehicle_id)
+            self._forget(vehicle_id)
             self.vanished.append(vehicle_id)
         vehicle.unsubscribe(vehicle_id)
         vehicle.remove(vehicle_id)
