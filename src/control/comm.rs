@@ -45,33 +45,11 @@ pub enum EmergencyRouting {
     Relay,
 }
 
-impl EmergencyRouting {
-    /// Every routing, in the order of the variants.
-    pub const ALL: [EmergencyRouting; 3] = [
-        EmergencyRouting::Follower,
-        EmergencyRouting::Broadcast,
-        EmergencyRouting::Relay,
-    ];
-    /// The names accepted by [`std::str::FromStr`], in the order of the variants.
-    pub const NAMES: [&'static str; 3] = ["follower", "broadcast", "relay"];
-
-    /// The routing's name: `"follower"`, `"broadcast"` or `"relay"`.
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-}
-
-impl std::str::FromStr for EmergencyRouting {
-    type Err = crate::Error;
-
-    /// A routing from its name.
-    ///
-    /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming `emergency_routing` and the valid names.
-    fn from_str(s: &str) -> crate::Result<Self> {
-        crate::error::check::named("emergency_routing", s, &Self::ALL, Self::name)
-    }
-}
+crate::named_choices!(EmergencyRouting, "emergency_routing", {
+    Follower => "follower",
+    Broadcast => "broadcast",
+    Relay => "relay",
+});
 
 /// A vehicle's broadcast state.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -220,33 +220,15 @@ pub enum Guard {
     None,
 }
 
-impl Guard {
-    /// Every guard, in the order of [`Guard::NAMES`].
-    pub const ALL: [Guard; 3] = [Guard::MessageAge, Guard::TrustWindow, Guard::None];
-    /// The guards' names, as [`FromStr`](std::str::FromStr) accepts them.
-    pub const NAMES: [&'static str; 3] = ["message-age", "trust-window", "none"];
-
-    /// The name: `"message-age"`, `"trust-window"` or `"none"`.
-    pub fn name(self) -> &'static str {
-        Self::NAMES[self as usize]
-    }
-}
+crate::named_choices!(Guard, "guard", {
+    MessageAge => "message-age",
+    TrustWindow => "trust-window",
+    None => "none",
+});
 
 impl std::fmt::Display for Guard {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Guard {
-    type Err = Error;
-
-    /// A guard from its name.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] naming `guard` and the valid names for any other string.
-    fn from_str(s: &str) -> Result<Self> {
-        check::named("guard", s, &Self::ALL, Self::name)
     }
 }
 
