@@ -34,6 +34,7 @@ fn cellular(c: &mut Criterion) {
     });
     // The load-aware model (DESIGN §15, opt-in): the joint fixed point solved in every query,
     // the busy-station chain and its bound. Set explicitly: the default contention is saturated.
+    // The busy states' services come from the per-protocol table after the first query.
     let load_aware = CellularParams {
         contention: Contention::LoadAware,
         ..CellularParams::default()
@@ -41,6 +42,25 @@ fn cellular(c: &mut Criterion) {
     group.bench_function("load_aware_new_and_delay_bound", |b| {
         b.iter(|| {
             CellularV2V::new(black_box(load_aware.clone()))
+                .unwrap()
+                .delay_bound(black_box(1e-3))
+                .unwrap()
+        })
+    });
+    // The same with a different λ in every query (16 rates, 1–6 /s, cycled): the fixed
+    // point, the chain and θ* are new each time; only the per-protocol table of the busy
+    // states' services is shared, as in any run of one protocol.
+    let rates: Vec<CellularParams> = (0..16)
+        .map(|i| CellularParams {
+            arrival_rate: 1.0 + 5.0 * f64::from(i) / 15.0,
+            ..load_aware.clone()
+        })
+        .collect();
+    let mut next = 0usize;
+    group.bench_function("load_aware_new_and_delay_bound_varying_rate", |b| {
+        b.iter(|| {
+            next = (next + 1) % rates.len();
+            CellularV2V::new(black_box(rates[next].clone()))
                 .unwrap()
                 .delay_bound(black_box(1e-3))
                 .unwrap()

@@ -1,4 +1,4 @@
-//! Generic numerics, independent of network calculus: golden-section minimisation of a unimodal
+//! Generic numerics, independent of network calculus: Brent minimisation of a unimodal
 //! function, bracketing inversion of a non-increasing function (continuous and on a grid of
 //! steps), integration and summation of a decaying tail, Gauss–Hermite and Gauss–Legendre
 //! quadrature, and log-sum-exp.
@@ -72,47 +72,111 @@ pub fn bisect(
     (lo, hi)
 }
 
-/// Golden-section minimisation of a unimodal `f` on `(lo, hi)`; returns `(x*, f(x*))`.
+/// Minimisation of a unimodal `f` on `(lo, hi)` by Brent's method; returns `(x*, f(x*))`.
 ///
-/// `f` may return `+∞` (e.g. outside the region where a bound is finite); the search treats it
-/// as a large value. Stops when the bracket is narrower than `THETA_REL_TOL·(hi − lo)`.
+/// `f` may return `+∞` (e.g. outside the region where a bound is finite) or NaN; the search
+/// treats both as a large value. Stops when the bracket is narrower than about
+/// `THETA_REL_TOL·(hi − lo)`. `hi` itself is a candidate (first checked: where f(hi) is finite
+/// and not above f just below it, the minimum is within the tolerance of `hi`).
 pub fn minimize_unimodal(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
     minimize_unimodal_to(f, lo, hi, THETA_REL_TOL)
 }
 
-/// [`minimize_unimodal`] stopping when the bracket is narrower than `rel_tol·(hi − lo)`: for
-/// objectives that need less precision (an integer delay, where every θ gives a valid bound).
+/// [`minimize_unimodal`] stopping when the bracket is narrower than about `rel_tol·(hi − lo)`:
+/// for objectives that need less precision (an integer delay, where every θ gives a valid
+/// bound).
+///
+/// Brent's method (Brent 1973, ch. 5): golden-section steps, replaced by the minimum of the
+/// parabola through the three best points whenever that falls inside the bracket and shrinks
+/// the step; for a smooth optimum it converges superlinearly, and it never takes more steps
+/// than about twice the golden-section search. A parabola through a non-finite value is never
+/// used.
 pub fn minimize_unimodal_to(f: impl Fn(f64) -> f64, lo: f64, hi: f64, rel_tol: f64) -> (f64, f64) {
-    const INV_PHI: f64 = 0.618_033_988_749_894_9;
-    let tol = rel_tol * (hi - lo);
+    const CGOLD: f64 = 0.381_966_011_250_105_1;
+    let f = |x: f64| {
+        let v = f(x);
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            v
+        }
+    };
+    let tol = 0.25 * rel_tol * (hi - lo);
+    // The optimum of a Chernoff bound is often at the upper edge (heavy load): two values
+    // there settle it, since f unimodal and f(hi) ≤ f(hi − 4 tol) put the minimum in between.
+    let f_hi = f(hi);
+    if f_hi.is_finite() && f_hi <= f(hi - 4.0 * tol) {
+        return (hi, f_hi);
+    }
     let (mut a, mut b) = (lo, hi);
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
+    let mut x = a + CGOLD * (b - a);
+    let mut fx = f(x);
+    let (mut w, mut fw, mut v, mut fv) = (x, fx, x, fx);
+    // d: the last step; e: the step before it (a parabolic step must be below half of it).
+    let (mut d, mut e) = (0.0f64, 0.0f64);
     for _ in 0..MAX_ITER {
-        if (b - a) <= tol {
+        let xm = 0.5 * (a + b);
+        if (x - xm).abs() <= 2.0 * tol - 0.5 * (b - a) {
             break;
         }
-        // NaN compares false: treat it like +∞ by keeping the other side.
-        if fc < fd || fd.is_nan() {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - INV_PHI * (b - a);
-            fc = f(c);
+        let mut golden = true;
+        if e.abs() > tol {
+            let r = (x - w) * (fx - fv);
+            let q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            let mut q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let last = e;
+            if p.is_finite()
+                && q.is_finite()
+                && q > 0.0
+                && p.abs() < (0.5 * q * last).abs()
+                && p > q * (a - x)
+                && p < q * (b - x)
+            {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < 2.0 * tol || b - u < 2.0 * tol {
+                    d = tol.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol {
+            x + d
         } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + INV_PHI * (b - a);
-            fd = f(d);
+            x + tol.copysign(d)
+        };
+        let fu = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv, w, fw) = (w, fw, u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
         }
     }
-    if fc < fd {
-        (c, fc)
-    } else {
-        (d, fd)
-    }
+    (x, fx)
 }
 
 /// Smallest `d ≥ 0` with `f(d) ≤ target` for a non-increasing `f`, by exponential search from
@@ -350,13 +414,42 @@ mod tests {
     use approx::assert_relative_eq;
 
     #[test]
-    fn golden_section_finds_the_minimum_of_a_convex_function() {
+    fn brent_finds_the_minimum_of_a_unimodal_function() {
         let (x, fx) = minimize_unimodal(|x| (x - 0.3).powi(2) + 1.0, 0.0, 2.0);
         assert_relative_eq!(x, 0.3, epsilon = 1e-6);
         assert_relative_eq!(fx, 1.0, epsilon = 1e-12);
         // Infinite near one edge, as bounds are near θ_max.
         let (x, _) = minimize_unimodal(|x| if x > 0.9 { f64::INFINITY } else { -x }, 0.0, 1.0);
-        assert!(x <= 0.9 && x > 0.899);
+        assert!(x <= 0.9 && x > 0.899, "{x}");
+        // NaN is treated like +∞.
+        let (x, _) = minimize_unimodal(|x| if x < 0.2 { f64::NAN } else { x }, 0.0, 1.0);
+        assert!((0.2..0.2001).contains(&x), "{x}");
+        // A kink (no parabola fits it) and a minimum at either edge.
+        let (x, _) = minimize_unimodal(|x| (x - 0.7).abs(), 0.0, 1.0);
+        assert_relative_eq!(x, 0.7, epsilon = 1e-6);
+        let (x, fx) = minimize_unimodal(|x| -x, 0.0, 1.0);
+        assert_eq!((x, fx), (1.0, -1.0));
+        let (x, _) = minimize_unimodal(|x| x, 0.0, 1.0);
+        assert!(x < 1e-6, "{x}");
+    }
+
+    #[test]
+    fn brent_needs_few_steps_at_a_smooth_optimum() {
+        use std::cell::Cell;
+        let calls = Cell::new(0);
+        let f = |x: f64| {
+            calls.set(calls.get() + 1);
+            // A Chernoff-like objective: convex, steep near the upper edge.
+            (x.exp() - 1.0 + 2.0 * (1.0 - x).recip()) - 3.0 * x
+        };
+        let (x, _) = minimize_unimodal_to(f, 1e-9, 1.0 - 1e-9, 1e-6);
+        // The derivative e^x + 2/(1 − x)² − 3 vanishes there.
+        assert!(
+            (x.exp() + 2.0 / (1.0 - x).powi(2) - 3.0).abs() < 1e-4,
+            "{x}"
+        );
+        // Golden section needs ln(1e-6)/ln(0.618) ≈ 29 steps.
+        assert!(calls.get() <= 20, "{} evaluations", calls.get());
     }
 
     #[test]

@@ -284,16 +284,16 @@ fn the_load_aware_bound_is_sound_in_the_metastable_region() {
     }
 }
 
-/// KNOWN UNSOUND (issue 15 stays open): a point off the grid where the unsaturated simulation
-/// beats the chain's bound in its deepest tail (`examples/cellular_load_aware 2000000 fresh`:
-/// n = 40, ρ = 0.9, 0.90 of the simulated 1e-4 quantile): many stations at heavy load, where
-/// the excess is in how the stations contend, not how many are busy (docs/model.md). Run with
-/// `cargo test --release --test cellular_load_aware -- --ignored`.
+/// KNOWN UNSOUND (issue 15 stays open): at many stations and heavy load the unsaturated
+/// simulation beats the chain's bound beyond its 1e-4 quantile (`examples/cellular_load_aware
+/// 20000000 point 40 0.9 5000 4`: seeds 5002 and 5003 of 2·10⁷ packets each, smallest ε/P̂
+/// 0.64 and 0.36): the chain's decay rate is slightly above the true one there (docs/model.md).
+/// Run with `cargo test --release --test cellular_load_aware -- --ignored` (about a minute).
 #[test]
-#[ignore = "known unsound: n = 40, rho = 0.9, deepest tail (docs/model.md)"]
+#[ignore = "known unsound: n = 40, rho = 0.9, beyond the 1e-4 quantile (docs/model.md)"]
 fn the_load_aware_bound_is_sound_at_large_n_heavy_load() {
     let m = model(40, 1.0).with_utilisation(0.9).unwrap();
-    let sample = simulate(m.params(), 2_000_000, 90_000 + 40 * 17 + 3, false).unwrap();
+    let sample = simulate(m.params(), 20_000_000, 5003, false).unwrap();
     let tail = compare_tail(&m as &dyn DelayModel, &sample.delays_s, 300).unwrap();
     if let Some(bad) = tail.iter().find(|t| !t.is_sound()) {
         panic!("beaten: n=40 rho=0.9: {bad:?}");

@@ -21,22 +21,30 @@
 //! Q(θ) = G + diag(λ'(φ_b(θ) − 1) − θ),   η(θ) its Perron root,   Q h = η h, h > 0
 //! ```
 //!
-//! h(B_t) e^{θ(A_t − t)} is a supermartingale for every θ ∈ (0, θ*], η(θ*) = 0, and optional
-//! stopping gives P(W > x | B = b) ≤ (h_b / min h) e^{−θx} for the work W found (B is reversible,
-//! so the past seen backwards is the same chain). With the packet's own δ and the access residual
-//! ≤ r_max:
+//! h(B_t) e^{θ(A_t − t)} is a supermartingale for every h > 0 with Q(θ) h ≤ 0 (such an h exists
+//! exactly for θ ∈ (0, θ*], η(θ*) = 0), and optional stopping gives P(W > x | B = b) ≤
+//! (h_b / min h) e^{−θx} for the work W found (B is reversible, so the past seen backwards is the
+//! same chain). With the packet's own δ and the access residual ≤ r_max:
 //!
 //! ```text
 //! ε(d) = inf_{0<θ≤θ*} e^{−θ(d − r_max)} Σ_b π_b h_b φ_b(θ) / min_b h_b
 //! ```
 //!
+//! The h used is the *least* vector with h ≥ 1 and Q(θ) h ≤ 0: −Q(θ) is a Z-matrix, so that set
+//! has a least element, which minimises Σ_b π_b h_b φ_b / min h over every valid h at once (the
+//! Perron vector is one valid h, never better). It solves the linear complementarity problem
+//! z = h − 1 ≥ 0, w = −Q z − Q 𝟙 ≥ 0, zᵀw = 0, found exactly by Chandrasekaran's algorithm
+//! (a few tridiagonal solves).
+//!
 //! The chain is an approximation of the real contention (a mean-field count, exponential
 //! holding times), not a theorem about the protocol; docs/model.md gives its measured margin.
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
 use crate::error::{Error, Result};
-use crate::network::cellular::{CellularParams, CellularV2V};
-use crate::numerics::{bisect, illinois, log_sum_exp};
-use crate::prec::{ROOT_TOL, THETA_REL_TOL};
+use crate::network::cellular::{CellularParams, CellularV2V, CollisionModel, SlotExps};
+use crate::numerics::{illinois, log_sum_exp};
 
 /// ln φ above which a state's MGF is treated as infinite (e^700 is near f64's limit).
 const LN_PHI_CAP: f64 = 700.0;
@@ -44,12 +52,14 @@ const LN_PHI_CAP: f64 = 700.0;
 /// The chain of busy other stations and the per-state services of the tagged station.
 #[derive(Debug, Clone)]
 pub struct BusyChain {
-    /// The tagged station's service in each state kept (all b = 0 … n−1, or the closed top
-    /// state alone when a busy station cannot empty).
-    states: Vec<CellularV2V>,
-    /// Rates between consecutive states, per slot: up[i] from state i to i+1, down[i] from
-    /// i+1 to i; `exit[i]` the total rate out of state i, `coupling[i] = up[i]·down[i]` (the
-    /// squared off-diagonal of the symmetrised Q).
+    /// The tagged station's service in state b (b = 0 … n−1 of the protocol's table; see
+    /// [`busy_states`]), of which `first..` are kept: all, or the closed top state alone when
+    /// a busy station cannot empty.
+    table: Arc<Vec<CellularV2V>>,
+    first: usize,
+    /// Rates between consecutive kept states, per slot: up[i] from state i to i+1, down[i]
+    /// from i+1 to i; `exit[i]` the total rate out of state i, `coupling[i] = up[i]·down[i]`
+    /// (the squared off-diagonal of the symmetrised Q).
     up: Vec<f64>,
     down: Vec<f64>,
     exit: Vec<f64>,
@@ -63,19 +73,75 @@ pub struct BusyChain {
     theta_star: Option<f64>,
 }
 
+/// What the busy states' services depend on: the protocol, not n or λ.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct ProtocolKey {
+    cw_min: usize,
+    max_doublings: usize,
+    last_stage: usize,
+    slots: [u64; 3],
+    collision_model: CollisionModel,
+}
+
+/// Protocols whose tables are kept (a bound on memory; the table is rebuilt when evicted).
+const TABLES_KEPT: usize = 64;
+
+/// The services of the busy states b = 0 … n−1 of `params`' protocol ([`CellularV2V::busy_state`]):
+/// they depend on the back-off protocol and the slot durations only, so one table per protocol
+/// serves every n and λ, and it is built once per process (extended when a larger n asks).
+/// Only the services' MGF and moments are read from it (its models' own λ is that of the first
+/// caller).
+///
+/// # Errors
+/// Propagates a failed per-state fixed point (never expected for valid params).
+fn busy_states(params: &CellularParams) -> Result<Arc<Vec<CellularV2V>>> {
+    static TABLES: OnceLock<Mutex<HashMap<ProtocolKey, Arc<Vec<CellularV2V>>>>> = OnceLock::new();
+    let key = ProtocolKey {
+        cw_min: params.cw_min,
+        max_doublings: params.max_doublings,
+        last_stage: params.last_stage,
+        slots: [
+            params.idle_slots.to_bits(),
+            params.success_slots.to_bits(),
+            params.collision_slots.to_bits(),
+        ],
+        collision_model: params.collision_model,
+    };
+    let n = params.n_vehicles;
+    let tables = TABLES.get_or_init(Default::default);
+    let known = {
+        let map = tables.lock().unwrap_or_else(|e| e.into_inner());
+        match map.get(&key) {
+            Some(t) if t.len() >= n => return Ok(Arc::clone(t)),
+            Some(t) => Some(Arc::clone(t)),
+            None => None,
+        }
+    };
+    let mut states: Vec<CellularV2V> = known.map(|t| t.to_vec()).unwrap_or_default();
+    for b in states.len()..n {
+        states.push(CellularV2V::busy_state(params, b)?);
+    }
+    let table = Arc::new(states);
+    let mut map = tables.lock().unwrap_or_else(|e| e.into_inner());
+    if map.len() >= TABLES_KEPT && !map.contains_key(&key) {
+        map.clear();
+    }
+    map.insert(key, Arc::clone(&table));
+    Ok(table)
+}
+
 impl BusyChain {
     /// The chain of `params` (its n, λ and protocol). `theta_hint` (per slot), when given, is
     /// where the search for θ* starts (e.g. the stationary model's θ_max: θ* is usually within
-    /// a few factors of 2 of it); it does not change the result.
+    /// a few factors of 2 of it); it does not change the result beyond the search's tolerance.
     ///
     /// # Errors
     /// Propagates a failed per-state fixed point (never expected for valid params).
     pub fn new(params: &CellularParams, theta_hint: Option<f64>) -> Result<Self> {
         let n = params.n_vehicles;
         let lam = params.arrival_rate_per_slot();
-        let all: Vec<CellularV2V> = (0..n)
-            .map(|b| CellularV2V::busy_state(params, b))
-            .collect::<Result<_>>()?;
+        let table = busy_states(params)?;
+        let all = &table[..n];
         // Emptying rate and slowing factor of one busy station in each state (b ≥ 1).
         let mut death = vec![0.0; n];
         let mut kappa = vec![1.0; n];
@@ -111,7 +177,8 @@ impl BusyChain {
             .collect();
         let coupling = up.iter().zip(&down).map(|(u, d)| u * d).collect();
         let mut chain = BusyChain {
-            states: all.into_iter().skip(first).collect(),
+            table: Arc::clone(&table),
+            first,
             up,
             down,
             exit,
@@ -125,6 +192,11 @@ impl BusyChain {
         Ok(chain)
     }
 
+    /// The kept states' services.
+    fn states(&self) -> &[CellularV2V] {
+        &self.table[self.first..self.first + self.exit.len()]
+    }
+
     /// θ* per slot, when the load is stable under the chain.
     pub fn theta_star(&self) -> Option<f64> {
         self.theta_star
@@ -132,132 +204,114 @@ impl BusyChain {
 
     /// ln φ_b(θ) of every state, or `None` when one exceeds [`LN_PHI_CAP`].
     fn ln_phis(&self, theta: f64) -> Option<Vec<f64>> {
-        let v: Vec<f64> = self
-            .states
-            .iter()
-            .map(|s| s.ln_service_mgf(theta))
-            .collect();
+        let states = self.states();
+        let e = SlotExps::new(states[0].params(), theta);
+        let v: Vec<f64> = states.iter().map(|s| s.ln_service_mgf_at(&e)).collect();
         v.iter().all(|x| *x < LN_PHI_CAP).then_some(v)
     }
 
     /// The diagonal of Q(θ): −(rates out) + λ'(φ_b − 1) − θ.
     fn diagonal(&self, theta: f64, ln_phi: &[f64]) -> Vec<f64> {
-        (0..self.states.len())
+        (0..ln_phi.len())
             .map(|i| -self.exit[i] + self.lam * ln_phi[i].exp_m1() - theta)
             .collect()
     }
 
-    /// The Perron root η(θ) of Q(θ) (+∞ where an MGF overflows).
-    pub fn perron_root(&self, theta: f64) -> f64 {
-        match self.ln_phis(theta) {
-            Some(ln_phi) => self.root_of(&self.diagonal(theta, &ln_phi)),
-            None => f64::INFINITY,
-        }
+    /// The LDLᵀ pivots of Q(θ) (diagonal `a`): their number > 0 is the number of eigenvalues
+    /// of Q above 0 (Sylvester's law of inertia on the symmetrised Q, similar to Q by detailed
+    /// balance), and their product is det Q.
+    fn pivots<'a>(&'a self, a: &'a [f64]) -> impl Iterator<Item = f64> + 'a {
+        let mut d = 1.0;
+        a.iter().enumerate().map(move |(i, &ai)| {
+            let prev = if i > 0 { self.coupling[i - 1] / d } else { 0.0 };
+            d = ai - prev;
+            if d == 0.0 {
+                d = -f64::MIN_POSITIVE;
+            }
+            d
+        })
     }
 
-    /// Largest eigenvalue of Q (diagonal `a`, off-diagonals up/down), from its symmetric form
-    /// (off-diagonal √(up_i down_i), similar to Q by detailed balance) by Sturm bisection.
-    fn root_of(&self, a: &[f64]) -> f64 {
-        let c2 = &self.coupling;
+    /// At θ: the last LDLᵀ pivot of −Q(θ), det(−Q)/det(−Q_{k−1}) with Q_{k−1} the leading
+    /// block, when the leading block's pivots are all > 0 (−Q_{k−1} an M-matrix); `None`
+    /// otherwise or when an MGF exceeds the cap. While it is `Some`, it is continuous in θ,
+    /// and −Q(θ) is a nonsingular M-matrix (η(θ) < 0) exactly where it is > 0.
+    fn last_pivot(&self, theta: f64) -> Option<f64> {
+        let ln_phi = self.ln_phis(theta)?;
+        let a = self.diagonal(theta, &ln_phi);
         let k = a.len();
-        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for i in 0..k {
-            let left = if i > 0 { c2[i - 1].sqrt() } else { 0.0 };
-            let right = if i + 1 < k { c2[i].sqrt() } else { 0.0 };
-            lo = lo.max(a[i]);
-            hi = hi.max(a[i] + left + right);
-        }
-        // Every eigenvalue is ≤ hi (Gershgorin) and the largest is ≥ max a_i.
-        let above = |x: f64| {
-            // Number of eigenvalues > x: the sign changes of the LDLᵀ pivots of (S − x).
-            let mut count = 0;
-            let mut d = 1.0;
-            for i in 0..k {
-                let prev = if i > 0 { c2[i - 1] / d } else { 0.0 };
-                d = a[i] - x - prev;
-                if d == 0.0 {
-                    d = -f64::MIN_POSITIVE;
-                }
-                if d > 0.0 {
-                    count += 1;
-                }
+        let mut last = 0.0;
+        for (i, d) in self.pivots(&a).enumerate() {
+            if i + 1 < k && d >= 0.0 {
+                return None;
             }
-            count
-        };
-        let (_, hi) = bisect(
-            |x| above(x) > 0,
-            lo,
-            hi,
-            |lo, hi| hi - lo <= ROOT_TOL * (hi.abs() + lo.abs()).max(f64::MIN_POSITIVE),
-        );
-        hi
+            last = -d;
+        }
+        Some(last)
     }
 
-    /// The right Perron vector h of Q (normalised to max 1) for eigenvalue `eta`, by two steps
-    /// of inverse iteration: σI − Q (σ just above η) is a nonsingular M-matrix, so the
-    /// tridiagonal (Thomas) solve without pivoting is stable.
-    fn perron_vector(&self, a: &[f64], eta: f64) -> Vec<f64> {
-        let k = a.len();
-        let sigma = eta + 1e-9 * (eta.abs() + a.iter().fold(0.0f64, |m, x| m.max(x.abs())));
-        let mut h = vec![1.0; k];
-        for _ in 0..2 {
-            // Row i: (σ − a_i) x_i − down_{i−1} x_{i−1} − up_i x_{i+1} = h_i.
-            let mut cp = vec![0.0; k];
-            let mut dp = vec![0.0; k];
-            for i in 0..k {
-                let lower = if i > 0 { -self.down[i - 1] } else { 0.0 };
-                let upper = if i + 1 < k { -self.up[i] } else { 0.0 };
-                let den = (sigma - a[i]) - if i > 0 { lower * cp[i - 1] } else { 0.0 };
-                cp[i] = upper / den;
-                dp[i] = (h[i] - if i > 0 { lower * dp[i - 1] } else { 0.0 }) / den;
-            }
-            for i in (0..k).rev() {
-                h[i] = dp[i] - if i + 1 < k { cp[i] * h[i + 1] } else { 0.0 };
-            }
-            let top = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            h.iter_mut().for_each(|x| *x = x.abs() / top);
-        }
-        h
-    }
-
-    /// θ* per slot: the root of η(θ) on (0, ∞); η is convex with η(0) = 0, so it is the one
-    /// sign change from − to +, found by [`illinois`], whose lower end keeps η(lo) < 0 (or is an
-    /// exact zero): the θ* returned never exceeds the root. `None` when η ≥ 0 just above 0
-    /// (the chain's load ≥ 1).
+    /// θ* per slot: where the Perron root η(θ) of Q(θ) crosses 0. η is convex with η(0) = 0
+    /// (the spectral abscissa of a Metzler matrix is convex in its diagonal, and the diagonal
+    /// λ'(φ_b(θ) − 1) − θ is convex), so there is one crossing on (0, ∞), and the leading
+    /// block's Perron root, convex too, stays < 0 between two points where it is. A bracket by
+    /// factors of 4 from min(hint, 1/E[δ] of the top state), narrowed by bisection until the
+    /// leading block is an M-matrix at its upper end, then the Illinois method on the last
+    /// pivot (about linear in θ near θ*: it is −η times a smooth factor). The end kept has a
+    /// positive last pivot, so θ* is never overestimated. `None` when η ≥ 0 just above 0 (the
+    /// chain's load ≥ 1).
     fn solve_theta_star(&self, hint: Option<f64>) -> Option<f64> {
-        let scale = 1.0 / self.states.last()?.service_time_mean_slots();
-        let mut lo = scale * 1e-9;
-        let mut f_lo = self.perron_root(lo);
-        if f_lo >= 0.0 {
+        let scale = 1.0 / self.states().last()?.service_time_mean_slots();
+        let stable = |p: Option<f64>| p.is_some_and(|x| x > 0.0);
+        let floor = scale * 1e-9;
+        let mut at_lo = self.last_pivot(floor);
+        if !stable(at_lo) {
             return None;
         }
-        // A bracket within a factor 2 (doubling or halving from the scale), then Illinois.
-        let mut hi = hint.filter(|h| h.is_finite() && *h > lo).unwrap_or(scale);
-        let mut f_hi = self.perron_root(hi);
-        if f_hi < 0.0 {
-            while f_hi < 0.0 {
-                (lo, f_lo) = (hi, f_hi);
-                hi *= 2.0;
-                f_hi = self.perron_root(hi);
-            }
-        } else {
+        let start = hint
+            .filter(|h| h.is_finite() && *h > floor)
+            .map_or(scale, |h| h.min(scale));
+        let at_start = self.last_pivot(start);
+        let (mut lo, mut hi, mut at_hi);
+        if stable(at_start) {
+            (lo, at_lo) = (start, at_start);
             loop {
-                let mid = 0.5 * hi;
-                let f_mid = self.perron_root(mid);
-                if f_mid < 0.0 {
-                    (lo, f_lo) = (mid, f_mid);
+                let next = self.last_pivot(4.0 * lo);
+                if !stable(next) {
+                    (hi, at_hi) = (4.0 * lo, next);
                     break;
                 }
-                (hi, f_hi) = (mid, f_mid);
+                (lo, at_lo) = (4.0 * lo, next);
+            }
+        } else {
+            (hi, at_hi) = (start, at_start);
+            lo = floor;
+            while hi / 4.0 > floor {
+                let next = self.last_pivot(hi / 4.0);
+                if stable(next) {
+                    (lo, at_lo) = (hi / 4.0, next);
+                    break;
+                }
+                (hi, at_hi) = (hi / 4.0, next);
             }
         }
-        let (lo, _) = illinois(
-            |t| self.perron_root(t),
-            (lo, f_lo),
-            (hi, f_hi),
-            |lo, hi| hi - lo <= THETA_REL_TOL * hi,
-        );
-        Some(lo)
+        let done = |lo: f64, hi: f64| hi - lo <= CHAIN_THETA_TOL * hi;
+        // Until the leading block is an M-matrix at the upper end too.
+        while at_hi.is_none() && !done(lo, hi) {
+            let mid = 0.5 * (lo + hi);
+            let at = self.last_pivot(mid);
+            if stable(at) {
+                (lo, at_lo) = (mid, at);
+            } else {
+                (hi, at_hi) = (mid, at);
+            }
+        }
+        match (at_lo, at_hi) {
+            (Some(f_lo), Some(f_hi)) => {
+                let f = |t: f64| self.last_pivot(t).unwrap_or(f64::NAN);
+                Some(illinois(f, (lo, f_lo), (hi, f_hi), done).0)
+            }
+            _ => Some(lo),
+        }
     }
 
     /// θ*, or [`Error::Unstable`].
@@ -274,7 +328,84 @@ impl BusyChain {
         })
     }
 
-    /// ln k(θ) of the bound, ε(d) = inf_θ e^{−θ d} k(θ) (d, θ in slots):
+    /// The least h ≥ 1 with Q h ≤ 0 (Q of diagonal `a`), or `None` when there is none (θ
+    /// beyond θ*). With M = −Q (a Z-matrix), q = M 𝟙 and z = h − 1 it is the solution of the
+    /// linear complementarity problem z ≥ 0, w = M z + q ≥ 0, zᵀw = 0, by Chandrasekaran's
+    /// algorithm: start with z = 0; while some w_b < 0, free those b and solve M z = −q on the
+    /// free states (z = 0 on the others, a tridiagonal system). Each pass only frees states, so
+    /// it ends within k passes; a non-positive pivot means M's free block is not an M-matrix.
+    fn least_supermartingale(&self, a: &[f64]) -> Option<Vec<f64>> {
+        let k = a.len();
+        // q_b = −(Q 𝟙)_b = −(a_b + rates out).
+        let q: Vec<f64> = (0..k).map(|i| -(a[i] + self.exit[i])).collect();
+        let mut free: Vec<bool> = q.iter().map(|&x| x < 0.0).collect();
+        let mut z = vec![0.0; k];
+        if !free.contains(&true) {
+            return Some(vec![1.0; k]);
+        }
+        let mut cp = vec![0.0; k];
+        let mut dp = vec![0.0; k];
+        for _ in 0..=k {
+            // Thomas on the free rows: M_bb z_b − down_{b−1} z_{b−1} − up_b z_{b+1} = −q_b.
+            for i in 0..k {
+                if !free[i] {
+                    cp[i] = 0.0;
+                    dp[i] = 0.0;
+                    continue;
+                }
+                let lower = if i > 0 && free[i - 1] {
+                    -self.down[i - 1]
+                } else {
+                    0.0
+                };
+                let upper = if i + 1 < k && free[i + 1] {
+                    -self.up[i]
+                } else {
+                    0.0
+                };
+                let den = -a[i] - if i > 0 { lower * cp[i - 1] } else { 0.0 };
+                if den.is_nan() || den <= 0.0 {
+                    return None;
+                }
+                cp[i] = upper / den;
+                dp[i] = (-q[i] - if i > 0 { lower * dp[i - 1] } else { 0.0 }) / den;
+            }
+            for i in (0..k).rev() {
+                z[i] = dp[i] - if i + 1 < k { cp[i] * z[i + 1] } else { 0.0 };
+            }
+            if z.iter().any(|x| x.is_nan() || *x < 0.0) {
+                return None;
+            }
+            // w on the states still held at h = 1.
+            let mut freed = false;
+            for i in 0..k {
+                if free[i] {
+                    continue;
+                }
+                let left = if i > 0 {
+                    self.down[i - 1] * z[i - 1]
+                } else {
+                    0.0
+                };
+                let right = if i + 1 < k {
+                    self.up[i] * z[i + 1]
+                } else {
+                    0.0
+                };
+                if q[i] - left - right < 0.0 {
+                    free[i] = true;
+                    freed = true;
+                }
+            }
+            if !freed {
+                return Some(z.iter().map(|x| 1.0 + x).collect());
+            }
+        }
+        None
+    }
+
+    /// ln k(θ) of the bound, ε(d) = inf_θ e^{−θ d} k(θ) (d, θ in slots), with h the least
+    /// valid vector (the least h ≥ 1 with Q(θ) h ≤ 0, see the module docs):
     ///
     /// ```text
     /// k(θ) = e^{θ r_max} Σ_b π_b h_b(θ) φ_b(θ) / min_b h_b(θ)
@@ -293,12 +424,182 @@ impl BusyChain {
             return f64::INFINITY;
         };
         let a = self.diagonal(theta, &ln_phi);
-        let eta = self.root_of(&a);
-        let h = self.perron_vector(&a, eta);
+        let Some(h) = self.least_supermartingale(&a) else {
+            return f64::INFINITY;
+        };
         let ln_h_min = h.iter().fold(f64::INFINITY, |m, x| m.min(*x)).ln();
         let terms: Vec<f64> = (0..h.len())
             .map(|i| self.ln_pi[i] + h[i].ln() + ln_phi[i])
             .collect();
         theta * self.r_max + log_sum_exp(&terms) - ln_h_min
+    }
+}
+
+/// Relative precision of θ* and of the θ search of the load-aware bound. Every θ in (0, θ*]
+/// gives a valid bound, so a coarser search only costs tightness: at most this fraction of the
+/// delay bound where the optimum is at θ* (heavy load), far less at an interior optimum.
+pub const CHAIN_THETA_TOL: f64 = 1e-3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::network::cellular::Contention;
+    use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+    fn chain(n: usize, rho: f64) -> BusyChain {
+        let model = CellularV2V::new(CellularParams::for_vehicles(n, 1.0, Contention::LoadAware))
+            .unwrap()
+            .with_utilisation(rho)
+            .unwrap();
+        BusyChain::new(model.params(), None).unwrap()
+    }
+
+    /// The dense tridiagonal matrix of diagonal `a`, super-diagonal `upper` and sub-diagonal
+    /// `lower` (entry (i+1, i)).
+    fn tridiagonal(a: &[f64], upper: &[f64], lower: &[f64]) -> DMatrix<f64> {
+        let k = a.len();
+        DMatrix::from_fn(k, k, |i, j| match (i, j) {
+            _ if i == j => a[i],
+            _ if j == i + 1 => upper[i],
+            _ if i == j + 1 => lower[j],
+            _ => 0.0,
+        })
+    }
+
+    /// Q(θ) as a dense matrix, and its diagonal.
+    fn q_matrix(c: &BusyChain, theta: f64) -> (DMatrix<f64>, Vec<f64>) {
+        let a = c.diagonal(theta, &c.ln_phis(theta).unwrap());
+        (tridiagonal(&a, &c.up, &c.down), a)
+    }
+
+    /// The Perron root of Q(θ), from the symmetrised matrix (off-diagonals √(up·down)).
+    fn perron_root(c: &BusyChain, theta: f64) -> f64 {
+        let a = c.diagonal(theta, &c.ln_phis(theta).unwrap());
+        let off: Vec<f64> = c.coupling.iter().map(|x| x.sqrt()).collect();
+        SymmetricEigen::new(tridiagonal(&a, &off, &off))
+            .eigenvalues
+            .max()
+    }
+
+    /// (−Q)⁻¹ r for the tridiagonal M-matrix −Q (diagonal −a), by elimination without
+    /// pivoting (stable for an M-matrix; a dense inverse is not, across the chain's range of
+    /// rates).
+    fn solve_m_matrix(c: &BusyChain, a: &[f64], r: &[f64]) -> Vec<f64> {
+        let k = a.len();
+        let (mut diag, mut rhs) = (a.iter().map(|x| -x).collect::<Vec<_>>(), r.to_vec());
+        for i in 1..k {
+            let m = -c.down[i - 1] / diag[i - 1];
+            diag[i] -= m * -c.up[i - 1];
+            rhs[i] -= m * rhs[i - 1];
+        }
+        let mut x = vec![0.0; k];
+        for i in (0..k).rev() {
+            let next = if i + 1 < k { c.up[i] * x[i + 1] } else { 0.0 };
+            x[i] = (rhs[i] + next) / diag[i];
+        }
+        x
+    }
+
+    const POINTS: [(usize, f64); 8] = [
+        (2, 0.3),
+        (3, 0.9),
+        (6, 0.05),
+        (10, 0.5),
+        (10, 0.95),
+        (20, 0.2),
+        (35, 0.7),
+        (50, 0.05),
+    ];
+
+    #[test]
+    fn theta_star_is_where_the_perron_root_crosses_zero_and_never_above() {
+        for (n, rho) in POINTS {
+            let c = chain(n, rho);
+            let star = c.theta_star().unwrap();
+            assert!(perron_root(&c, star) < 0.0, "n={n} ρ={rho}: η(θ*) ≥ 0");
+            let above = star * (1.0 + 2.0 * CHAIN_THETA_TOL);
+            assert!(
+                perron_root(&c, above) > 0.0,
+                "n={n} ρ={rho}: θ* too far below the root"
+            );
+        }
+    }
+
+    #[test]
+    fn the_supermartingale_vector_is_valid_complementary_and_least() {
+        for (n, rho) in POINTS {
+            let c = chain(n, rho);
+            let star = c.theta_star().unwrap();
+            for f in [0.1, 0.5, 0.9, 1.0] {
+                let theta = f * star;
+                let (q, a) = q_matrix(&c, theta);
+                let h = c
+                    .least_supermartingale(&a)
+                    .expect("θ ≤ θ*: a valid h exists");
+                let hv = DVector::from_vec(h.clone());
+                let qh = &q * &hv;
+                let k = h.len();
+                for b in 0..k {
+                    let scale = (a[b].abs() + c.exit[b]) * h[b];
+                    assert!(
+                        h[b] >= 1.0,
+                        "n={n} ρ={rho} θ={theta}: h[{b}] = {} < 1",
+                        h[b]
+                    );
+                    assert!(qh[b] <= 1e-12 * scale, "(Qh)[{b}] = {} > 0", qh[b]);
+                    // Complementarity: held at 1, or the supermartingale condition is tight.
+                    assert!(
+                        (h[b] - 1.0).abs() <= 1e-12 || qh[b].abs() <= 1e-9 * scale,
+                        "n={n} ρ={rho} θ={theta} b={b}: h = {}, (Qh) = {}",
+                        h[b],
+                        qh[b]
+                    );
+                }
+                if f == 1.0 {
+                    continue; // −Q(θ*) is all but singular: its inverse is not accurate.
+                }
+                // Least: below every other valid vector, here (−Q)⁻¹ r for three r ≥ 0,
+                // scaled to min 1.
+                for r in [
+                    vec![1.0; k],
+                    (0..k).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect(),
+                    (0..k).map(|i| if i + 1 == k { 1.0 } else { 0.0 }).collect(),
+                ] {
+                    let g = solve_m_matrix(&c, &a, &r);
+                    let m = g.iter().copied().fold(f64::INFINITY, f64::min);
+                    assert!(m > 0.0, "n={n} ρ={rho} θ={theta} k={k}: (−Q)⁻¹r = {g:?}");
+                    for b in 0..k {
+                        assert!(
+                            h[b] <= g[b] / m * (1.0 + 1e-9),
+                            "n={n} ρ={rho} θ={theta}: h[{b}] = {} above a valid {}",
+                            h[b],
+                            g[b] / m
+                        );
+                    }
+                }
+            }
+            // Beyond θ* no valid h exists.
+            let (_, a) = q_matrix(&c, star * (1.0 + 0.05));
+            assert!(c.least_supermartingale(&a).is_none(), "n={n} ρ={rho}");
+        }
+    }
+
+    #[test]
+    fn the_busy_states_table_is_shared_across_n_and_lambda() {
+        let small = chain(5, 0.3);
+        let large = chain(30, 0.8);
+        assert!(Arc::ptr_eq(&small.table, &large.table) || large.table.len() >= 30);
+        for b in 0..5 {
+            let fresh = CellularV2V::busy_state(
+                &CellularParams::for_vehicles(5, 2.0, Contention::LoadAware),
+                b,
+            )
+            .unwrap();
+            assert_eq!(fresh.fixed_point(), large.table[b].fixed_point());
+            assert_eq!(
+                fresh.ln_service_mgf(0.01),
+                large.table[b].ln_service_mgf(0.01)
+            );
+        }
     }
 }

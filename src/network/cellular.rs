@@ -18,7 +18,7 @@
 use std::fmt;
 
 use crate::error::{check, Error, Result};
-use crate::network::busy_chain::BusyChain;
+use crate::network::busy_chain::{BusyChain, CHAIN_THETA_TOL};
 pub use crate::network::contention::Contention;
 use crate::network::contention::{solve_load_aware, tagged_mix, LoadPoint};
 use crate::network::kernel::{
@@ -72,7 +72,7 @@ pub fn check_count(name: &str, value: i64) -> Result<usize> {
 }
 
 /// How the conditional collision probability follows from the attempt probability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum CollisionModel {
     /// p_c = 1 − (1 − p_a)^(n−1): each of the n − 1 others attempts independently (default).
     #[default]
@@ -300,8 +300,15 @@ impl CellularV2V {
             Contention::LoadAware => {
                 let point = solve_load_aware(&params)?;
                 let mix = tagged_mix(&params, point.others_attempt);
-                let mut model = Self::from_mix(params, point, mix);
-                let chain = BusyChain::new(&model.params, model.theta_max)?;
+                let mut model = Self::assemble(params, point, mix);
+                // θ* starts from the heavy-traffic (Kingman) decay rate of the stationary
+                // model, 2(1 − ρ)/(λ' E[δ²]); the bound's stable edge is θ*, not the
+                // stationary model's θ_max.
+                let lam = model.params.arrival_rate_per_slot();
+                let second = model.var_service + model.mean_service * model.mean_service;
+                let hint = 2.0 * (1.0 - model.utilisation()) / (lam * second);
+                let chain = BusyChain::new(&model.params, (hint > 0.0).then_some(hint))?;
+                model.theta_max = chain.theta_star();
                 model.chain = Some(Box::new(chain));
                 Ok(model)
             }
@@ -574,10 +581,13 @@ impl CellularV2V {
     }
 
     fn decrement_mgf_minus_one(&self, theta: f64) -> f64 {
-        let p = &self.params;
-        self.mix.idle * (theta * p.idle_slots).exp_m1()
-            + self.mix.success * (theta * p.success_slots).exp_m1()
-            + self.mix.collision * (theta * p.collision_slots).exp_m1()
+        self.decrement_mgf_minus_one_at(&SlotExps::new(&self.params, theta))
+    }
+
+    fn decrement_mgf_minus_one_at(&self, e: &SlotExps) -> f64 {
+        self.mix.idle * e.idle_m1
+            + self.mix.success * e.success_m1
+            + self.mix.collision * e.collision_m1
     }
 
     /// The service-time MGF φ_δ(θ) = E[e^{θδ}], θ per slot (δ in slots), for any finite θ:
@@ -594,15 +604,22 @@ impl CellularV2V {
     /// ln φ_δ(θ). Evaluated in the linear domain (one exp_m1 per distinct window), falling back to
     /// a log-domain sum when that overflows (φ_δ can exceed f64 beyond θ_max of heavy loads).
     pub fn ln_service_mgf(&self, theta: f64) -> f64 {
-        self.ln_service_mgf_with(theta, self.decrement_mgf_minus_one(theta))
+        self.ln_service_mgf_at(&SlotExps::new(&self.params, theta))
+    }
+
+    /// ln φ_δ(θ) from the slot exponentials at θ, which every model of the same slot durations
+    /// shares (the busy states of the load-aware bound compute them once per θ).
+    pub(crate) fn ln_service_mgf_at(&self, e: &SlotExps) -> f64 {
+        self.ln_service_mgf_with(e, self.decrement_mgf_minus_one_at(e))
     }
 
     /// ln φ_δ(θ) given x1 = φ_X(θ) − 1 (shared with the residual in the bound kernel).
-    fn ln_service_mgf_with(&self, theta: f64, x1: f64) -> f64 {
+    fn ln_service_mgf_with(&self, e: &SlotExps, x1: f64) -> f64 {
         let p = &self.params;
+        let theta = e.theta;
         let u = x1.ln_1p();
-        let success = (-self.p_collision).ln_1p().exp() * (theta * p.success_slots).exp();
-        let collide = self.p_collision * (theta * p.collision_slots).exp();
+        let success = (1.0 - self.p_collision) * e.success;
+        let collide = self.p_collision * e.collision;
         // Σ_j [Π_{k≤j} U_k] collide^j success + [Π_{k≤M} U_k] collide^(M+1); windows repeat
         // from stage m on, so U_k is computed once per distinct window.
         let (mut prefix, mut total) = (1.0f64, 0.0f64);
@@ -670,8 +687,9 @@ impl CellularV2V {
     /// +∞ outside the stable interval.
     pub fn ln_bound_kernel(&self, theta: f64) -> f64 {
         let lam = self.params.arrival_rate_per_slot();
-        let x1 = self.decrement_mgf_minus_one(theta);
-        let ln_phi = self.ln_service_mgf_with(theta, x1);
+        let e = SlotExps::new(&self.params, theta);
+        let x1 = self.decrement_mgf_minus_one_at(&e);
+        let ln_phi = self.ln_service_mgf_with(&e, x1);
         let ln_g = ln_phi + (lam / (lam + theta)).ln();
         // NaN (never expected) is treated as unstable too.
         if ln_g.is_nan() || ln_g >= 0.0 {
@@ -681,7 +699,8 @@ impl CellularV2V {
         ln_residual + ln_phi - (-ln_g.exp()).ln_1p()
     }
 
-    /// The edge θ_max (per slot) of the stable interval, where φ_δ(θ) λ'/(λ'+θ) = 1.
+    /// The edge θ_max (per slot) of the stable interval of the bound's θ: saturated, where
+    /// φ_δ(θ) λ'/(λ'+θ) = 1; load-aware, θ* of the busy-station chain (η(θ*) = 0).
     ///
     /// # Errors
     /// [`Error::Unstable`] when ρ ≥ 1.
@@ -808,7 +827,7 @@ impl DelayModel for CellularV2V {
         self.service_time_mean_s().max(decay)
     }
 
-    /// Closed-form inversion per θ: d(ε) = inf_θ (ln k(θ) − ln ε)/θ, one golden-section search.
+    /// Closed-form inversion per θ: d(ε) = inf_θ (ln k(θ) − ln ε)/θ, one Brent search.
     fn delay_bound(&self, epsilon: f64) -> Result<f64> {
         check::open_probability("epsilon", epsilon)?;
         let d = match &self.chain {
@@ -823,11 +842,6 @@ impl DelayModel for CellularV2V {
         Ok(d * self.params.slot_s)
     }
 }
-
-/// Relative precision of the θ search of the load-aware bound. Every θ in (0, θ*] gives a valid
-/// bound, so a coarser search only costs tightness, here a relative O(1e-8) at the flat optimum,
-/// and saves a third of the (expensive: a Perron vector per θ) kernel evaluations.
-const CHAIN_THETA_TOL: f64 = 1e-4;
 
 /// The edge passed to the shared Chernoff searches for the chain's bound: θ*/(1 − THETA_EDGE),
 /// so that their interval ends at θ* itself (the kernel is finite there, η(θ*) = 0).
@@ -890,6 +904,33 @@ impl DelayModel for CellularHoeffding<'_> {
 }
 
 /// (1/(C+1)) Σ_{c=0}^{C} e^{c u} given u and x1 = e^u − 1 (computed without cancellation).
+/// The exponentials of the slot durations at θ (per slot) that a service MGF needs: e^{θx} − 1
+/// for σ, t_s, t_c, and e^{θ t_s}, e^{θ t_c}.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SlotExps {
+    theta: f64,
+    idle_m1: f64,
+    success_m1: f64,
+    collision_m1: f64,
+    success: f64,
+    collision: f64,
+}
+
+impl SlotExps {
+    pub(crate) fn new(p: &CellularParams, theta: f64) -> Self {
+        let success_m1 = (theta * p.success_slots).exp_m1();
+        let collision_m1 = (theta * p.collision_slots).exp_m1();
+        SlotExps {
+            theta,
+            idle_m1: (theta * p.idle_slots).exp_m1(),
+            success_m1,
+            collision_m1,
+            success: (theta * p.success_slots).exp(),
+            collision: (theta * p.collision_slots).exp(),
+        }
+    }
+}
+
 fn uniform_geometric(u: f64, x1: f64, cw: usize) -> f64 {
     let c1 = (cw + 1) as f64;
     if cw == 0 || u == 0.0 {

@@ -1,6 +1,6 @@
 //! Shared stochastic-network-calculus machinery: the [`DelayModel`] trait, the Chernoff θ
 //! optimiser, the stable-θ search and the tandem kernels. The generic numerics they use
-//! (golden section, bracketing inversion, tail integration, quadrature) are in
+//! (Brent minimisation, bracketing inversion, tail integration, quadrature) are in
 //! [`crate::numerics`].
 //!
 //! Every model's bound has the Chernoff form
@@ -10,7 +10,7 @@
 //! ```
 //!
 //! where θ_max is the edge of the stability region (the bound is infinite beyond it). `ln K` is
-//! unimodal in θ on (0, θ_max) and diverges at both ends, so a golden-section search finds the
+//! unimodal in θ on (0, θ_max) and diverges at both ends, so a Brent search finds the
 //! infimum. When `k` does not depend on `d` and `a(θ) = θ` (cellular), the bound inverts in closed
 //! form per θ: `ε(d) ≤ ε  ⇔  d ≥ inf_θ (ln k(θ) − ln ε)/θ` ([`chernoff_delay_bound`]).
 
@@ -377,7 +377,7 @@ pub enum TandemKernel {
     WorstHopYang,
 }
 
-/// Relative θ bracket at which the tandem inversion's golden-section search stops: the delay is
+/// Relative θ bracket at which the tandem inversion's Brent search stops: the delay is
 /// an integer number of steps and every θ gives a valid bound, so more precision only costs.
 pub const TANDEM_INVERSION_THETA_TOL: f64 = 1e-4;
 
@@ -493,7 +493,7 @@ fn tandem_steps_at_theta(
 /// w(ε) = min_θ min{w ∈ ℕ : K(θ, w) ≤ ε}
 /// ```
 ///
-/// by golden-section search over θ (the hop factors are computed once per θ, then the kernel is
+/// by a Brent search over θ (the hop factors are computed once per θ, then the kernel is
 /// scanned in w). Every θ gives a valid bound, so the smallest w seen over all evaluated θ is
 /// returned; ε(w) ≤ ε holds for it by construction.
 ///
