@@ -22,8 +22,9 @@ use _core::network::cellular::{CellularParams, CellularV2V, Contention};
 use _core::network::DelayModel;
 
 const EPSILONS: [f64; 3] = [1e-2, 1e-3, 1e-4];
-/// Points whose model loss probability exceeds this are reported, not simulated.
-const MAX_LOSS: f64 = 0.5;
+/// Points whose model loss probability exceeds this are reported, not simulated: the simulator
+/// keeps every dropped packet's service time, 1/(1 − loss) per delivered one.
+const MAX_LOSS: f64 = 0.95;
 
 fn main() -> Result<(), _core::Error> {
     let packets: usize = std::env::args()
