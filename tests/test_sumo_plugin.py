@@ -5,7 +5,6 @@ enter (some right behind another), one removed mid-run, all leaving at the end."
 from __future__ import annotations
 
 import itertools
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +13,7 @@ import pandas as pd
 import pytest
 
 from safegap.errors import InvalidParameterError
+from safegap.sumo.netgen import build_net, write_config
 
 DT = 0.1
 REMOVE_AT_S = 8.0
@@ -26,7 +26,6 @@ SUMO_SEED = 23423
 
 
 def _write_scenario(folder: Path) -> Path:
-    import sumo
 
     (folder / "n.nod.xml").write_text(
         '<nodes><node id="a" x="0" y="0"/><node id="b" x="250" y="0"/>'
@@ -37,23 +36,7 @@ def _write_scenario(folder: Path) -> Path:
         '<edge id="e1" from="b" to="c" numLanes="2" speed="20"/>'
         '<edge id="e2" from="c" to="d" numLanes="2" speed="20"/></edges>'
     )
-    netconvert = Path(sumo.SUMO_HOME) / "bin" / "netconvert"
-    subprocess.run(
-        [
-            str(netconvert),
-            "-n",
-            "n.nod.xml",
-            "-e",
-            "n.edg.xml",
-            "-o",
-            "n.net.xml",
-            "--no-turnarounds",
-            "true",
-        ],
-        cwd=folder,
-        check=True,
-        capture_output=True,
-    )
+    build_net(folder, "n")
     platoon = "\n".join(
         f'<vehicle id="{v}" type="cav" route="r" depart="0" departLane="0" '
         f'departPos="{x}" departSpeed="20" insertionChecks="none"/>'
@@ -79,12 +62,7 @@ def _write_scenario(folder: Path) -> Path:
 </routes>
 """
     )
-    cfg = folder / "n.sumocfg"
-    cfg.write_text(
-        '<configuration><input><net-file value="n.net.xml"/><route-files value="n.rou.xml"/>'
-        f'</input><time><step-length value="{DT}"/></time></configuration>'
-    )
-    return cfg
+    return write_config(folder, "n", DT)
 
 
 def _command(cfg: Path) -> list[str]:

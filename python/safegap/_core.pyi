@@ -716,6 +716,7 @@ class TrafficSession:
         time_s: float,
         speed_of: Callable[[str], float] | None = None,
         leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
+        speed_caps: Mapping[str, float] | None = None,
     ) -> tuple[list[str], list[float], list[str], list[str], list[tuple[str, str]], list[str]]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...

@@ -127,7 +127,9 @@ BOTTLENECK_CONTROLLERS: dict[str, BottleneckController] = {
 class BottleneckConfig:
     """One bottleneck run. ``penetration``: the share p of connected vehicles in [0, 1];
     ``warmup_s`` is cut from the flow (a multiple of the loops' aggregation interval);
-    ``delay_samples``: the plugin's Monte Carlo delays per condition."""
+    ``delay_samples``: the plugin's Monte Carlo delays per condition; ``yield_to_merging``:
+    safegap's controlled vehicles open a gap for vehicles on the acceleration lane
+    (:class:`~safegap.sumo.PlatoonControl`), as SUMO's own drivers do."""
 
     controller: str
     penetration: float
@@ -135,6 +137,7 @@ class BottleneckConfig:
     duration_s: float = 1200.0
     warmup_s: float = 600.0
     delay_samples: int = 2000
+    yield_to_merging: bool = True
 
     def __post_init__(self) -> None:
         if self.controller not in BOTTLENECK_CONTROLLERS:
@@ -344,6 +347,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
                 delay_samples=cfg.delay_samples,
                 record=False,
                 seed=cfg.seed,
+                yield_to_merging=cfg.yield_to_merging,
             )
             listener = libsumo.addStepListener(control)
         sim = libsumo.simulation

@@ -181,6 +181,11 @@ pub struct TrafficState<'a> {
     pub fuel_mg_per_s: &'a [f64],
     /// Each vehicle's leader.
     pub leaders: &'a [Leader],
+    /// Upper limits of the commanded speeds, m/s (`+∞`: none), one per vehicle, or empty for
+    /// none at all: a vehicle's command is min(its controller's, its cap). The SUMO plugin caps
+    /// the vehicle that opens a gap for a merging one. A cap only lowers a command; a vehicle
+    /// left to the simulator stays so.
+    pub speed_caps: &'a [f64],
 }
 
 /// What one step commands.
@@ -405,6 +410,13 @@ impl TrafficSession {
             n,
             "one entry per controlled vehicle, like keys",
         )?;
+        if !state.speed_caps.is_empty() {
+            check_lengths(
+                &[("speed_caps", state.speed_caps.len())],
+                n,
+                "one entry per controlled vehicle, like keys, or none",
+            )?;
+        }
         check::finite("time_s", time_s)?;
         if let Some(t) = self.last_time {
             if time_s < t - TIME_TOLERANCE_S {
@@ -668,7 +680,15 @@ impl TrafficSession {
                 };
                 let entry = decision_and_offset.as_ref().map(|(d, off)| (d, k + off));
                 let command = match (&entry, mode) {
-                    (Some((d, e)), Mode::Sensor | Mode::Cooperative) => Some(d.speed[*e]),
+                    (Some((d, e)), Mode::Sensor | Mode::Cooperative) => {
+                        let cap = state.speed_caps.get(i).copied().unwrap_or(f64::INFINITY);
+                        // NaN-safe: a NaN cap is no cap.
+                        Some(if cap < d.speed[*e] {
+                            cap.max(0.0)
+                        } else {
+                            d.speed[*e]
+                        })
+                    }
                     _ => None,
                 };
                 let key = state.keys[i];
@@ -912,6 +932,7 @@ mod tests {
         y: Vec<f64>,
         fuel: Vec<f64>,
         leaders: Vec<Leader>,
+        caps: Vec<f64>,
     }
 
     impl World {
@@ -927,6 +948,7 @@ mod tests {
                 y: vec![0.0; n],
                 fuel: vec![1.0; n],
                 leaders,
+                caps: Vec::new(),
             }
         }
         fn state(&self) -> TrafficState<'_> {
@@ -940,6 +962,7 @@ mod tests {
                 y: &self.y,
                 fuel_mg_per_s: &self.fuel,
                 leaders: &self.leaders,
+                speed_caps: &self.caps,
             }
         }
     }
@@ -1049,6 +1072,37 @@ mod tests {
         assert_eq!(rows[&11].0, Mode::Cooperative as u8);
         assert_eq!(rows[&12].0, Mode::Cooperative as u8);
         assert_eq!(s.platoons(), 1);
+    }
+
+    #[test]
+    fn a_speed_cap_only_lowers_a_command() {
+        // A sensor head behind a human and its cooperative follower.
+        let human = Leader::Sensed {
+            key: 99,
+            gap_m: 30.0,
+            speed_mps: 20.0,
+        };
+        let w = World::new(&[100.0, 75.0], vec![human, ctl(0, 20.0)]);
+        let free_run: Vec<(usize, f64)> = {
+            let mut s = session(traffic());
+            s.step(0.0, &w.state()).unwrap().set.to_vec()
+        };
+        assert_eq!(free_run.len(), 2);
+        let mut s = session(traffic());
+        let mut capped = w;
+        // The follower capped at 5 m/s (below its command), the head above its command.
+        capped.caps = vec![1e3, 5.0];
+        let c = s.step(0.0, &capped.state()).unwrap();
+        let set: FxHashMap<usize, f64> = c.set.iter().copied().collect();
+        assert_eq!(set[&0], free_run.iter().find(|p| p.0 == 0).unwrap().1);
+        assert_eq!(set[&1], 5.0);
+        assert!(free_run.iter().find(|p| p.0 == 1).unwrap().1 > 5.0);
+        // The record carries the command sent.
+        assert_eq!(*s.record().vehicle.commanded_speed_mps.last().unwrap(), 5.0);
+        // One cap per vehicle or none.
+        capped.caps = vec![5.0];
+        let e = s.step(0.1, &capped.state()).unwrap_err();
+        assert!(e.to_string().contains("speed_caps"), "{e}");
     }
 
     #[test]

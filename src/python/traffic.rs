@@ -254,9 +254,11 @@ impl PyTrafficSession {
     /// `map(setSpeed, ids, speeds)`), the ids among them that had no command in force (taken
     /// from SUMO), ids to hand back to SUMO, `(id, mode)` for vehicles whose mode changed, and
     /// the controlled ids missing from `results` or whose leader could not be asked for
-    /// (skipped: they left the simulation).
+    /// (skipped: they left the simulation). `speed_caps`: `{id: m/s}`, upper limits of this
+    /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
+    /// command.
     #[allow(clippy::type_complexity)]
-    #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None))]
+    #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -264,6 +266,7 @@ impl PyTrafficSession {
         time_s: f64,
         speed_of: Option<&Bound<'py, PyAny>>,
         leader_of: Option<&Bound<'py, PyAny>>,
+        speed_caps: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -290,6 +293,8 @@ impl PyTrafficSession {
         let mut index_of_slot = vec![usize::MAX; n];
         let missing = PyList::empty(py);
         let lookahead = PyFloat::new(py, self.lookahead_m);
+        let caps_given = speed_caps.filter(|c| !c.is_empty());
+        let mut caps: Vec<f64> = Vec::new();
         for (slot, veh) in vehicles.iter().enumerate() {
             let id = veh.id.bind(py);
             let Some(values) = results.get_item(id)? else {
@@ -314,6 +319,12 @@ impl PyTrafficSession {
                 },
             };
             raw_leaders.push(leader_of_value(&leader).map(|(id, d)| (id, d + veh.min_gap_m)));
+            if let Some(c) = caps_given {
+                caps.push(match c.get_item(id)? {
+                    Some(v) => v.extract::<f64>()?,
+                    None => f64::INFINITY,
+                });
+            }
             index_of_slot[slot] = keys.len();
             slots.push(slot);
             keys.push(veh.key);
@@ -386,6 +397,7 @@ impl PyTrafficSession {
             y,
             fuel_mg_per_s: fuel,
             leaders: &leaders,
+            speed_caps: &caps,
         };
         let commands = session.step(time_s, &state)?;
         let id = |i: usize| vehicles[slots[i]].id.bind(py);

@@ -22,6 +22,11 @@ def add_parser(subparsers: Subparsers) -> None:
     add_seed_and_duration(p)
     p.add_argument("--comm-range", type=float, default=300.0, help="communication range, m")
     p.add_argument("--keep-lane", action="store_true", help="controlled vehicles keep their lane")
+    p.add_argument(
+        "--yield-to-merging",
+        action="store_true",
+        help="controlled vehicles open a gap for vehicles on a merge lane (an on-ramp)",
+    )
     p.add_argument("--out", type=Path, default=Path("results/attach"), help="output folder")
     p.add_argument("--gui", action="store_true", help="open sumo-gui (starts without a click)")
 
@@ -46,6 +51,7 @@ def _attach(args: argparse.Namespace) -> int:
         network=args.network,
         comm_range_m=args.comm_range,
         keep_lane=args.keep_lane,
+        yield_to_merging=args.yield_to_merging,
     )
     paths = result.write(args.out)
     s = result.summary

@@ -68,6 +68,11 @@ MODE_COLOURS = {
 #: dialog): the safe distance S and the delay bound D the controller planned with, and the mode.
 GUI_PARAMETERS = ("safegap.safe_distance_m", "safegap.delay_bound_s", "safegap.mode")
 
+#: ``yield_to_merging``: followers walked back on the target lane to find the vehicle that
+#: yields, and the look-back of each step of that walk, m.
+MERGE_SEARCH_VEHICLES = 20
+MERGE_SEARCH_M = 200.0
+
 #: Columns of the plugin's per-step table, in order: the step, the session record's own
 #: columns, and the flag derived from them.
 PLUGIN_COLUMNS = ("step", *_core.TrafficSession.RECORD_COLUMNS, "speed_change")
@@ -98,6 +103,15 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     (``subscribeLeader`` within ``sensor_range_m``); by default not with libsumo (the core asks
     ``vehicle.getLeader`` with the same look-ahead after the step: the same leader and gap, at
     a third of the cost of the subscription) and yes over TraCI.
+    ``yield_to_merging``: controlled vehicles open a gap for merging vehicles. A *merge lane*
+    is a lane that ends (no successor) on an edge whose other lanes go on, such as an on-ramp's
+    acceleration lane; each step, for the vehicle nearest its end (the next to merge), the
+    nearest controlled vehicle behind it on the lane it must change to that can still stop
+    behind it comfortably gets a speed cap that lets it do so, so that the gap it needs is
+    open before SUMO changes its lane (the cooperative merging a human driver would give;
+    without it, controlled vehicles hold their speed and a merging vehicle waits at the lane's
+    end). The cap only lowers the controller's command. Off by default: the control then never
+    reacts to other lanes.
     """
 
     def __init__(
@@ -122,6 +136,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         seed: int = 0,
         subscribe_others: bool | None = None,
         subscribe_leaders: bool | None = None,
+        yield_to_merging: bool = False,
     ) -> None:
         self.traci = traci_module
         self.tc = traci_module.constants
@@ -275,6 +290,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "keep_lane": keep_lane,
             "subscribe_others": bool(subscribe_others),
             "subscribe_leaders": bool(subscribe_leaders),
+            "yield_to_merging": bool(yield_to_merging),
             "seed": self.seed,
             "step_length_s": self.dt,
         }
@@ -290,6 +306,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.controlled_ids: set[str] = set()
         self.steps = 0
         self.step_wall_s = 0.0
+        #: (lane id, neighbour mode of getNeighbors) of every merge lane (``yield_to_merging``).
+        self._merge_lanes = merge_lanes(traci_module) if yield_to_merging else []
+        #: Per merge lane, (merging vehicle, the vehicle yielding to it) of the last step.
+        self._yielding: dict[str, tuple[str, str]] = {}
+        #: Vehicle-steps in which a controlled vehicle was given a merging vehicle to follow.
+        self.yields = 0
         self._register(traci_module.vehicle.getIDList())
 
     # -- the listener ---------------------------------------------------------------------------
@@ -305,8 +327,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
+        caps = self._merging() if self._merge_lanes else None
         ids, speeds, taken, release, modes, missing = self.session.step(
-            results, now, self._speed_of, self._leader_of
+            results, now, self._speed_of, self._leader_of, caps
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -347,6 +370,71 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.steps += 1
         self.step_wall_s += time.perf_counter() - wall0
         return True
+
+    def _merging(self) -> dict[str, float]:
+        """``{controlled vehicle: speed cap, m/s}`` for this step (``yield_to_merging``). On
+        every merge lane the vehicle nearest its end is the next to merge; on the lane it must
+        change to, the nearest vehicle behind it that can still stop behind it at its
+        comfortable deceleration b (vType ``decel``) yields: its command is capped at
+
+            v_cap = √(v_m² + 2 b (d − 0.5 m − τ v)),  d: SUMO's neighbour distance (gap − minGap)
+
+        (v_m the merging vehicle's speed, v and τ the yielding vehicle's speed and vType tau:
+        it can stop behind it, with its minGap, half a metre and its headway, even if that one
+        stops; at equal speeds the headway is the gap SUMO's lane change needs). The vehicles
+        closer than that (v > v_cap) drive on past it. The vehicle chosen keeps yielding while
+        that one is first in line (else the choice would move back a vehicle every step and no
+        one would slow down). The search walks back :data:`MERGE_SEARCH_VEHICLES` vehicles at
+        most; a human driver found first is left to SUMO's own cooperation. Only the first in
+        line: capping behind every vehicle on the lane stops the whole lane beside them, and a
+        vehicle that yields although it can no longer stop short ends beside the merging one
+        and blocks it for good (both gridlocks measured on ``merge``)."""
+        vehicle = self.traci.vehicle
+        lane_vehicles = self.traci.lane.getLastStepVehicleIDs
+        session = self.session
+        caps: dict[str, float] = {}
+        for lane, mode in self._merge_lanes:
+            on_lane = lane_vehicles(lane)
+            kept = self._yielding.pop(lane, None)
+            if not on_lane:
+                continue
+            first = max(on_lane, key=vehicle.getLanePosition)
+            behind = vehicle.getNeighbors(first, mode)
+            if not behind:
+                continue
+            v_m2 = vehicle.getSpeed(first) ** 2
+            f, dist = behind[0]
+            chosen: tuple[str, float] | None = None
+            for _ in range(MERGE_SEARCH_VEHICLES):
+                # Room kept behind the merging vehicle: half a metre and the yielding
+                # vehicle's headway (SUMO accepts a lane change in front of it only at about
+                # its secure gap, v·tau at equal speeds, so a smaller reserve lets it merge
+                # only at a crawl).
+                speed = vehicle.getSpeed(f)
+                room = dist - 0.5 - vehicle.getTau(f) * speed
+                cap = math.sqrt(v_m2 + 2.0 * vehicle.getDecel(f) * max(room, 0.0))
+                if dist > 0.0 and kept == (first, f):
+                    # The vehicle yielding last step goes on yielding: it is braking to its
+                    # cap (otherwise the choice moves back a vehicle every step, and no one
+                    # ever slows down).
+                    chosen = (f, cap)
+                    break
+                if chosen is None and room > 0.0 and speed <= cap:
+                    chosen = (f, cap)
+                    if kept is None or kept[0] != first:
+                        break
+                follower = vehicle.getFollower(f, MERGE_SEARCH_M)
+                if not follower or not follower[0]:
+                    break
+                dist += vehicle.getMinGap(f) + vehicle.getLength(f) + follower[1]
+                f = follower[0]
+            if chosen is not None:
+                f, cap = chosen
+                self._yielding[lane] = (first, f)
+                if f in session:
+                    caps[f] = min(cap, caps.get(f, math.inf))
+        self.yields += len(caps)
+        return caps
 
     def _forget(self, v: str) -> None:
         """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
@@ -469,6 +557,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "uncontrolled_platoon_steps": int(self.session.failures[0]),
             "last_control_failure": self.session.failures[1],
             "plugin_step_wall_s": self.step_wall_s / max(self.steps, 1),
+            "merge_lanes": [lane for lane, _ in self._merge_lanes],
+            "merge_yield_steps": self.yields,
         }
 
     def result(self) -> Any:
@@ -484,6 +574,28 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             self.seed,
             {"plugin": self.config},
         )
+
+
+def merge_lanes(traci_module: Any) -> list[tuple[str, int]]:
+    """The merge lanes of the loaded network, each with the ``vehicle.getNeighbors`` mode of
+    the followers on the lane its vehicles must change to: a lane with no successor on an edge
+    (not internal) some of whose other lanes have one, such as an on-ramp's acceleration lane;
+    its vehicles must change towards the nearest lane that goes on (mode 0: followers on the
+    left; 1: on the right)."""
+    edge, lane = traci_module.edge, traci_module.lane
+    out = []
+    for e in edge.getIDList():
+        if e.startswith(":"):
+            continue
+        lanes = [f"{e}_{i}" for i in range(edge.getLaneNumber(e))]
+        going_on = [i for i, ln in enumerate(lanes) if lane.getLinks(ln)]
+        if not going_on:
+            continue
+        for i, ln in enumerate(lanes):
+            if i not in going_on:
+                nearest = min(going_on, key=lambda j, i=i: abs(j - i))
+                out.append((ln, 0 if nearest > i else 1))
+    return out
 
 
 def send_speeds(

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import random
 import statistics
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from safegap.sumo.netgen import build_net, write_config
 
 __all__ = ["LANES", "SPACING_M", "TARGET_PLUGIN_RATIO", "WARMUP_STEPS", "bench_plugin"]
 
@@ -37,7 +38,6 @@ WARMUP_STEPS = 50
 
 
 def _scenario(folder: Path, controlled: int, humans: int) -> Path:
-    import sumo
 
     total = controlled + humans
     per_lane = -(-total // LANES)
@@ -56,22 +56,7 @@ def _scenario(folder: Path, controlled: int, humans: int) -> Path:
         )
         + "</edges>"
     )
-    subprocess.run(
-        [
-            str(Path(sumo.SUMO_HOME) / "bin" / "netconvert"),
-            "-n",
-            "b.nod.xml",
-            "-e",
-            "b.edg.xml",
-            "-o",
-            "b.net.xml",
-            "--no-turnarounds",
-            "true",
-        ],
-        cwd=folder,
-        check=True,
-        capture_output=True,
-    )
+    build_net(folder, "b")
     rows = []
     # Cavs and humans mixed in a fixed pseudo-random order (platoons of a few cavs each).
     kinds = ["cav"] * controlled + ["human"] * humans
@@ -92,12 +77,7 @@ def _scenario(folder: Path, controlled: int, humans: int) -> Path:
         'sigma="0.5"/><vType id="cav" length="5" minGap="2" decel="2" emergencyDecel="6" '
         f'sigma="0"/>{routes}' + "".join(rows) + "</routes>"
     )
-    cfg = folder / "b.sumocfg"
-    cfg.write_text(
-        '<configuration><input><net-file value="b.net.xml"/><route-files value="b.rou.xml"/>'
-        '</input><time><step-length value="0.1"/></time></configuration>'
-    )
-    return cfg
+    return write_config(folder, "b", 0.1)
 
 
 def _time_steps(

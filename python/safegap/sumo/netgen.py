@@ -1,0 +1,44 @@
+"""Building a SUMO scenario from plain XML files: the network with SUMO's ``netconvert``, and
+a minimal ``.sumocfg`` (the scenarios that the benchmarks and tests write for themselves)."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+__all__ = ["build_net", "write_config"]
+
+
+def build_net(folder: Path, stem: str, *, connections: bool = False) -> Path:
+    """Runs the ``netconvert`` of the ``eclipse-sumo`` package in ``folder`` on
+    ``{stem}.nod.xml`` and ``{stem}.edg.xml`` (and ``{stem}.con.xml`` with ``connections``),
+    without turnarounds, and returns the ``{stem}.net.xml`` it wrote. Raises
+    :class:`subprocess.CalledProcessError` (with netconvert's output) when it fails."""
+    import sumo
+
+    command = [
+        str(Path(sumo.SUMO_HOME) / "bin" / "netconvert"),
+        "-n",
+        f"{stem}.nod.xml",
+        "-e",
+        f"{stem}.edg.xml",
+        *(["-x", f"{stem}.con.xml"] if connections else []),
+        "-o",
+        f"{stem}.net.xml",
+        "--no-turnarounds",
+        "true",
+    ]
+    subprocess.run(command, cwd=folder, check=True, capture_output=True)
+    return folder / f"{stem}.net.xml"
+
+
+def write_config(folder: Path, stem: str, step_length_s: float) -> Path:
+    """Writes ``{stem}.sumocfg`` in ``folder``: the network ``{stem}.net.xml``, the routes
+    ``{stem}.rou.xml`` and the step length; returns its path."""
+    cfg = folder / f"{stem}.sumocfg"
+    cfg.write_text(
+        f'<configuration><input><net-file value="{stem}.net.xml"/>'
+        f'<route-files value="{stem}.rou.xml"/></input>'
+        f'<time><step-length value="{step_length_s}"/></time></configuration>'
+    )
+    return cfg

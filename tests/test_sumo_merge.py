@@ -1,0 +1,158 @@
+"""Cooperative merging of the SUMO plugin (``yield_to_merging``) on an on-ramp this test writes
+itself: a one-lane mainline of densely spaced cavs under IDC, a one-lane ramp of cavs onto an
+acceleration lane that ends, one lane downstream. Without yielding the mainline cavs hold their
+tight gaps and the ramp vehicles (SUMO's lane change asks for about the new follower's
+headway) wait at the lane's end, some past the end of the run; with it they merge sooner, with
+no contact."""
+
+from __future__ import annotations
+
+import statistics
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from safegap.sumo.netgen import build_net, write_config
+
+DT = 0.1
+DURATION_S = 120.0
+#: After departure the cavs get this SUMO headway: what SUMO's lane-change check asks of them
+#: as a new follower (the bottleneck's CAV_TAU_S); IDC keeps shorter gaps.
+CAV_TAU_S = 0.6
+RAMP_VEHICLES = 12
+
+
+def _write_scenario(folder: Path) -> Path:
+
+    (folder / "m.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0"/><node id="b" x="600" y="0"/>'
+        '<node id="r" x="300" y="-150"/><node id="c" x="900" y="0"/>'
+        '<node id="d" x="1500" y="0"/></nodes>'
+    )
+    (folder / "m.edg.xml").write_text(
+        '<edges><edge id="main" from="a" to="b" numLanes="1" speed="30"/>'
+        '<edge id="ramp" from="r" to="b" numLanes="1" speed="20"/>'
+        '<edge id="acc" from="b" to="c" numLanes="2" speed="30"/>'
+        '<edge id="down" from="c" to="d" numLanes="1" speed="30"/></edges>'
+    )
+    # The acceleration lane acc_0 has no successor: its vehicles must change to acc_1.
+    (folder / "m.con.xml").write_text(
+        '<connections><connection from="main" to="acc" fromLane="0" toLane="1"/>'
+        '<connection from="ramp" to="acc" fromLane="0" toLane="0"/>'
+        '<connection from="acc" to="down" fromLane="1" toLane="0"/></connections>'
+    )
+    build_net(folder, "m", connections=True)
+    (folder / "m.rou.xml").write_text(
+        f"""<routes>
+  <vType id="human" length="5" minGap="2.5" accel="2.6" decel="4.5" emergencyDecel="6"
+         sigma="0"/>
+  <vType id="cav" length="5" minGap="2" accel="2.6" decel="4.5" emergencyDecel="6" sigma="0"
+         tau="0.25"/>
+  <route id="mainline" edges="main acc down"/>
+  <route id="onramp" edges="ramp acc down"/>
+  <flow id="cav" type="cav" route="mainline" begin="0" end="80" vehsPerHour="6500"
+        departSpeed="max" departLane="0"/>
+  <flow id="ramp" type="cav" route="onramp" begin="5" number="{RAMP_VEHICLES}"
+        period="4" departSpeed="max"/>
+</routes>
+"""
+    )
+    return write_config(folder, "m", DT)
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _write_scenario(tmp_path_factory.mktemp("merge"))
+
+
+def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
+    import libsumo
+
+    from safegap.sumo import PlatoonControl
+    from safegap.sumo.plugin import sumo_command
+
+    libsumo.start(sumo_command(cfg, extra=["--no-warnings", "true", "--time-to-teleport", "-1"]))
+    listener = None
+    try:
+        control = PlatoonControl(
+            libsumo,
+            vtypes=["cav"],
+            controller="idc",
+            network="mmwave",
+            delay_samples=2000,
+            yield_to_merging=yield_to_merging,
+        )
+        listener = libsumo.addStepListener(control)
+        contacts: set[tuple[str, str]] = set()
+        # Per ramp vehicle: when it reached the acceleration lane, and when it left it.
+        entered: dict[str, float] = {}
+        merged: dict[str, float] = {}
+        while libsumo.simulation.getTime() < DURATION_S:
+            libsumo.simulationStep()
+            now = libsumo.simulation.getTime()
+            for v in libsumo.simulation.getDepartedIDList():
+                if libsumo.vehicle.getTypeID(v) == "cav":
+                    libsumo.vehicle.setTau(v, CAV_TAU_S)
+            for v in libsumo.vehicle.getIDList():
+                if v.startswith("ramp.") and v not in merged:
+                    lane = libsumo.vehicle.getLaneID(v)
+                    if lane == "acc_0":
+                        entered.setdefault(v, now)
+                    elif v in entered and lane != "acc_0":
+                        merged[v] = now
+            contacts.update((c.collider, c.victim) for c in libsumo.simulation.getCollisions())
+        result = control.result()
+    finally:
+        if listener is not None:
+            libsumo.removeStepListener(listener)
+        libsumo.close()
+    waits = {v: merged.get(v, DURATION_S) - t for v, t in entered.items()}
+    return {
+        "result": result,
+        "contacts": contacts,
+        "entered": entered,
+        "merged": set(merged),
+        "waits": waits,
+    }
+
+
+@pytest.fixture(scope="module")
+def runs(scenario: Path) -> dict[bool, dict[str, Any]]:
+    return {y: _run(scenario, y) for y in (False, True)}
+
+
+def test_the_merge_lane_is_found(runs: dict[bool, dict[str, Any]]) -> None:
+    assert runs[True]["result"].summary["merge_lanes"] == ["acc_0"]
+    assert runs[False]["result"].summary["merge_lanes"] == []
+
+
+def test_yielding_lets_the_ramp_in_sooner_and_every_ramp_vehicle_merges(
+    runs: dict[bool, dict[str, Any]],
+) -> None:
+    held, yielding = runs[False], runs[True]
+    assert len(yielding["waits"]) == RAMP_VEHICLES
+    # With yielding every ramp vehicle that reached the acceleration lane a minute before the
+    # end has merged; without, some of them still wait.
+    early = {v for v, t in yielding["entered"].items() if t < DURATION_S - 60.0}
+    assert len(early) >= RAMP_VEHICLES // 2
+    assert early <= yielding["merged"]
+    assert max(yielding["waits"].values()) < 60.0, yielding["waits"]
+    assert max(held["waits"].values()) > 60.0, held["waits"]
+    # The typical wait is far shorter (measured: median 24 s against 68 s).
+    assert statistics.median(yielding["waits"].values()) < 0.5 * statistics.median(
+        held["waits"].values()
+    )
+    assert yielding["result"].summary["merge_yield_steps"] > 0
+    assert held["result"].summary["merge_yield_steps"] == 0
+
+
+def test_yielding_has_no_contact(runs: dict[bool, dict[str, Any]]) -> None:
+    for run in runs.values():
+        assert run["contacts"] == set()
+        assert run["result"].summary["collisions"] == 0
+        assert run["result"].summary["error_count"] == 0, run["result"].summary["errors"]
+        t = run["result"].table
+        commanded = t[t["mode"] != "free"]
+        gaps = commanded["gap"].to_numpy(dtype=float)
+        assert (gaps[gaps == gaps] > 0).all()
