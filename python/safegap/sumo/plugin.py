@@ -111,7 +111,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     open before SUMO changes its lane (the cooperative merging a human driver would give;
     without it, controlled vehicles hold their speed and a merging vehicle waits at the lane's
     end). The cap only lowers the controller's command. Off by default: the control then never
-    reacts to other lanes.
+    reacts to other lanes. (Controlled vehicles on a merge lane must change lanes themselves:
+    with ``keep_lane`` they cannot.)
     """
 
     def __init__(
