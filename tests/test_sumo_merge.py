@@ -66,7 +66,7 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return _write_scenario(tmp_path_factory.mktemp("merge"))
 
 
-def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
+def _run(cfg: Path, yield_to_merging: bool, sumo_headway: bool = False) -> dict[str, Any]:
     import libsumo
 
     from safegap.sumo import PlatoonControl
@@ -82,6 +82,7 @@ def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
             network="mmwave",
             delay_samples=2000,
             yield_to_merging=yield_to_merging,
+            sumo_headway=sumo_headway,
         )
         listener = libsumo.addStepListener(control)
         contacts: set[tuple[str, str]] = set()
@@ -92,7 +93,7 @@ def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
             libsumo.simulationStep()
             now = libsumo.simulation.getTime()
             for v in libsumo.simulation.getDepartedIDList():
-                if libsumo.vehicle.getTypeID(v) == "cav":
+                if libsumo.vehicle.getTypeID(v) == "cav" and not sumo_headway:
                     libsumo.vehicle.setTau(v, CAV_TAU_S)
             for v in libsumo.vehicle.getIDList():
                 if v.startswith("ramp.") and v not in merged:
@@ -103,6 +104,7 @@ def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
                         merged[v] = now
             contacts.update((c.collider, c.victim) for c in libsumo.simulation.getCollisions())
         result = control.result()
+        taus = {v: libsumo.vehicle.getTau(v) for v in libsumo.vehicle.getIDList()}
     finally:
         if listener is not None:
             libsumo.removeStepListener(listener)
@@ -114,6 +116,7 @@ def _run(cfg: Path, yield_to_merging: bool) -> dict[str, Any]:
         "entered": entered,
         "merged": set(merged),
         "waits": waits,
+        "taus": taus,
     }
 
 
@@ -156,3 +159,19 @@ def test_yielding_has_no_contact(runs: dict[bool, dict[str, Any]]) -> None:
         commanded = t[t["mode"] != "free"]
         gaps = commanded["gap"].to_numpy(dtype=float)
         assert (gaps[gaps == gaps] > 0).all()
+
+
+def test_sumo_headway_gives_each_commanded_vehicle_the_headway_of_its_safe_distance(
+    scenario: Path,
+) -> None:
+    run = _run(scenario, True, sumo_headway=True)
+    t = run["result"].table
+    last = t[t["time_s"] == t["time_s"].max()]
+    commanded = last[last["mode"] != "free"]
+    assert len(commanded) >= 5
+    for v, d in zip(commanded["vehicle"], commanded["delay_bound_s"], strict=True):
+        # Reported when it moves by more than 5 %: within that of D + 2 dt.
+        assert run["taus"][v] == pytest.approx(d + 2 * DT, rel=0.06), v
+    # The ramp still gets in, with no contact.
+    assert run["contacts"] == set()
+    assert len(run["merged"]) >= RAMP_VEHICLES // 2

@@ -717,7 +717,15 @@ class TrafficSession:
         speed_of: Callable[[str], float] | None = None,
         leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
         speed_caps: Mapping[str, float] | None = None,
-    ) -> tuple[list[str], list[float], list[str], list[str], list[tuple[str, str]], list[str]]: ...
+    ) -> tuple[
+        list[str],
+        list[float],
+        list[str],
+        list[str],
+        list[tuple[str, str]],
+        list[str],
+        list[tuple[str, float]],
+    ]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...
     @property

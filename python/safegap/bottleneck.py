@@ -129,7 +129,9 @@ class BottleneckConfig:
     ``warmup_s`` is cut from the flow (a multiple of the loops' aggregation interval);
     ``delay_samples``: the plugin's Monte Carlo delays per condition; ``yield_to_merging``:
     safegap's controlled vehicles open a gap for vehicles on the acceleration lane
-    (:class:`~safegap.sumo.PlatoonControl`), as SUMO's own drivers do."""
+    (:class:`~safegap.sumo.PlatoonControl`), as SUMO's own drivers do; ``sumo_headway``: their
+    SUMO tau follows their controller's headway D + 2·dt instead of :data:`CAV_TAU_S`, so
+    that SUMO's lane changes in front of them ask for the gap the controller keeps."""
 
     controller: str
     penetration: float
@@ -138,6 +140,7 @@ class BottleneckConfig:
     warmup_s: float = 600.0
     delay_samples: int = 2000
     yield_to_merging: bool = True
+    sumo_headway: bool = True
 
     def __post_init__(self) -> None:
         if self.controller not in BOTTLENECK_CONTROLLERS:
@@ -348,13 +351,16 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
                 record=False,
                 seed=cfg.seed,
                 yield_to_merging=cfg.yield_to_merging,
+                sumo_headway=cfg.sumo_headway,
             )
             listener = libsumo.addStepListener(control)
         sim = libsumo.simulation
         while sim.getTime() < cfg.duration_s - 1e-9:
             libsumo.simulationStep()
             for v in sim.getDepartedIDList():
-                if libsumo.vehicle.getTypeID(v) == "cav":
+                # With sumo_headway the plugin sets a controlled cav's tau itself (and restores
+                # the vType's where SUMO drives it).
+                if libsumo.vehicle.getTypeID(v) == "cav" and not (control and cfg.sumo_headway):
                     libsumo.vehicle.setTau(v, CAV_TAU_S)
             for c in sim.getCollisions():
                 contacts.add((c.collider, c.victim))

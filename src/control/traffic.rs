@@ -202,7 +202,16 @@ pub struct TrafficCommands<'a> {
     /// `(index, mode)` for vehicles whose mode differs from the previous step's (every vehicle
     /// at its first step).
     pub modes: &'a [(usize, Mode)],
+    /// `(index, h)`: the headway h = D + 2·dt (s; D the delay bound its controller planned
+    /// with) of commanded vehicles whose h moved by more than [`HEADWAY_REL_CHANGE`] from the
+    /// one last reported (or that had none): the time gap of its safe distance
+    /// S ≈ (D + 2·dt)·v + s0, for a simulator that judges gaps in front of the vehicle by a
+    /// headway of its own (SUMO's lane change: the new follower's vType `tau`).
+    pub headways: &'a [(usize, f64)],
 }
+
+/// Relative change of a vehicle's headway (D + 2·dt) below which it is not reported again.
+pub const HEADWAY_REL_CHANGE: f64 = 0.05;
 
 /// The per-step record: one row per controlled vehicle and step (columns of equal length).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -278,10 +287,13 @@ pub struct TrafficSession {
     last_time: Option<f64>,
     in_force: FxHashMap<u64, f64>,
     last_mode: FxHashMap<u64, Mode>,
+    /// The headway last reported per vehicle.
+    headway_sent: FxHashMap<u64, f64>,
     set: Vec<(usize, f64)>,
     taken: Vec<usize>,
     release: Vec<usize>,
     modes: Vec<(usize, Mode)>,
+    headways: Vec<(usize, f64)>,
     scratch: Scratch,
 }
 
@@ -345,10 +357,12 @@ impl TrafficSession {
             last_time: None,
             in_force: FxHashMap::default(),
             last_mode: FxHashMap::default(),
+            headway_sent: FxHashMap::default(),
             set: Vec::new(),
             taken: Vec::new(),
             release: Vec::new(),
             modes: Vec::new(),
+            headways: Vec::new(),
             scratch: Scratch::default(),
         })
     }
@@ -383,6 +397,7 @@ impl TrafficSession {
     pub fn forget(&mut self, key: u64) {
         self.in_force.remove(&key);
         self.last_mode.remove(&key);
+        self.headway_sent.remove(&key);
     }
 
     /// One step at simulation time `time_s` (module docs).
@@ -525,6 +540,7 @@ impl TrafficSession {
         self.taken.clear();
         self.release.clear();
         self.modes.clear();
+        self.headways.clear();
         let mut platoons = FxHashMap::with_capacity_and_hasher(chains.len(), Default::default());
         for chain in chains {
             let head = chain[0];
@@ -701,11 +717,22 @@ impl TrafficSession {
                         if held.is_none() {
                             self.taken.push(i);
                         }
+                        if let Some((d, e)) = &entry {
+                            let h = d.delay_bound[*e] + 2.0 * self.dt_s;
+                            let moved = self.headway_sent.get(&key).is_none_or(|&old| {
+                                (h - old).abs() > HEADWAY_REL_CHANGE * old.abs()
+                            });
+                            if h.is_finite() && h >= 0.0 && moved {
+                                self.headway_sent.insert(key, h);
+                                self.headways.push((i, h));
+                            }
+                        }
                     }
                     None => {
                         if self.in_force.remove(&key).is_some() {
                             self.release.push(i);
                         }
+                        self.headway_sent.remove(&key);
                     }
                 }
                 if self.last_mode.insert(key, mode) != Some(mode) {
@@ -761,6 +788,7 @@ impl TrafficSession {
             if self.in_force.remove(&state.keys[i]).is_some() {
                 self.release.push(i);
             }
+            self.headway_sent.remove(&state.keys[i]);
             if self.last_mode.insert(state.keys[i], Mode::Free) != Some(Mode::Free) {
                 self.modes.push((i, Mode::Free));
             }
@@ -772,6 +800,7 @@ impl TrafficSession {
             taken: &self.taken,
             release: &self.release,
             modes: &self.modes,
+            headways: &self.headways,
         })
     }
 
@@ -1074,14 +1103,19 @@ mod tests {
         assert_eq!(s.platoons(), 1);
     }
 
-    #[test]
-    fn a_speed_cap_only_lowers_a_command() {
-        // A sensor head behind a human and its cooperative follower.
-        let human = Leader::Sensed {
+    /// A human driver 30 m ahead at 20 m/s.
+    fn human_ahead() -> Leader {
+        Leader::Sensed {
             key: 99,
             gap_m: 30.0,
             speed_mps: 20.0,
-        };
+        }
+    }
+
+    #[test]
+    fn a_speed_cap_only_lowers_a_command() {
+        // A sensor head behind a human and its cooperative follower.
+        let human = human_ahead();
         let w = World::new(&[100.0, 75.0], vec![human, ctl(0, 20.0)]);
         let free_run: Vec<(usize, f64)> = {
             let mut s = session(traffic());
@@ -1103,6 +1137,27 @@ mod tests {
         capped.caps = vec![5.0];
         let e = s.step(0.1, &capped.state()).unwrap_err();
         assert!(e.to_string().contains("speed_caps"), "{e}");
+    }
+
+    #[test]
+    fn headways_are_reported_once_and_again_after_a_change() {
+        let human = human_ahead();
+        let w = World::new(&[100.0, 75.0], vec![human, ctl(0, 20.0)]);
+        let mut s = session(traffic());
+        let first: Vec<(usize, f64)> = s.step(0.0, &w.state()).unwrap().headways.to_vec();
+        // Both commanded vehicles, h = D + 2 dt (the fixed bound 0.05 s, dt = 0.1 s).
+        assert_eq!(first.len(), 2);
+        for &(_, h) in &first {
+            assert!((h - (0.05 + 0.2)).abs() < 1e-12, "{h}");
+        }
+        // The same bound next step: nothing new to report.
+        assert!(s.step(0.1, &w.state()).unwrap().headways.is_empty());
+        // Released (a teleport) and taken again: reported again.
+        let mut gone = World::new(&[100.0, 75.0], vec![human, ctl(0, 20.0)]);
+        gone.odo[1] = f64::NAN;
+        s.step(0.2, &gone.state()).unwrap();
+        let again = s.step(0.3, &w.state()).unwrap().headways.to_vec();
+        assert_eq!(again.iter().map(|p| p.0).collect::<Vec<_>>(), vec![1]);
     }
 
     #[test]

@@ -249,12 +249,13 @@ impl PyTrafficSession {
     /// sensor_range_m)`: a callable returning a vehicle's leader as `(id, distance)` (`None` or
     /// `("", …)`: none), such as libsumo's `vehicle.getLeader`, so that libsumo users need not
     /// subscribe every controlled vehicle to its leader nor any other vehicle to its speed.
-    /// Returns `(ids, speeds, taken, release, modes, missing)`: the commands that changed (the
-    /// vehicles' ids and their speeds, m/s, two lists in the same order, ready for
+    /// Returns `(ids, speeds, taken, release, modes, missing, headways)`: the commands that
+    /// changed (the vehicles' ids and their speeds, m/s, two lists in the same order, ready for
     /// `map(setSpeed, ids, speeds)`), the ids among them that had no command in force (taken
     /// from SUMO), ids to hand back to SUMO, `(id, mode)` for vehicles whose mode changed, and
     /// the controlled ids missing from `results` or whose leader could not be asked for
-    /// (skipped: they left the simulation). `speed_caps`: `{id: m/s}`, upper limits of this
+    /// (skipped: they left the simulation), and `(id, h)` for commanded vehicles whose headway
+    /// h = D + 2·dt (s) changed by more than 5 % (`TrafficCommands::headways`). `speed_caps`: `{id: m/s}`, upper limits of this
     /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
     /// command.
     #[allow(clippy::type_complexity)]
@@ -268,6 +269,7 @@ impl PyTrafficSession {
         leader_of: Option<&Bound<'py, PyAny>>,
         speed_caps: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(
+        Bound<'py, PyList>,
         Bound<'py, PyList>,
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -409,7 +411,11 @@ impl PyTrafficSession {
         for &(i, mode) in commands.modes {
             modes.append((id(i), mode.name()))?;
         }
-        Ok((ids, speeds, taken, release, modes, missing))
+        let headways = PyList::empty(py);
+        for &(i, h) in commands.headways {
+            headways.append((id(i), h))?;
+        }
+        Ok((ids, speeds, taken, release, modes, missing, headways))
     }
 
     /// Platoon formations so far.

@@ -27,6 +27,11 @@ def add_parser(subparsers: Subparsers) -> None:
         action="store_true",
         help="controlled vehicles open a gap for vehicles on a merge lane (an on-ramp)",
     )
+    p.add_argument(
+        "--sumo-headway",
+        action="store_true",
+        help="set each controlled vehicle's SUMO tau to its safe distance's headway D + 2 dt",
+    )
     p.add_argument("--out", type=Path, default=Path("results/attach"), help="output folder")
     p.add_argument("--gui", action="store_true", help="open sumo-gui (starts without a click)")
 
@@ -52,6 +57,7 @@ def _attach(args: argparse.Namespace) -> int:
         comm_range_m=args.comm_range,
         keep_lane=args.keep_lane,
         yield_to_merging=args.yield_to_merging,
+        sumo_headway=args.sumo_headway,
     )
     paths = result.write(args.out)
     s = result.summary

@@ -113,6 +113,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     end). The cap only lowers the controller's command. Off by default: the control then never
     reacts to other lanes. (Controlled vehicles on a merge lane must change lanes themselves:
     with ``keep_lane`` they cannot.)
+    ``sumo_headway``: each commanded vehicle's SUMO ``tau`` is set to the headway of its own
+    safe distance, D + 2·dt (S ≈ (D + 2·dt)·v + s0, D the bound its controller planned with;
+    sent when it moves by more than 5 %), and its own vType tau is restored when SUMO drives it
+    again. SUMO accepts a lane change in front of a vehicle only where that vehicle's secure
+    gap (≈ tau·v at equal speeds) is free; with the vType's tau a controlled vehicle that keeps
+    a shorter gap than its tau implies blocks merges its controller would allow. Off by
+    default: the vTypes' tau are the user's.
     """
 
     def __init__(
@@ -138,6 +145,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         subscribe_others: bool | None = None,
         subscribe_leaders: bool | None = None,
         yield_to_merging: bool = False,
+        sumo_headway: bool = False,
     ) -> None:
         self.traci = traci_module
         self.tc = traci_module.constants
@@ -292,10 +300,14 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "subscribe_others": bool(subscribe_others),
             "subscribe_leaders": bool(subscribe_leaders),
             "yield_to_merging": bool(yield_to_merging),
+            "sumo_headway": bool(sumo_headway),
             "seed": self.seed,
             "step_length_s": self.dt,
         }
         self._own_speed_mode: dict[str, int] = {}
+        #: Each controlled vehicle's own vType tau, restored when it is released (sumo_headway).
+        self._own_tau: dict[str, float] = {}
+        self.sumo_headway = bool(sumo_headway)
         self._commanded: set[str] = set()
         #: The GUI_PARAMETERS values last set on each vehicle (only changes are sent).
         self._shown: dict[str, tuple[str, str, str]] = {}
@@ -329,7 +341,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
         caps = self._merging() if self._merge_lanes else None
-        ids, speeds, taken, release, modes, missing = self.session.step(
+        ids, speeds, taken, release, modes, missing, headways = self.session.step(
             results, now, self._speed_of, self._leader_of, caps
         )
         for v in missing:
@@ -348,10 +360,18 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 self.errors.append(f"t = {now:.2f} s: setSpeedMode({v}): {exc}")
         for v, exc in send_speeds(self._set_speed, ids, speeds, error):
             self.errors.append(f"t = {now:.2f} s: setSpeed({v}): {exc}")
+        if self.sumo_headway:
+            for v, h in headways:
+                try:
+                    vehicle.setTau(v, h)
+                except error as exc:
+                    self.errors.append(f"t = {now:.2f} s: setTau({v}): {exc}")
         for v in release:
             try:
                 vehicle.setSpeed(v, -1)
                 vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
+                if self.sumo_headway and v in self._own_tau:
+                    vehicle.setTau(v, self._own_tau[v])
             except error as exc:
                 self.errors.append(f"t = {now:.2f} s: release({v}): {exc}")
             commanded.discard(v)
@@ -441,6 +461,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
         self._commanded.discard(v)
         self._own_speed_mode.pop(v, None)
+        self._own_tau.pop(v, None)
         self._shown.pop(v, None)
 
     def _show_parameters(self, now: float) -> None:
@@ -478,6 +499,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 vehicle.subscribeLeader(v, self.sensor_range_m)
             self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v))
             self._own_speed_mode[v] = vehicle.getSpeedMode(v)
+            if self.sumo_headway:
+                self._own_tau[v] = vehicle.getTau(v)
             if self.keep_lane:
                 vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
             self.controlled_ids.add(v)
@@ -495,11 +518,14 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         vehicle.remove(vehicle_id)
 
     def release_all(self) -> None:
-        """Hands every controlled vehicle back to SUMO (its own speed mode, no speed set)."""
+        """Hands every controlled vehicle back to SUMO (its own speed mode and, with
+        ``sumo_headway``, its own tau; no speed set)."""
         for v in list(self._commanded):
             try:
                 self.traci.vehicle.setSpeed(v, -1)
                 self.traci.vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
+                if v in self._own_tau:
+                    self.traci.vehicle.setTau(v, self._own_tau[v])
             except self.traci.TraCIException:
                 pass
         self._commanded.clear()
