@@ -121,20 +121,13 @@ fn other_mix(params: &CellularParams, p_tagged: f64, tau: f64) -> SlotMix {
 /// Everything of the conditioned load-aware model as a function of τ; `gap` is
 /// ρ_o(τ)·p_a(p_co(τ)) − τ, whose root is the fixed point.
 fn conditioned_at(params: &CellularParams, tau: f64) -> (LoadPoint, f64) {
-    conditioned_floor_at(params, tau, 0.0)
-}
-
-/// [`conditioned_at`] with ρ_o at least `floor`.
-fn conditioned_floor_at(params: &CellularParams, tau: f64, floor: f64) -> (LoadPoint, f64) {
     let tagged = tagged_mix(params, tau);
     let p_c = 1.0 - tagged.idle;
     let p_a = attempt_probability(params, p_c);
     let other = other_mix(params, p_a, tau);
     let p_co = 1.0 - other.idle;
     let (mean_o, _) = service_moments(params, p_co, &other);
-    let rho = (params.arrival_rate_per_slot() * mean_o)
-        .max(floor)
-        .min(1.0);
+    let rho = (params.arrival_rate_per_slot() * mean_o).min(1.0);
     let gap = rho * attempt_probability(params, p_co) - tau;
     (
         LoadPoint {
@@ -189,12 +182,6 @@ pub fn solve_load_aware(params: &CellularParams) -> Result<LoadPoint> {
 /// As [`solve_load_aware`].
 pub fn solve_decoupled(params: &CellularParams) -> Result<LoadPoint> {
     solve(params, decoupled_at)
-}
-
-/// The conditioned fixed point with ρ_o ≥ `floor` (prototype).
-#[doc(hidden)]
-pub fn solve_load_aware_floor(params: &CellularParams, floor: f64) -> Result<LoadPoint> {
-    solve(params, |p, t| conditioned_floor_at(p, t, floor))
 }
 
 /// The gap g(τ) of the conditioned fixed point (for the uniqueness check on a grid).
