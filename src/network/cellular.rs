@@ -819,11 +819,8 @@ impl DelayModel for CellularV2V {
     /// E\[δ\] by orders of magnitude when rare late stages have huge windows, and the tail
     /// integration must step on that scale.
     fn delay_scale_s(&self) -> f64 {
-        let edge = match &self.chain {
-            Some(chain) => chain.theta_star(),
-            None => self.theta_max,
-        };
-        let decay = edge.map_or(0.0, |t| self.params.slot_s / t);
+        // theta_max is θ* of the busy-station chain for the load-aware model.
+        let decay = self.theta_max.map_or(0.0, |t| self.params.slot_s / t);
         self.service_time_mean_s().max(decay)
     }
 
