@@ -27,14 +27,14 @@ const EPSILONS: [f64; 3] = [1e-2, 1e-3, 1e-4];
 const MAX_LOSS: f64 = 0.95;
 
 fn main() -> Result<(), _core::Error> {
-    let packets: usize = std::env::args()
-        .nth(1)
+    let args: Vec<String> = std::env::args().collect();
+    let packets: usize = args
+        .get(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(2_000_000);
     // `fresh`: points off the grid (other n, ρ and seeds), as a check on cases not tuned for;
     // `protocols`: other back-off protocols and slot durations than the paper's (W, m, M, t_s,
     // t_c), at fresh n and ρ; `point N RHO SEED COUNT`: one point, COUNT seeds from SEED.
-    let args: Vec<String> = std::env::args().collect();
     let mode = args.get(2).cloned().unwrap_or_default();
     let arg = |i: usize, what: &str| -> f64 {
         args.get(i)
@@ -109,82 +109,83 @@ fn main() -> Result<(), _core::Error> {
             protocol.success_slots,
             protocol.collision_slots
         );
-        {
-            {
-                let model = CellularV2V::new(CellularParams {
-                    n_vehicles: n,
-                    ..protocol.clone()
-                })?
-                .with_utilisation(rho)?;
-                let p = model.params();
-                if model.loss_probability() > MAX_LOSS {
-                    // A collapsed channel: most packets are dropped, and the simulation would
-                    // need (and store) 1/(1 − loss) attempts per delivered packet.
-                    println!(
-                        "| {name} | {n} | {rho:.2} | {seed} | {:.3} | – | {:.3} | {:.3} | loss {:.3}: not simulated | | | |",
-                        p.arrival_rate,
-                        model.others_busy_probability(),
-                        model.fixed_point().0,
-                        model.loss_probability(),
-                    );
-                    collapsed += 1;
-                    continue;
+        let model = CellularV2V::new(CellularParams {
+            n_vehicles: n,
+            ..protocol.clone()
+        })?
+        .with_utilisation(rho)?;
+        let p = model.params();
+        if model.loss_probability() > MAX_LOSS {
+            // A collapsed channel: most packets are dropped, and the simulation would
+            // need (and store) 1/(1 − loss) attempts per delivered packet.
+            println!(
+                "| {name} | {n} | {rho:.2} | {seed} | {:.3} | – | {:.3} | {:.3} | loss {:.3}: not simulated | | | |",
+                p.arrival_rate,
+                model.others_busy_probability(),
+                model.fixed_point().0,
+                model.loss_probability(),
+            );
+            collapsed += 1;
+            continue;
+        }
+        let sample = simulate(p, packets, seed, false)?;
+        let served = sample.service_s.iter().sum::<f64>() / sample.service_s.len() as f64;
+        let mut cells = Vec::new();
+        if model.delay_bound(0.5).is_err() {
+            // No finite bound (the chain's top state cannot empty): the simulated
+            // quantiles, in seconds, show whether the channel really congests there.
+            for &eps in &EPSILONS {
+                let q = tail_quantile(&sample.delays_s, eps);
+                cells.push(q.map_or("–".into(), |q| format!("unbounded ({q:.3} s)")));
+            }
+            unbounded += 1;
+            println!(
+                "| {name} | {n} | {rho:.2} | {seed} | {:.3} | {:.3} | {:.3} | {:.3} | {} | – |",
+                p.arrival_rate,
+                p.arrival_rate * served,
+                model.others_busy_probability(),
+                model.fixed_point().0,
+                cells.join(" | "),
+            );
+            continue;
+        }
+        for (k, &eps) in EPSILONS.iter().enumerate() {
+            match tail_quantile(&sample.delays_s, eps) {
+                Some(q) => {
+                    let r = model.delay_bound(eps)? / q;
+                    ratios[k].push(r);
+                    cells.push(format!("{r:.2}"));
                 }
-                let sample = simulate(p, packets, seed, false)?;
-                let served = sample.service_s.iter().sum::<f64>() / sample.service_s.len() as f64;
-                let mut cells = Vec::new();
-                if model.delay_bound(0.5).is_err() {
-                    // No finite bound (the chain's top state cannot empty): the simulated
-                    // quantiles, in seconds, show whether the channel really congests there.
-                    for &eps in &EPSILONS {
-                        let q = tail_quantile(&sample.delays_s, eps);
-                        cells.push(q.map_or("–".into(), |q| format!("unbounded ({q:.3} s)")));
-                    }
-                    unbounded += 1;
-                    println!(
-                        "| {name} | {n} | {rho:.2} | {seed} | {:.3} | {:.3} | {:.3} | {:.3} | {} | – |",
-                        p.arrival_rate,
-                        p.arrival_rate * served,
-                        model.others_busy_probability(),
-                        model.fixed_point().0,
-                        cells.join(" | "),
-                    );
-                    continue;
-                }
-                for (k, &eps) in EPSILONS.iter().enumerate() {
-                    match tail_quantile(&sample.delays_s, eps) {
-                        Some(q) => {
-                            let r = model.delay_bound(eps)? / q;
-                            ratios[k].push(r);
-                            cells.push(format!("{r:.2}"));
-                        }
-                        None => cells.push("–".into()),
-                    }
-                }
-                let worst = compare_tail(&model as &dyn DelayModel, &sample.delays_s, 400)?
-                    .iter()
-                    .filter(|t| t.bound < 1.0)
-                    .map(|t| t.bound / t.empirical)
-                    .fold(f64::INFINITY, f64::min);
-                if worst < 1.0 {
-                    unsound += 1;
-                }
-                println!(
-                    "| {name} | {n} | {rho:.2} | {seed} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {worst:.2} |",
-                    p.arrival_rate,
-                    p.arrival_rate * served,
-                    model.others_busy_probability(),
-                    model.fixed_point().0,
-                    cells.join(" | "),
-                );
+                None => cells.push("–".into()),
             }
         }
+        let worst = compare_tail(&model as &dyn DelayModel, &sample.delays_s, 400)?
+            .iter()
+            .filter(|t| t.bound < 1.0)
+            .map(|t| t.bound / t.empirical)
+            .fold(f64::INFINITY, f64::min);
+        if worst < 1.0 {
+            unsound += 1;
+        }
+        println!(
+            "| {name} | {n} | {rho:.2} | {seed} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {worst:.2} |",
+            p.arrival_rate,
+            p.arrival_rate * served,
+            model.others_busy_probability(),
+            model.fixed_point().0,
+            cells.join(" | "),
+        );
     }
     println!();
     println!("| ε | points | median | worst (largest) | smallest |");
     println!("|---|---|---|---|---|");
     for (k, &eps) in EPSILONS.iter().enumerate() {
         let v = &mut ratios[k];
+        if v.is_empty() {
+            // Too few packets for this ε at every point.
+            println!("| {eps:e} | 0 | – | – | – |");
+            continue;
+        }
         v.sort_by(f64::total_cmp);
         let median = if v.len() % 2 == 1 {
             v[v.len() / 2]
