@@ -24,6 +24,7 @@ while a vehicle is commanded (SUMO's own mode restored when it is handed back).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections import deque
@@ -368,10 +369,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     self.errors.append(f"t = {now:.2f} s: setTau({v}): {exc}")
         for v in release:
             try:
-                vehicle.setSpeed(v, -1)
-                vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
-                if self.sumo_headway and v in self._own_tau:
-                    vehicle.setTau(v, self._own_tau[v])
+                self._hand_back(v)
             except error as exc:
                 self.errors.append(f"t = {now:.2f} s: release({v}): {exc}")
             commanded.discard(v)
@@ -521,14 +519,18 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         """Hands every controlled vehicle back to SUMO (its own speed mode and, with
         ``sumo_headway``, its own tau; no speed set)."""
         for v in list(self._commanded):
-            try:
-                self.traci.vehicle.setSpeed(v, -1)
-                self.traci.vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
-                if v in self._own_tau:
-                    self.traci.vehicle.setTau(v, self._own_tau[v])
-            except self.traci.TraCIException:
-                pass
+            with contextlib.suppress(self.traci.TraCIException):
+                self._hand_back(v)
         self._commanded.clear()
+
+    def _hand_back(self, v: str) -> None:
+        """Gives vehicle ``v`` back to SUMO: no speed set, its own speed mode and (when
+        ``sumo_headway`` set it) its own tau."""
+        vehicle = self.traci.vehicle
+        vehicle.setSpeed(v, -1)
+        vehicle.setSpeedMode(v, self._own_speed_mode.get(v, 31))
+        if v in self._own_tau:
+            vehicle.setTau(v, self._own_tau[v])
 
     # -- the result -----------------------------------------------------------------------------
     def table(self) -> pd.DataFrame:
