@@ -64,8 +64,10 @@ pub struct BusyChain {
     down: Vec<f64>,
     exit: Vec<f64>,
     coupling: Vec<f64>,
-    /// ln π of each state.
+    /// ln π of each state, and π itself when no state's π underflows (e^−700 and below: then
+    /// the kernel's sum is taken in the log domain).
     ln_pi: Vec<f64>,
+    pi: Option<Vec<f64>>,
     /// λ' (per slot) and the longest medium slot r_max.
     lam: f64,
     r_max: f64,
@@ -171,6 +173,10 @@ impl BusyChain {
         }
         let norm = log_sum_exp(&ln_pi);
         ln_pi.iter_mut().for_each(|x| *x -= norm);
+        let pi = ln_pi
+            .iter()
+            .all(|&x| x > -LN_PHI_CAP)
+            .then(|| ln_pi.iter().map(|x| x.exp()).collect());
         let k = n - first;
         let exit = (0..k)
             .map(|i| up.get(i).copied().unwrap_or(0.0) + if i > 0 { down[i - 1] } else { 0.0 })
@@ -184,6 +190,7 @@ impl BusyChain {
             exit,
             coupling,
             ln_pi,
+            pi,
             lam,
             r_max: params.longest_slot(),
             theta_star: None,
@@ -202,18 +209,22 @@ impl BusyChain {
         self.theta_star
     }
 
-    /// ln φ_b(θ) of every state, or `None` when one exceeds [`LN_PHI_CAP`].
-    fn ln_phis(&self, theta: f64) -> Option<Vec<f64>> {
+    /// φ_b(θ) of every state, or `None` when one exceeds e^[`LN_PHI_CAP`] (or overflows). In
+    /// the linear domain: the bound needs φ_b − 1 (the diagonal of Q) and φ_b (the kernel's
+    /// sum), and φ_b − 1 from φ_b is as accurate as from ln φ_b (φ_b is the rounded value
+    /// either way).
+    fn phis(&self, theta: f64) -> Option<Vec<f64>> {
         let states = self.states();
         let e = SlotExps::new(states[0].params(), theta);
-        let v: Vec<f64> = states.iter().map(|s| s.ln_service_mgf_at(&e)).collect();
-        v.iter().all(|x| *x < LN_PHI_CAP).then_some(v)
+        let cap = LN_PHI_CAP.exp();
+        let v: Vec<f64> = states.iter().map(|s| s.service_mgf_at(&e)).collect();
+        v.iter().all(|x| *x < cap).then_some(v)
     }
 
-    /// The diagonal of Q(θ): −(rates out) + λ'(φ_b − 1) − θ.
-    fn diagonal(&self, theta: f64, ln_phi: &[f64]) -> Vec<f64> {
-        (0..ln_phi.len())
-            .map(|i| -self.exit[i] + self.lam * ln_phi[i].exp_m1() - theta)
+    /// The diagonal of Q(θ): −(rates out) + λ'(φ_b − 1) − θ, from φ_b.
+    fn diagonal(&self, theta: f64, phi: &[f64]) -> Vec<f64> {
+        (0..phi.len())
+            .map(|i| -self.exit[i] + self.lam * (phi[i] - 1.0) - theta)
             .collect()
     }
 
@@ -237,8 +248,7 @@ impl BusyChain {
     /// otherwise or when an MGF exceeds the cap. While it is `Some`, it is continuous in θ,
     /// and −Q(θ) is a nonsingular M-matrix (η(θ) < 0) exactly where it is > 0.
     fn last_pivot(&self, theta: f64) -> Option<f64> {
-        let ln_phi = self.ln_phis(theta)?;
-        let a = self.diagonal(theta, &ln_phi);
+        let a = self.diagonal(theta, &self.phis(theta)?);
         let k = a.len();
         let mut last = 0.0;
         for (i, d) in self.pivots(&a).enumerate() {
@@ -420,18 +430,27 @@ impl BusyChain {
         if !(theta > 0.0 && theta <= star) {
             return f64::INFINITY;
         }
-        let Some(ln_phi) = self.ln_phis(theta) else {
+        let Some(phi) = self.phis(theta) else {
             return f64::INFINITY;
         };
-        let a = self.diagonal(theta, &ln_phi);
+        let a = self.diagonal(theta, &phi);
         let Some(h) = self.least_supermartingale(&a) else {
             return f64::INFINITY;
         };
         let ln_h_min = h.iter().fold(f64::INFINITY, |m, x| m.min(*x)).ln();
-        let terms: Vec<f64> = (0..h.len())
-            .map(|i| self.ln_pi[i] + h[i].ln() + ln_phi[i])
-            .collect();
-        theta * self.r_max + log_sum_exp(&terms) - ln_h_min
+        // Σ π_b h_b φ_b in the linear domain when it is representable, else by log-sum-exp.
+        let linear = self.pi.as_ref().map_or(f64::NAN, |pi| {
+            (0..h.len()).map(|i| pi[i] * h[i] * phi[i]).sum::<f64>()
+        });
+        let ln_sum = if linear.is_finite() && linear > 0.0 {
+            linear.ln()
+        } else {
+            let terms: Vec<f64> = (0..h.len())
+                .map(|i| self.ln_pi[i] + h[i].ln() + phi[i].ln())
+                .collect();
+            log_sum_exp(&terms)
+        };
+        theta * self.r_max + ln_sum - ln_h_min
     }
 }
 
@@ -468,13 +487,13 @@ mod tests {
 
     /// Q(θ) as a dense matrix, and its diagonal.
     fn q_matrix(c: &BusyChain, theta: f64) -> (DMatrix<f64>, Vec<f64>) {
-        let a = c.diagonal(theta, &c.ln_phis(theta).unwrap());
+        let a = c.diagonal(theta, &c.phis(theta).unwrap());
         (tridiagonal(&a, &c.up, &c.down), a)
     }
 
     /// The Perron root of Q(θ), from the symmetrised matrix (off-diagonals √(up·down)).
     fn perron_root(c: &BusyChain, theta: f64) -> f64 {
-        let a = c.diagonal(theta, &c.ln_phis(theta).unwrap());
+        let a = c.diagonal(theta, &c.phis(theta).unwrap());
         let off: Vec<f64> = c.coupling.iter().map(|x| x.sqrt()).collect();
         SymmetricEigen::new(tridiagonal(&a, &off, &off))
             .eigenvalues

@@ -613,36 +613,44 @@ impl CellularV2V {
         self.ln_service_mgf_with(e, self.decrement_mgf_minus_one_at(e))
     }
 
+    /// φ_δ(θ) itself in the linear domain at the slot exponentials `e` (+∞ or NaN where it
+    /// overflows; [`Self::ln_service_mgf_at`] is the form that does not).
+    pub(crate) fn service_mgf_at(&self, e: &SlotExps) -> f64 {
+        self.service_mgf_linear(e, self.decrement_mgf_minus_one_at(e))
+    }
+
     /// ln φ_δ(θ) given x1 = φ_X(θ) − 1 (shared with the residual in the bound kernel).
     fn ln_service_mgf_with(&self, e: &SlotExps, x1: f64) -> f64 {
+        let ln = self.service_mgf_linear(e, x1).ln();
+        if ln.is_finite() {
+            ln
+        } else {
+            let (s, d) = self.ln_service_mgf_parts(e.theta);
+            log_sum_exp(&[s, d])
+        }
+    }
+
+    /// φ_δ(θ) in the linear domain given x1 = φ_X(θ) − 1 (may overflow).
+    fn service_mgf_linear(&self, e: &SlotExps, x1: f64) -> f64 {
         let p = &self.params;
-        let theta = e.theta;
         let u = x1.ln_1p();
         let success = (1.0 - self.p_collision) * e.success;
         let collide = self.p_collision * e.collision;
         // Σ_j [Π_{k≤j} U_k] collide^j success + [Π_{k≤M} U_k] collide^(M+1); windows repeat
         // from stage m on, so U_k is computed once per distinct window.
         let (mut prefix, mut total) = (1.0f64, 0.0f64);
-        let mut window = usize::MAX;
+        let mut windows = WindowMgfs::new(u, x1);
         let mut uk = 1.0;
         for j in 0..=p.last_stage {
             let cw = p.contention_window(j);
-            if cw != window {
-                window = cw;
-                uk = uniform_geometric(u, x1, cw);
+            if cw != windows.window {
+                uk = windows.at(cw);
             }
             prefix *= uk;
             total += prefix * success;
             prefix *= collide;
         }
-        total += prefix;
-        let ln = total.ln();
-        if ln.is_finite() {
-            ln
-        } else {
-            let (s, d) = self.ln_service_mgf_parts(theta);
-            log_sum_exp(&[s, d])
-        }
+        total + prefix
     }
 
     /// The two parts of ln φ_δ(θ): ln E[e^{θδ}; success] and ln E[e^{θδ}; drop].
@@ -928,6 +936,52 @@ impl SlotExps {
     }
 }
 
+/// U(C) = (1/(C+1)) Σ_{c=0}^{C} e^{c u} for the contention windows of one service, in the order
+/// of the stages (e^u = 1 + x1). A doubled window C' = 2C has C' + 1 = 2(C+1) − 1, so its
+/// E' = e^{(C'+1)u} − 1 follows from the previous window's E without a new exponential:
+///
+/// ```text
+/// E' = ((1 + E)² e^{−u}) − 1 = (E² + 2E − x1) / (1 + x1),   U = E / ((C+1) x1)
+/// ```
+///
+/// (no cancellation: for small u, E ≈ (C+1)u and the numerator ≈ (2C+1)u). Other windows, and
+/// the near-zero branch of [`uniform_geometric`], are computed directly.
+struct WindowMgfs {
+    u: f64,
+    x1: f64,
+    /// The last window asked for, and its E when it came from the exponential branch.
+    window: usize,
+    e: Option<f64>,
+}
+
+impl WindowMgfs {
+    fn new(u: f64, x1: f64) -> Self {
+        WindowMgfs {
+            u,
+            x1,
+            window: usize::MAX,
+            e: None,
+        }
+    }
+
+    fn at(&mut self, cw: usize) -> f64 {
+        let (u, x1) = (self.u, self.x1);
+        let c1 = (cw + 1) as f64;
+        let doubled = self.window != usize::MAX && cw == 2 * self.window;
+        self.window = cw;
+        if cw == 0 || u == 0.0 || (u * c1).abs() < 1e-3 {
+            self.e = None;
+            return uniform_geometric(u, x1, cw);
+        }
+        let e = match self.e {
+            Some(e) if doubled => (e * e + 2.0 * e - x1) / (1.0 + x1),
+            _ => (c1 * u).exp_m1(),
+        };
+        self.e = Some(e);
+        e / (c1 * x1)
+    }
+}
+
 fn uniform_geometric(u: f64, x1: f64, cw: usize) -> f64 {
     let c1 = (cw + 1) as f64;
     if cw == 0 || u == 0.0 {
@@ -1139,6 +1193,20 @@ mod tests {
         for &u in &[-0.3, -1e-4, 1e-6, 1.1e-4, 0.1, 5.0, 50.0] {
             let direct: f64 = (0..=8).map(|c| (c as f64 * u).exp()).sum::<f64>() / 9.0;
             assert_relative_eq!(ln_uniform_geometric(u, 8), direct.ln(), max_relative = 1e-9);
+        }
+    }
+
+    #[test]
+    fn doubled_windows_equal_their_direct_average() {
+        // The windows of a service (here 4, 8, 16, 32, 32, then 5 again) through the doubling
+        // recursion, against uniform_geometric computed afresh for each.
+        for &u in &[-0.7, -2e-4, 3e-4, 1e-3, 0.02, 0.4, 3.0, 9.0] {
+            let x1 = f64::exp_m1(u);
+            let mut w = WindowMgfs::new(u, x1);
+            for cw in [4usize, 8, 16, 32, 32, 5, 10, 20] {
+                let got = if cw == w.window { continue } else { w.at(cw) };
+                assert_relative_eq!(got, uniform_geometric(u, x1, cw), max_relative = 1e-13);
+            }
         }
     }
 
