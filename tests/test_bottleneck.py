@@ -59,6 +59,21 @@ def test_detector_flow_rejects_a_detector_without_intervals_after_the_warm_up(
         bottleneck.detector_flow(path, ["a", "b"], warmup_s=60.0)
 
 
+def test_lane_flows_are_each_loop_alone_and_average_to_the_set(tmp_path: Path) -> None:
+    counts = {"down_0": (30, 12.0), "down_1": (90, 33.0), "up_0": (6, 3.0), "up_1": (88, 35.0)}
+    rows = [(d, 0, 60, 999, 1.0) for d in counts]  # warm-up: ignored
+    rows += [(d, 60, 120, n, v) for d, (n, v) in counts.items()]
+    rows += [(d, 120, 180, n // 2, v) for d, (n, v) in counts.items()]
+    path = _e1(tmp_path / "e1.xml", rows)
+    lanes = bottleneck.lane_flows(path, warmup_s=60.0)
+    for d, (n, v) in counts.items():
+        assert lanes[bottleneck.lane_column(d, "flow")] == pytest.approx((n + n // 2) / 120 * 3600)
+        assert lanes[bottleneck.lane_column(d, "speed")] == pytest.approx(v)
+    down = bottleneck.detector_flow(path, bottleneck.DOWNSTREAM, warmup_s=60.0)
+    per_lane = [lanes[bottleneck.lane_column(d, "flow")] for d in bottleneck.DOWNSTREAM]
+    assert sum(per_lane) / len(per_lane) == pytest.approx(down.flow_veh_per_h_per_lane)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "parameter"),
     [
@@ -159,6 +174,12 @@ def test_tiny_sweep_writes_summary_and_aggregate_without_contact(tmp_path: Path)
     assert set(agg["controller"]) == {"idc-6g"}
     for col in ("flow_veh_per_h_per_lane", "flow_std", "flow_min", "flow_max", "contacts"):
         assert col in agg.columns
+    # Lane by lane: the downstream lanes' mean is the per-lane flow of the run.
+    lanes = [bottleneck.lane_column(d, "flow") for d in bottleneck.DOWNSTREAM]
+    assert summary[lanes].mean(axis=1).to_numpy() == pytest.approx(
+        summary["flow_veh_per_h_per_lane"].to_numpy()
+    )
+    assert agg[lanes].notna().all().all()
     # Supply above capacity: vehicles still wait to be inserted in both runs, and the human-only
     # run has its queue upstream of the merge within 4 minutes (the discharge is measured).
     assert (summary["insertion_backlog"] > 0).all()

@@ -40,12 +40,15 @@ from safegap.registry import CORE_CONTROLLERS
 
 __all__ = [
     "BOTTLENECK_CONTROLLERS",
+    "LANE_LOOPS",
     "BottleneckConfig",
     "BottleneckController",
     "BottleneckSweep",
     "DetectorFlow",
     "analyse",
     "detector_flow",
+    "lane_column",
+    "lane_flows",
     "mix_routes",
     "plan",
     "queue_state",
@@ -292,6 +295,28 @@ def sumo_command(cfg: BottleneckConfig, folder: Path) -> list[str]:
     return plugin_command(SUMOCFG, seed=cfg.seed, extra=extra)
 
 
+#: The loops reported lane by lane: downstream (where the merged traffic is counted) and
+#: upstream (where a queue shows first). A merge loads the lane next to it: the lanes' flows
+#: tell a merge that works (both near the same flow) from one that holds its lane back.
+LANE_LOOPS = (*DOWNSTREAM, *UPSTREAM)
+
+
+def lane_column(loop: str, what: str) -> str:
+    """The summary column of one loop's ``what`` ("flow": veh/h, "speed": m/s)."""
+    return f"{what}_{loop}_veh_per_h" if what == "flow" else f"{what}_{loop}_mps"
+
+
+def lane_flows(path: str | Path, warmup_s: float) -> dict[str, float]:
+    """Flow (veh/h) and mean speed (m/s) at each loop of :data:`LANE_LOOPS` after the
+    warm-up, as :func:`detector_flow` computes them for a set of one loop."""
+    out: dict[str, float] = {}
+    for loop in LANE_LOOPS:
+        f = detector_flow(path, [loop], warmup_s)
+        out[lane_column(loop, "flow")] = f.flow_veh_per_h_per_lane
+        out[lane_column(loop, "speed")] = f.mean_speed_mps
+    return out
+
+
 def queue_state(
     up: DetectorFlow, ramp: DetectorFlow, backlog: int, ramp_backlog: int
 ) -> tuple[bool, bool, bool]:
@@ -379,6 +404,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
     up = detector_flow(output, UPSTREAM, cfg.warmup_s)
     ramp = detector_flow(output, RAMP, cfg.warmup_s)
     mainline_queued, ramp_queued, queued = queue_state(up, ramp, backlog, ramp_backlog)
+    lanes = lane_flows(output, cfg.warmup_s)
     summary: dict[str, Any] = {
         **asdict(cfg),
         "label": driver.label,
@@ -402,6 +428,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         "contact_pairs": sorted(f"{a}->{b}" for a, b in contacts)[:50],
         "teleports": teleports,
         "vehicles_by_vtype": vtype_counts,
+        **lanes,
     }
     if control is not None:
         summary.update(
@@ -520,6 +547,7 @@ SUMMARY_COLUMNS = (
     "upstream_speed_mps",
     "ramp_flow_veh_per_h",
     "ramp_speed_mps",
+    *(lane_column(loop, what) for loop in LANE_LOOPS for what in ("flow", "speed")),
     "insertion_backlog",
     "ramp_backlog",
     "mainline_queued",
@@ -563,10 +591,15 @@ def aggregate(summary: pd.DataFrame, controllers: Sequence[str]) -> pd.DataFrame
     ]
     speed = g["mean_speed_mps"].agg(["mean", "std"])
     speed.columns = ["mean_speed_mps", "speed_std"]
+    # Lane by lane (runs written before the per-lane columns have none: NaN).
+    per_lane = [lane_column(loop, "flow") for loop in LANE_LOOPS]
+    lanes = data.reindex(columns=["controller", "penetration", *per_lane])
+    lanes = lanes.groupby(["controller", "penetration"], sort=False)[per_lane].mean()
     out = pd.concat(
         [
             flow,
             speed,
+            lanes,
             g["contacts"].sum().rename("contacts"),
             g["queued"].all().rename("queued_in_every_run"),
         ],
@@ -627,6 +660,13 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
         row = agg[(agg["controller"] == controller) & np.isclose(agg["penetration"], p)]
         return float(row["flow_veh_per_h_per_lane"].iloc[0]) if len(row) else math.nan
 
+    def lanes_at(controller: str, p: float) -> str:
+        row = agg[(agg["controller"] == controller) & np.isclose(agg["penetration"], p)]
+        flows = [
+            float(row[lane_column(d, "flow")].iloc[0]) if len(row) else math.nan for d in DOWNSTREAM
+        ]
+        return " / ".join(f"{f:.0f}" for f in flows)
+
     human = float(s.loc[s["controller"] == "human", "flow_veh_per_h_per_lane"].mean())
     top = max(float(p) for p in s["penetration"])
     idc6 = at("idc-6g", top)
@@ -664,7 +704,8 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     claims.append(
         claim(
             "Bottleneck target: IDC on 6G at 100 % ≥ 2× human-only and above every peer",
-            f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only; best other "
+            f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only (downstream lanes "
+            f"{' / '.join(DOWNSTREAM)}: {lanes_at('idc-6g', top)} veh/h); best other "
             + (
                 f"{BOTTLENECK_CONTROLLERS[best_peer].label} {peers[best_peer]:.0f}"
                 if best_peer
