@@ -164,14 +164,7 @@ impl BusyChain {
             n - 1
         };
         let up: Vec<f64> = (first..n - 1)
-            .map(|b| {
-                (n - 1 - b) as f64 * lam
-                    / if std::env::var_os("SG_BIRTH_RAW").is_some() {
-                        1.0
-                    } else {
-                        kappa[b + 1]
-                    }
-            })
+            .map(|b| (n - 1 - b) as f64 * lam / kappa[b + 1])
             .collect();
         let down: Vec<f64> = (first + 1..n).map(|b| death[b]).collect();
         let mut ln_pi = vec![0.0];
@@ -228,105 +221,6 @@ impl BusyChain {
         v.iter().all(|x| *x < cap).then_some(v)
     }
 
-    /// Prototype: φ_b(θ) with the number of busy others evolving *during* the tagged packet's
-    /// service (per slot: another's success empties its station w.p. 1 − ρ_b, an idle station
-    /// becomes busy w.p. 1 − e^{−(n−1−b) λ' d} in a slot of d), instead of frozen at b.
-    fn phis_modulated(&self, theta: f64) -> Option<Vec<f64>> {
-        if self.first != 0 {
-            return self.phis(theta);
-        }
-        let states = self.states();
-        let k = states.len();
-        let p = states[0].params().clone();
-        let lam = self.lam;
-        let frozen = std::env::var_os("SG_FROZEN").is_some();
-        let (ei, es, ec) = (
-            (theta * p.idle_slots).exp(),
-            (theta * p.success_slots).exp(),
-            (theta * p.collision_slots).exp(),
-        );
-        let mix: Vec<_> = states.iter().map(|s| s.slot_mix()).collect();
-        let ok: Vec<f64> = states.iter().map(|s| 1.0 - s.fixed_point().0).collect();
-        let dep: Vec<f64> = states
-            .iter()
-            .map(|s| {
-                if frozen {
-                    return 0.0;
-                }
-                let m = s.service_time_mean_slots();
-                let rho = lam * m;
-                if rho >= 1.0 {
-                    return 0.0;
-                }
-                let kappa = if std::env::var_os("SG_NOKAPPA").is_some() {
-                    1.0
-                } else {
-                    ((s.service_time_var_slots2() + m * m) / (2.0 * m * m * (1.0 - rho))).max(1.0)
-                };
-                (1.0 - rho) / kappa
-            })
-            .collect();
-        let birth = |b: usize, d: f64| -> f64 {
-            if frozen || b + 1 >= k {
-                0.0
-            } else {
-                -(-((k - 1 - b) as f64) * lam * d).exp_m1()
-            }
-        };
-        let up = |x: &[f64], b: usize, beta: f64| {
-            let above = if b + 1 < k { x[b + 1] } else { x[b] };
-            (1.0 - beta) * x[b] + beta * above
-        };
-        let (bi, bs, bc): (Vec<f64>, Vec<f64>, Vec<f64>) = (
-            (0..k).map(|b| birth(b, p.idle_slots)).collect(),
-            (0..k).map(|b| birth(b, p.success_slots)).collect(),
-            (0..k).map(|b| birth(b, p.collision_slots)).collect(),
-        );
-        let slot = |x: &[f64], out: &mut [f64]| {
-            for b in 0..k {
-                let idle = up(x, b, bi[b]);
-                let coll = up(x, b, bc[b]);
-                let stay = up(x, b, bs[b]);
-                let down = if b > 0 { up(x, b - 1, bs[b - 1]) } else { stay };
-                let succ = dep[b] * down + (1.0 - dep[b]) * stay;
-                out[b] = mix[b].idle * ei * idle
-                    + mix[b].success * es * succ
-                    + mix[b].collision * ec * coll;
-            }
-        };
-        let mut v = vec![1.0; k];
-        let mut y = vec![0.0; k];
-        let mut tmp = vec![0.0; k];
-        for j in (0..=p.last_stage).rev() {
-            let w: Vec<f64> = (0..k)
-                .map(|b| ok[b] * es + (1.0 - ok[b]) * ec * up(&v, b, bc[b]))
-                .collect();
-            let cw = p.contention_window(j);
-            y.copy_from_slice(&w);
-            let mut acc = w;
-            for _ in 0..cw {
-                slot(&y, &mut tmp);
-                std::mem::swap(&mut y, &mut tmp);
-                for b in 0..k {
-                    acc[b] += y[b];
-                }
-            }
-            for b in 0..k {
-                v[b] = acc[b] / (cw + 1) as f64;
-            }
-        }
-        let cap = LN_PHI_CAP.exp();
-        v.iter().all(|x| *x < cap).then_some(v)
-    }
-
-    fn phis_used(&self, theta: f64) -> Option<Vec<f64>> {
-        if std::env::var_os("SG_MOD").is_some() {
-            self.phis_modulated(theta)
-        } else {
-            self.phis(theta)
-        }
-    }
-
     /// The diagonal of Q(θ): −(rates out) + λ'(φ_b − 1) − θ, from φ_b.
     fn diagonal(&self, theta: f64, phi: &[f64]) -> Vec<f64> {
         (0..phi.len())
@@ -354,7 +248,7 @@ impl BusyChain {
     /// otherwise or when an MGF exceeds the cap. While it is `Some`, it is continuous in θ,
     /// and −Q(θ) is a nonsingular M-matrix (η(θ) < 0) exactly where it is > 0.
     fn last_pivot(&self, theta: f64) -> Option<f64> {
-        let a = self.diagonal(theta, &self.phis_used(theta)?);
+        let a = self.diagonal(theta, &self.phis(theta)?);
         let k = a.len();
         let mut last = 0.0;
         for (i, d) in self.pivots(&a).enumerate() {
@@ -536,7 +430,7 @@ impl BusyChain {
         if !(theta > 0.0 && theta <= star) {
             return f64::INFINITY;
         }
-        let Some(phi) = self.phis_used(theta) else {
+        let Some(phi) = self.phis(theta) else {
             return f64::INFINITY;
         };
         let a = self.diagonal(theta, &phi);
@@ -707,20 +601,6 @@ mod tests {
             let (_, a) = q_matrix(&c, star * (1.0 + 0.05));
             assert!(c.least_supermartingale(&a).is_none(), "n={n} ρ={rho}");
         }
-    }
-
-    #[test]
-    fn modulated_with_nothing_moving_is_the_frozen_service() {
-        std::env::set_var("SG_FROZEN", "1");
-        let c = chain(8, 0.4);
-        for &t in &[1e-4, 1e-3, 1e-2] {
-            let a = c.phis(t).unwrap();
-            let b = c.phis_modulated(t).unwrap();
-            for (x, y) in a.iter().zip(&b) {
-                assert!((x - y).abs() <= 1e-12 * x, "{x} {y}");
-            }
-        }
-        std::env::remove_var("SG_FROZEN");
     }
 
     #[test]
