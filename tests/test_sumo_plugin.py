@@ -97,10 +97,13 @@ def _gap_beside(api: Any) -> str | None:
     return None
 
 
-def _run(api: Any, cfg: Path, **control_options: Any) -> dict[str, Any]:
+def _run(
+    api: Any, cfg: Path, *, user_subscribes: tuple[int, ...] = (), **control_options: Any
+) -> dict[str, Any]:
     """The scenario under IDC in the user's loop with ``api`` (libsumo or traci): h_cut overtakes
     the platoon on lane 1 and is forced into the first gap it is beside, p3 is removed at
-    REMOVE_AT_S; SUMO's collisions are counted every step."""
+    REMOVE_AT_S; SUMO's collisions are counted every step. ``user_subscribes``: variables the
+    user's own loop subscribes every other vehicle to as it departs (for its own use)."""
     from safegap.sumo import PlatoonControl
 
     api.start(_command(cfg))
@@ -120,6 +123,7 @@ def _run(api: Any, cfg: Path, **control_options: Any) -> dict[str, Any]:
         cut_at = 0.0
         removed = False
         cut: str | None = None
+        mine: set[str] = set()
         api.vehicle.setSpeed("h_cut", 23.0)  # overtakes the platoon from behind, lane 1
         while api.simulation.getMinExpectedNumber() > 0 and api.simulation.getTime() < DURATION_S:
             now = api.simulation.getTime()
@@ -136,6 +140,11 @@ def _run(api: Any, cfg: Path, **control_options: Any) -> dict[str, Any]:
                 removed = True
             api.simulationStep()
             contacts.extend((c.collider, c.victim) for c in api.simulation.getCollisions())
+            if user_subscribes:
+                for v in api.vehicle.getIDList():
+                    if v not in mine and api.vehicle.getTypeID(v) != "cav":
+                        api.vehicle.subscribe(v, user_subscribes)
+                        mine.add(v)
         result = control.result()
         # libsumo keeps step listeners across sessions: another run would call this one.
         api.removeStepListener(listener)
@@ -275,6 +284,19 @@ def test_asking_for_leaders_and_sensed_speeds_gives_the_table_of_subscribing_the
     sensed = local["result"].table["mode"] == "sensor"
     assert sensed.any()
     pd.testing.assert_frame_equal(subscribed["result"].table, local["result"].table)
+
+
+def test_a_users_own_subscription_of_other_vehicles_does_not_hide_their_speed(
+    scenario: Path, local: dict[str, Any]
+) -> None:
+    """The user's loop subscribes the human drivers to their position only: the subscription
+    results then hold those vehicles without a speed, and a sensed leader's speed is still
+    SUMO's (asked for), not unknown (which would make it a standing obstacle): the same table."""
+    import libsumo
+
+    own = _run(libsumo, scenario, user_subscribes=(libsumo.constants.VAR_POSITION,))
+    assert (local["result"].table["mode"] == "sensor").any()
+    pd.testing.assert_frame_equal(own["result"].table, local["result"].table)
 
 
 def test_send_speeds_sends_all_but_the_failing_and_names_them() -> None:

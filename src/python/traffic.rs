@@ -365,17 +365,22 @@ impl PyTrafficSession {
             }
             let key = sensed_key(id);
             names.entry(key).or_insert_with(|| id.to_owned());
-            let speed_mps = match (results.get_item(leader)?, speed_of) {
-                (Some(d), _) => match d.cast_into::<PyDict>() {
+            // Its subscribed speed when the results hold one (TraCI, or the user's own
+            // subscription of it), else asked for; a vehicle that cannot be asked (gone):
+            // unknown speed.
+            let subscribed = match results.get_item(leader)? {
+                Some(d) => match d.cast_into::<PyDict>() {
                     Ok(d) => number(&d, speed_c)?,
                     Err(_) => f64::NAN,
                 },
-                // A vehicle that cannot be asked (gone): unknown speed.
-                (None, Some(f)) => f
+                None => f64::NAN,
+            };
+            let speed_mps = match speed_of {
+                Some(f) if !subscribed.is_finite() => f
                     .call1((leader,))
                     .and_then(|s| s.extract::<f64>())
                     .unwrap_or(f64::NAN),
-                (None, None) => f64::NAN,
+                _ => subscribed,
             };
             leaders.push(Leader::Sensed {
                 key,
