@@ -74,9 +74,6 @@ GUI_PARAMETERS = ("safegap.safe_distance_m", "safegap.delay_bound_s", "safegap.m
 MERGE_SEARCH_VEHICLES = 20
 MERGE_SEARCH_M = 200.0
 
-import os
-ZIPPER_VEHICLES = int(os.environ.get('SG_ZIP', '1'))
-
 #: Columns of the plugin's per-step table, in order: the step, the session record's own
 #: columns, and the flag derived from them.
 PLUGIN_COLUMNS = ("step", *_core.TrafficSession.RECORD_COLUMNS, "speed_change")
@@ -326,7 +323,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: (lane id, neighbour mode of getNeighbors) of every merge lane (``yield_to_merging``).
         self._merge_lanes = merge_lanes(traci_module) if yield_to_merging else []
         #: Per merge lane, (merging vehicle, the vehicle yielding to it) of the last step.
-        self._yielding: dict[str, dict[str, str]] = {}
+        self._yielding: dict[str, tuple[str, str]] = {}
         #: Vehicle-steps in which a controlled vehicle was given a merging vehicle to follow.
         self.yields = 0
         self._register(traci_module.vehicle.getIDList())
@@ -344,17 +341,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        import os
-        leader_of = self._leader_of
-        if self._merge_lanes and os.environ.get("SG_VIRTUAL"):
-            caps = None
-            over = self._virtual_leaders()
-            base = self._leader_of
-            leader_of = lambda v, look: over.get(v) or base(v, look)  # noqa: E731
-        else:
-            caps = self._merging() if self._merge_lanes else None
+        caps = self._merging() if self._merge_lanes else None
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
-            results, now, self._speed_of, leader_of, caps
+            results, now, self._speed_of, self._leader_of, caps
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -425,117 +414,46 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         caps: dict[str, float] = {}
         for lane, mode in self._merge_lanes:
             on_lane = lane_vehicles(lane)
-            kept = self._yielding.pop(lane, {})
+            kept = self._yielding.pop(lane, None)
             if not on_lane:
                 continue
-            position = {m: vehicle.getLanePosition(m) for m in on_lane}
-            order = sorted(on_lane, key=position.__getitem__, reverse=True)
-            taken: set[str] = set()
-            pairs: dict[str, str] = {}
-            for first in order[:ZIPPER_VEHICLES]:
-                behind = vehicle.getNeighbors(first, mode)
-                if not behind:
-                    continue
-                v_m2 = vehicle.getSpeed(first) ** 2
-                f, dist = behind[0]
-                chosen: tuple[str, float] | None = None
-                for _ in range(MERGE_SEARCH_VEHICLES):
-                    speed = vehicle.getSpeed(f)
-                    room = dist - 0.5 - vehicle.getTau(f) * speed
-                    cap = math.sqrt(v_m2 + 2.0 * vehicle.getDecel(f) * max(room, 0.0))
-                    if f not in taken:
-                        if dist > 0.0 and kept.get(first) == f:
-                            chosen = (f, cap)
-                            break
-                        if chosen is None and room > 0.0 and speed <= cap:
-                            chosen = (f, cap)
-                            if first not in kept:
-                                break
-                    follower = vehicle.getFollower(f, MERGE_SEARCH_M)
-                    if not follower or not follower[0]:
+            first = max(on_lane, key=vehicle.getLanePosition)
+            behind = vehicle.getNeighbors(first, mode)
+            if not behind:
+                continue
+            v_m2 = vehicle.getSpeed(first) ** 2
+            f, dist = behind[0]
+            chosen: tuple[str, float] | None = None
+            for _ in range(MERGE_SEARCH_VEHICLES):
+                # Room kept behind the merging vehicle: half a metre and the yielding
+                # vehicle's headway (SUMO accepts a lane change in front of it only at about
+                # its secure gap, v·tau at equal speeds, so a smaller reserve lets it merge
+                # only at a crawl).
+                speed = vehicle.getSpeed(f)
+                room = dist - 0.5 - vehicle.getTau(f) * speed
+                cap = math.sqrt(v_m2 + 2.0 * vehicle.getDecel(f) * max(room, 0.0))
+                if dist > 0.0 and kept == (first, f):
+                    # The vehicle yielding last step goes on yielding: it is braking to its
+                    # cap (otherwise the choice moves back a vehicle every step, and no one
+                    # ever slows down).
+                    chosen = (f, cap)
+                    break
+                if chosen is None and room > 0.0 and speed <= cap:
+                    chosen = (f, cap)
+                    if kept is None or kept[0] != first:
                         break
-                    dist += vehicle.getMinGap(f) + vehicle.getLength(f) + follower[1]
-                    f = follower[0]
-                if chosen is None:
-                    continue
+                follower = vehicle.getFollower(f, MERGE_SEARCH_M)
+                if not follower or not follower[0]:
+                    break
+                dist += vehicle.getMinGap(f) + vehicle.getLength(f) + follower[1]
+                f = follower[0]
+            if chosen is not None:
                 f, cap = chosen
-                taken.add(f)
-                pairs[first] = f
+                self._yielding[lane] = (first, f)
                 if f in session:
                     caps[f] = min(cap, caps.get(f, math.inf))
-            self._yielding[lane] = pairs
-
-        mode_ = os.environ.get("SG_COOP", "")
-        if mode_:
-            if mode_ == "only":
-                caps = {}
-            swt = vehicle.getSpeedWithoutTraCI
-            for lane, _mode in self._merge_lanes:
-                edge, idx = lane.rsplit("_", 1)
-                target = f"{edge}_{int(idx) + (1 if _mode == 0 else -1)}"
-                for f in lane_vehicles(target):
-                    if f in session:
-                        caps[f] = min(swt(f), caps.get(f, math.inf))
         self.yields += len(caps)
         return caps
-
-    def _virtual_leaders(self) -> dict[str, tuple[str, float]]:
-        """Prototype: in each merge zone, every vehicle follows the vehicle just ahead of it in
-        the merged order of the merge lane and its target lane (each lane's vehicles and those
-        on the lanes that feed it, projected onto the merge edge), when that one is nearer than
-        its own leader; a merge-lane vehicle near the lane's end follows the end as a standing
-        obstacle when it is nearer."""
-        import os
-        zone = float(os.environ.get("SG_ZONE", "150"))
-        traci = self.traci
-        vehicle, lane_api = traci.vehicle, traci.lane
-        if not hasattr(self, "_feeders"):
-            feeders: dict[str, list[str]] = {}
-            for ln in lane_api.getIDList():
-                if ln.startswith(":"):
-                    continue
-                for link in lane_api.getLinks(ln):
-                    feeders.setdefault(link[0], []).append(ln)
-            self._feeders = feeders
-        over: dict[str, tuple[str, float]] = {}
-        for lane, mode in self._merge_lanes:
-            edge, idx = lane.rsplit("_", 1)
-            target = f"{edge}_{int(idx) + (1 if mode == 0 else -1)}"
-            end = lane_api.getLength(lane)
-            lines = []
-            for own in (lane, target):
-                rows = []
-                for v in lane_api.getLastStepVehicleIDs(own):
-                    rows.append((vehicle.getLanePosition(v), v))
-                for f in self._feeders.get(own, []):
-                    length = lane_api.getLength(f)
-                    for v in lane_api.getLastStepVehicleIDs(f):
-                        pos = vehicle.getLanePosition(v) - length
-                        if pos >= -zone:
-                            rows.append((pos, v))
-                lines.append(rows)
-            merged = sorted(
-                [(p, v, 0) for p, v in lines[0]] + [(p, v, 1) for p, v in lines[1]],
-                reverse=True,
-            )
-            session = self.session
-            for k, (pos, v, line) in enumerate(merged):
-                if v not in session:
-                    continue
-                cands = []
-                if k > 0:
-                    p_lead, lead, l_line = merged[k - 1]
-                    gap = p_lead - vehicle.getLength(lead) - pos - vehicle.getMinGap(v)
-                    cands.append((gap, lead))
-                if line == 0 and vehicle.getLaneID(v) == lane:
-                    cands.append((end - pos - vehicle.getMinGap(v) - 0.5, "__lane_end__"))
-                own = vehicle.getLeader(v, self.sensor_range_m)
-                if own and own[0]:
-                    cands.append((own[1], own[0]))
-                if cands:
-                    gap, lead = min(cands)
-                    over[v] = (lead, gap)
-        return over
 
     def _forget(self, v: str) -> None:
         """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
