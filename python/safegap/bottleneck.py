@@ -215,16 +215,19 @@ class DetectorFlow:
     lanes: int
 
 
-def detector_flow(path: str | Path, detectors: Sequence[str], warmup_s: float) -> DetectorFlow:
-    """Flow and mean speed at ``detectors`` from SUMO's E1 output ``path``, counting only the
-    aggregation intervals that begin at or after ``warmup_s``.
+def detector_flow(
+    path: str | Path | ET.Element, detectors: Sequence[str], warmup_s: float
+) -> DetectorFlow:
+    """Flow and mean speed at ``detectors`` from SUMO's E1 output ``path`` (or its parsed root,
+    to read one file once for several sets of loops), counting only the aggregation intervals
+    that begin at or after ``warmup_s``.
 
     flow per lane = Σ nVehContrib / Σ (end − begin) over those intervals of every detector (the
     mean over lanes), × 3600; mean speed = Σ speed · nVehContrib / Σ nVehContrib (E1's speed is
     the mean over the interval's vehicles; -1 when none passed). Raises ``ValueError`` if a
     detector has no interval after the warm-up.
     """
-    root = ET.parse(path).getroot()
+    root = path if isinstance(path, ET.Element) else ET.parse(path).getroot()
     wanted = set(detectors)
     counts = dict.fromkeys(wanted, 0)
     seconds = dict.fromkeys(wanted, 0.0)
@@ -240,7 +243,8 @@ def detector_flow(path: str | Path, detectors: Sequence[str], warmup_s: float) -
             speed_sum += float(iv.get("speed", "nan")) * n
     empty = sorted(d for d in wanted if seconds[d] <= 0)
     if empty:
-        raise ValueError(f"{path}: no aggregation interval after {warmup_s:g} s for {empty}")
+        where = "" if isinstance(path, ET.Element) else f"{path}: "
+        raise ValueError(f"{where}no aggregation interval after {warmup_s:g} s for {empty}")
     total = sum(counts.values())
     total_s = sum(seconds.values())
     return DetectorFlow(
@@ -306,7 +310,7 @@ def lane_column(loop: str, what: str) -> str:
     return f"{what}_{loop}_veh_per_h" if what == "flow" else f"{what}_{loop}_mps"
 
 
-def lane_flows(path: str | Path, warmup_s: float) -> dict[str, float]:
+def lane_flows(path: str | Path | ET.Element, warmup_s: float) -> dict[str, float]:
     """Flow (veh/h) and mean speed (m/s) at each loop of :data:`LANE_LOOPS` after the
     warm-up, as :func:`detector_flow` computes them for a set of one loop."""
     out: dict[str, float] = {}
@@ -400,11 +404,16 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
         if listener is not None:
             libsumo.removeStepListener(listener)
         libsumo.close()
-    down = detector_flow(output, DOWNSTREAM, cfg.warmup_s)
-    up = detector_flow(output, UPSTREAM, cfg.warmup_s)
-    ramp = detector_flow(output, RAMP, cfg.warmup_s)
+    # The E1 output read once for every set of loops; an error names the file.
+    loops = ET.parse(output).getroot()
+    try:
+        down = detector_flow(loops, DOWNSTREAM, cfg.warmup_s)
+        up = detector_flow(loops, UPSTREAM, cfg.warmup_s)
+        ramp = detector_flow(loops, RAMP, cfg.warmup_s)
+        lanes = lane_flows(loops, cfg.warmup_s)
+    except ValueError as exc:
+        raise ValueError(f"{output}: {exc}") from exc
     mainline_queued, ramp_queued, queued = queue_state(up, ramp, backlog, ramp_backlog)
-    lanes = lane_flows(output, cfg.warmup_s)
     summary: dict[str, Any] = {
         **asdict(cfg),
         "label": driver.label,
