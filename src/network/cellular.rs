@@ -930,8 +930,8 @@ impl SlotExps {
             idle_m1: (theta * p.idle_slots).exp_m1(),
             success_m1,
             collision_m1,
-            success: (theta * p.success_slots).exp(),
-            collision: (theta * p.collision_slots).exp(),
+            success: 1.0 + success_m1,
+            collision: 1.0 + collision_m1,
         }
     }
 }
@@ -944,8 +944,9 @@ impl SlotExps {
 /// E' = ((1 + E)² e^{−u}) − 1 = (E² + 2E − x1) / (1 + x1),   U = E / ((C+1) x1)
 /// ```
 ///
-/// (no cancellation: for small u, E ≈ (C+1)u and the numerator ≈ (2C+1)u). Other windows, and
-/// the near-zero branch of [`uniform_geometric`], are computed directly.
+/// (no cancellation: for small u, E ≈ (C+1)u and the numerator ≈ (2C+1)u). Other windows are
+/// computed directly, E = expm1((C+1)u); near |(C+1)u| < 1e-3, where E/((C+1)x1) would lose
+/// digits, U comes from the cumulant series of [`ln_uniform_geometric`].
 struct WindowMgfs {
     u: f64,
     x1: f64,
@@ -969,9 +970,13 @@ impl WindowMgfs {
         let c1 = (cw + 1) as f64;
         let doubled = self.window != usize::MAX && cw == 2 * self.window;
         self.window = cw;
-        if cw == 0 || u == 0.0 || (u * c1).abs() < 1e-3 {
+        if cw == 0 || u == 0.0 {
             self.e = None;
-            return uniform_geometric(u, x1, cw);
+            return 1.0;
+        }
+        if (u * c1).abs() < 1e-3 {
+            self.e = None;
+            return ln_uniform_geometric(u, cw).exp();
         }
         let e = match self.e {
             Some(e) if doubled => (e * e + 2.0 * e - x1) / (1.0 + x1),
@@ -980,17 +985,6 @@ impl WindowMgfs {
         self.e = Some(e);
         e / (c1 * x1)
     }
-}
-
-fn uniform_geometric(u: f64, x1: f64, cw: usize) -> f64 {
-    let c1 = (cw + 1) as f64;
-    if cw == 0 || u == 0.0 {
-        return 1.0;
-    }
-    if (u * c1).abs() < 1e-3 {
-        return ln_uniform_geometric(u, cw).exp();
-    }
-    (c1 * u).exp_m1() / (c1 * x1)
 }
 
 /// ln( (1/(C+1)) Σ_{c=0}^{C} e^{c u} ), stable for u near 0 and for large u.
@@ -1198,14 +1192,18 @@ mod tests {
 
     #[test]
     fn doubled_windows_equal_their_direct_average() {
-        // The windows of a service (here 4, 8, 16, 32, 32, then 5 again) through the doubling
-        // recursion, against uniform_geometric computed afresh for each.
+        // The windows of a service (here 4, 8, 16, 32, 32, then 5, 10, 20) through the doubling
+        // recursion, against the direct average (1/(C+1)) Σ_{c≤C} e^{cu} (a sum of positive
+        // terms, accurate to a few ulps).
         for &u in &[-0.7, -2e-4, 3e-4, 1e-3, 0.02, 0.4, 3.0, 9.0] {
             let x1 = f64::exp_m1(u);
             let mut w = WindowMgfs::new(u, x1);
             for cw in [4usize, 8, 16, 32, 32, 5, 10, 20] {
-                let got = if cw == w.window { continue } else { w.at(cw) };
-                assert_relative_eq!(got, uniform_geometric(u, x1, cw), max_relative = 1e-13);
+                if cw == w.window {
+                    continue;
+                }
+                let direct = (0..=cw).map(|c| (c as f64 * u).exp()).sum::<f64>() / (cw + 1) as f64;
+                assert_relative_eq!(w.at(cw), direct, max_relative = 1e-13);
             }
         }
     }
