@@ -89,6 +89,10 @@ def _run(cfg: Path, yield_to_merging: bool, sumo_headway: bool = False) -> dict[
         # Per ramp vehicle: when it reached the acceleration lane, and when it left it.
         entered: dict[str, float] = {}
         merged: dict[str, float] = {}
+        # Per ramp vehicle: its speed and position on the acceleration lane in its last step
+        # there (the lane change happens in the step after).
+        last_on_lane: dict[str, tuple[float, float]] = {}
+        merge_speeds: dict[str, float] = {}
         while libsumo.simulation.getTime() < DURATION_S:
             libsumo.simulationStep()
             now = libsumo.simulation.getTime()
@@ -100,8 +104,13 @@ def _run(cfg: Path, yield_to_merging: bool, sumo_headway: bool = False) -> dict[
                     lane = libsumo.vehicle.getLaneID(v)
                     if lane == "acc_0":
                         entered.setdefault(v, now)
+                        last_on_lane[v] = (
+                            libsumo.vehicle.getSpeed(v),
+                            libsumo.vehicle.getLanePosition(v),
+                        )
                     elif v in entered and lane != "acc_0":
                         merged[v] = now
+                        merge_speeds[v] = last_on_lane[v][0]
             contacts.update((c.collider, c.victim) for c in libsumo.simulation.getCollisions())
         result = control.result()
         taus = {v: libsumo.vehicle.getTau(v) for v in libsumo.vehicle.getIDList()}
@@ -117,6 +126,7 @@ def _run(cfg: Path, yield_to_merging: bool, sumo_headway: bool = False) -> dict[
         "merged": set(merged),
         "waits": waits,
         "taus": taus,
+        "merge_speeds": merge_speeds,
     }
 
 
@@ -142,12 +152,26 @@ def test_yielding_lets_the_ramp_in_sooner_and_every_ramp_vehicle_merges(
     assert early <= yielding["merged"]
     assert max(yielding["waits"].values()) < 60.0, yielding["waits"]
     assert max(held["waits"].values()) > 60.0, held["waits"]
-    # The typical wait is far shorter (measured: median 24 s against 68 s).
+    # The typical wait is far shorter (measured: median 13 s against 69 s).
     assert statistics.median(yielding["waits"].values()) < 0.5 * statistics.median(
         held["waits"].values()
     )
     assert yielding["result"].summary["merge_yield_steps"] > 0
     assert held["result"].summary["merge_yield_steps"] == 0
+
+
+def test_the_zipper_merges_every_ramp_vehicle_and_at_speed(
+    runs: dict[bool, dict[str, Any]],
+) -> None:
+    held, zipper = runs[False], runs[True]
+    # Every ramp vehicle that reached the acceleration lane left it by changing lanes.
+    assert zipper["merged"] == set(zipper["entered"])
+    # At speed rather than from a stop at the lane's end (measured: median 8.9 m/s with the
+    # zipper; 1.3 m/s with the earlier yielder for the first vehicle in line only, 0 m/s
+    # without yielding).
+    speeds = zipper["merge_speeds"]
+    assert statistics.median(speeds.values()) > 5.0, speeds
+    assert statistics.median(held["merge_speeds"].values()) < 1.0, held["merge_speeds"]
 
 
 def test_yielding_has_no_contact(runs: dict[bool, dict[str, Any]]) -> None:

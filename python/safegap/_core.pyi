@@ -27,6 +27,7 @@ __all__ = [
     "network_model",
     "safe_distance",
     "train_surrogate",
+    "zipper_caps",
 ]
 
 __version__: str
@@ -676,6 +677,20 @@ def train_surrogate(
     command: str = "",
     progress: _TrainProgress | None = None,
 ) -> dict[str, float]: ...
+
+_StreamRow = tuple[float, float, float, float, float, float]
+
+def zipper_caps(
+    merging: Sequence[_StreamRow],
+    target: Sequence[_StreamRow],
+    kept: Sequence[int | None],
+    dt_s: float,
+) -> tuple[list[float], list[float], list[int | None]]:
+    """The zipper at one merge lane for one step: each stream's vehicles as (front_m,
+    speed_mps, length_m, min_gap_m, headway_s, decel_mps2); ``kept[i]`` last step's yielder of
+    merging vehicle i (an index into ``target``) or None, or empty. Returns each merging
+    vehicle's and each target-lane vehicle's speed cap (inf: none) and each merging vehicle's
+    yielder. The formulas: ``src/control/merge.rs``."""
 
 @final
 class TrafficSession:

@@ -14,6 +14,7 @@ pub mod bound;
 pub mod comm;
 pub mod idc;
 pub mod loss;
+pub mod merge;
 pub mod pointmass;
 pub mod safe_distance;
 pub mod scdc;
@@ -34,6 +35,7 @@ pub use bound::{
 pub use comm::{Channel, EmergencyRouting};
 pub use idc::{ConditionForecast, Guard, Idc, IdcParams, NoForecast, PredictorForecast};
 pub use loss::{GilbertElliott, LossChannel, Outage};
+pub use merge::{zipper_caps, MergeVehicle, ZipperCaps, MERGE_RESERVE_M};
 pub use pointmass::PointMassPlatoon;
 pub use safe_distance::{safe_distance, BrakingPair};
 pub use scdc::{Scdc, ScdcParams};

@@ -18,8 +18,8 @@ use super::control::{network_profile, PyController};
 use super::convert::{count, f64_vec};
 use super::session::CONDITION_COLUMNS;
 use crate::control::{
-    ConditionSeries, Conditions, Leader, Mode, TrafficConditions, TrafficDelays, TrafficSession,
-    TrafficSetup, TrafficState, VehicleColumns,
+    zipper_caps as zipper, ConditionSeries, Conditions, Leader, MergeVehicle, Mode,
+    TrafficConditions, TrafficDelays, TrafficSession, TrafficSetup, TrafficState, VehicleColumns,
 };
 use crate::Error;
 
@@ -527,7 +527,45 @@ const KEY_COLUMNS: [&str; 6] = [
     "mode",
 ];
 
-/// Adds the traffic session class to the module.
+/// One merge stream's vehicles as `(front_m, speed_mps, length_m, min_gap_m, headway_s,
+/// decel_mps2)` tuples.
+type StreamRow = (f64, f64, f64, f64, f64, f64);
+
+/// `(merging_caps, target_caps, yielder)` of [`zipper_caps`].
+type ZipperResult = (Vec<f64>, Vec<f64>, Vec<Option<usize>>);
+
+fn stream(rows: Vec<StreamRow>) -> Vec<MergeVehicle> {
+    rows.into_iter()
+        .map(
+            |(front_m, speed_mps, length_m, min_gap_m, headway_s, decel_mps2)| MergeVehicle {
+                front_m,
+                speed_mps,
+                length_m,
+                min_gap_m,
+                headway_s,
+                decel_mps2,
+            },
+        )
+        .collect()
+}
+
+/// `zipper_caps(merging, target, kept, dt_s)` → `(merging_caps, target_caps, yielder)`: the
+/// zipper of `crate::control::merge` for one merge lane and step. Each stream is a list of
+/// `(front_m, speed_mps, length_m, min_gap_m, headway_s, decel_mps2)`; `kept[i]` last step's
+/// yielder of merging vehicle i (an index into `target`, or None), or an empty list.
+#[pyfunction]
+fn zipper_caps(
+    merging: Vec<StreamRow>,
+    target: Vec<StreamRow>,
+    kept: Vec<Option<usize>>,
+    dt_s: f64,
+) -> PyResult<ZipperResult> {
+    let z = zipper(&stream(merging), &stream(target), &kept, dt_s)?;
+    Ok((z.merging_caps, z.target_caps, z.yielder))
+}
+
+/// Adds the traffic session class and the zipper to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<PyTrafficSession>()
+    m.add_class::<PyTrafficSession>()?;
+    m.add_function(wrap_pyfunction!(zipper_caps, m)?)
 }

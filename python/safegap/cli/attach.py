@@ -25,7 +25,7 @@ def add_parser(subparsers: Subparsers) -> None:
     p.add_argument(
         "--yield-to-merging",
         action="store_true",
-        help="controlled vehicles open a gap for vehicles on a merge lane (an on-ramp)",
+        help="cooperative merging, a zipper: controlled vehicles open gaps for merging ones",
     )
     p.add_argument(
         "--sumo-headway",

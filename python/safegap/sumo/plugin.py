@@ -69,11 +69,6 @@ MODE_COLOURS = {
 #: dialog): the safe distance S and the delay bound D the controller planned with, and the mode.
 GUI_PARAMETERS = ("safegap.safe_distance_m", "safegap.delay_bound_s", "safegap.mode")
 
-#: ``yield_to_merging``: followers walked back on the target lane to find the vehicle that
-#: yields, and the look-back of each step of that walk, m.
-MERGE_SEARCH_VEHICLES = 20
-MERGE_SEARCH_M = 200.0
-
 #: Columns of the plugin's per-step table, in order: the step, the session record's own
 #: columns, and the flag derived from them.
 PLUGIN_COLUMNS = ("step", *_core.TrafficSession.RECORD_COLUMNS, "speed_change")
@@ -104,16 +99,23 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     (``subscribeLeader`` within ``sensor_range_m``); by default not with libsumo (the core asks
     ``vehicle.getLeader`` with the same look-ahead after the step: the same leader and gap, at
     a third of the cost of the subscription) and yes over TraCI.
-    ``yield_to_merging``: controlled vehicles open a gap for merging vehicles. A *merge lane*
-    is a lane that ends (no successor) on an edge whose other lanes go on, such as an on-ramp's
-    acceleration lane; each step, for the vehicle nearest its end (the next to merge), the
-    nearest controlled vehicle behind it on the lane it must change to that can still stop
-    behind it comfortably gets a speed cap that lets it do so, so that the gap it needs is
-    open before SUMO changes its lane (the cooperative merging a human driver would give;
-    without it, controlled vehicles hold their speed and a merging vehicle waits at the lane's
-    end). The cap only lowers the controller's command. Off by default: the control then never
-    reacts to other lanes. (Controlled vehicles on a merge lane must change lanes themselves:
-    with ``keep_lane`` they cannot.)
+    ``yield_to_merging``: cooperative merging, a zipper. A *merge lane* is a lane that ends
+    (no successor) on an edge whose other lanes go on, such as an on-ramp's acceleration lane.
+    Each step the vehicles on a merge lane and on the lane they change to are taken in one
+    order by front position; every merging vehicle, front first, gets a *yielder*: the first
+    vehicle behind it on the target lane (behind the previous yielder) that can still stop
+    behind it at its deceleration, keeping its minGap and headway, or that is beside it and not
+    faster. The yielder's speed is capped so that it can; the merging vehicle's own speed is
+    capped so that it stays behind the target-lane vehicle just ahead of it (the one that passes
+    it). Every cap points to a vehicle further ahead, so no wait can go round in a circle, and
+    no cap asks for more than one step of the vehicle's ``decel``. The gap SUMO's lane change
+    asks of the new follower is then open when the merging vehicle reaches it, at speed
+    (:func:`safegap._core.zipper_caps`; formulas in ``src/control/merge.rs``). A cap only lowers
+    the controller's command; a controlled merging vehicle that SUMO drives (no leader within
+    ``sensor_range_m``) gets SUMO's own speed capped instead. Human drivers are never capped:
+    they cooperate as SUMO's model makes them. Off by default: the control then never reacts to
+    other lanes. (Controlled vehicles on a merge lane must change lanes themselves: with
+    ``keep_lane`` they cannot.)
     ``sumo_headway``: each commanded vehicle's SUMO ``tau`` is set to the headway of its own
     safe distance, D + 2·dt (S ≈ (D + 2·dt)·v + s0, D the bound its controller planned with;
     sent when it moves by more than 5 %), and its own vType tau is restored when SUMO drives it
@@ -320,10 +322,15 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.controlled_ids: set[str] = set()
         self.steps = 0
         self.step_wall_s = 0.0
-        #: (lane id, neighbour mode of getNeighbors) of every merge lane (``yield_to_merging``).
+        #: (merge lane, the lane its vehicles change to) of every merge lane
+        #: (``yield_to_merging``).
         self._merge_lanes = merge_lanes(traci_module) if yield_to_merging else []
-        #: Per merge lane, (merging vehicle, the vehicle yielding to it) of the last step.
-        self._yielding: dict[str, tuple[str, str]] = {}
+        #: Per merge lane, {merging vehicle: the vehicle yielding to it} of the last step.
+        self._yielding: dict[str, dict[str, str]] = {}
+        #: Controlled vehicles SUMO drives whose speed the zipper capped in the last step.
+        self._capped_free: set[str] = set()
+        #: Per vehicle seen on a merge lane or its target: (length, minGap, decel).
+        self._merge_static: dict[str, tuple[float, float, float]] = {}
         #: Vehicle-steps in which a controlled vehicle was given a merging vehicle to follow.
         self.yields = 0
         self._register(traci_module.vehicle.getIDList())
@@ -335,6 +342,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         traci = self.traci
         sim = traci.simulation
         for v in sim.getArrivedIDList():
+            self._merge_static.pop(v, None)
             if self.session.remove(v):
                 self._forget(v)
         self._register(sim.getDepartedIDList())
@@ -373,6 +381,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             except error as exc:
                 self.errors.append(f"t = {now:.2f} s: release({v}): {exc}")
             commanded.discard(v)
+        if caps is not None:
+            self._cap_free(caps, now)
         if self.colour_by_mode:
             for v, mode in modes:
                 try:
@@ -391,73 +401,84 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         return True
 
     def _merging(self) -> dict[str, float]:
-        """``{controlled vehicle: speed cap, m/s}`` for this step (``yield_to_merging``). On
-        every merge lane the vehicle nearest its end is the next to merge; on the lane it must
-        change to, the nearest vehicle behind it that can still stop behind it at its
-        comfortable deceleration b (vType ``decel``) yields: its command is capped at
-
-            v_cap = √(v_m² + 2 b (d − 0.5 m − τ v)),  d: SUMO's neighbour distance (gap − minGap)
-
-        (v_m the merging vehicle's speed, v and τ the yielding vehicle's speed and vType tau:
-        it can stop behind it, with its minGap, half a metre and its headway, even if that one
-        stops; at equal speeds the headway is the gap SUMO's lane change needs). The vehicles
-        closer than that (v > v_cap) drive on past it. The vehicle chosen keeps yielding while
-        that one is first in line (else the choice would move back a vehicle every step and no
-        one would slow down). The search walks back :data:`MERGE_SEARCH_VEHICLES` vehicles at
-        most; a human driver found first is left to SUMO's own cooperation. Only the first in
-        line: capping behind every vehicle on the lane stops the whole lane beside them, and a
-        vehicle that yields although it can no longer stop short ends beside the merging one
-        and blocks it for good (both gridlocks measured on ``merge``)."""
-        vehicle = self.traci.vehicle
-        lane_vehicles = self.traci.lane.getLastStepVehicleIDs
+        """``{controlled vehicle: speed cap, m/s}`` for this step (``yield_to_merging``): the
+        zipper (:func:`safegap._core.zipper_caps`) on every merge lane and the lane its
+        vehicles change to, with lane positions on the edge that holds both (they share it by
+        construction: a merge lane is a lane of an edge whose other lanes go on). Keeps each
+        merging vehicle's yielder for the next step (it goes on yielding while it is behind)."""
+        on_lane = self.traci.lane.getLastStepVehicleIDs
         session = self.session
         caps: dict[str, float] = {}
-        for lane, mode in self._merge_lanes:
-            on_lane = lane_vehicles(lane)
-            kept = self._yielding.pop(lane, None)
-            if not on_lane:
+        for lane, target in self._merge_lanes:
+            kept = self._yielding.pop(lane, {})
+            ramp = on_lane(lane)
+            if not ramp:
                 continue
-            first = max(on_lane, key=vehicle.getLanePosition)
-            behind = vehicle.getNeighbors(first, mode)
-            if not behind:
-                continue
-            v_m2 = vehicle.getSpeed(first) ** 2
-            f, dist = behind[0]
-            chosen: tuple[str, float] | None = None
-            for _ in range(MERGE_SEARCH_VEHICLES):
-                # Room kept behind the merging vehicle: half a metre and the yielding
-                # vehicle's headway (SUMO accepts a lane change in front of it only at about
-                # its secure gap, v·tau at equal speeds, so a smaller reserve lets it merge
-                # only at a crawl).
-                speed = vehicle.getSpeed(f)
-                room = dist - 0.5 - vehicle.getTau(f) * speed
-                cap = math.sqrt(v_m2 + 2.0 * vehicle.getDecel(f) * max(room, 0.0))
-                if dist > 0.0 and kept == (first, f):
-                    # The vehicle yielding last step goes on yielding: it is braking to its
-                    # cap (otherwise the choice moves back a vehicle every step, and no one
-                    # ever slows down).
-                    chosen = (f, cap)
-                    break
-                if chosen is None and room > 0.0 and speed <= cap:
-                    chosen = (f, cap)
-                    if kept is None or kept[0] != first:
-                        break
-                follower = vehicle.getFollower(f, MERGE_SEARCH_M)
-                if not follower or not follower[0]:
-                    break
-                dist += vehicle.getMinGap(f) + vehicle.getLength(f) + follower[1]
-                f = follower[0]
-            if chosen is not None:
-                f, cap = chosen
-                self._yielding[lane] = (first, f)
-                if f in session:
-                    caps[f] = min(cap, caps.get(f, math.inf))
-        self.yields += len(caps)
+            main = on_lane(target)
+            index = {m: k for k, m in enumerate(main)}
+            ramp_caps, main_caps, yielders = _core.zipper_caps(
+                [self._merge_row(v) for v in ramp],
+                [self._merge_row(v) for v in main],
+                [index.get(kept.get(r, "")) for r in ramp],
+                self.dt,
+            )
+            pairs: dict[str, str] = {}
+            for r, cap, y in zip(ramp, ramp_caps, yielders, strict=True):
+                if y is not None:
+                    pairs[r] = main[y]
+                if cap < math.inf and r in session:
+                    caps[r] = min(cap, caps.get(r, math.inf))
+            for m, cap in zip(main, main_caps, strict=True):
+                if cap < math.inf and m in session:
+                    caps[m] = min(cap, caps.get(m, math.inf))
+                    self.yields += 1
+            self._yielding[lane] = pairs
         return caps
+
+    def _merge_row(self, v: str) -> tuple[float, float, float, float, float, float]:
+        """(front position, speed, length, minGap, tau, decel) of vehicle ``v`` for the zipper;
+        tau asked each step (``sumo_headway`` changes it), the rest kept per vehicle."""
+        vehicle = self.traci.vehicle
+        static = self._merge_static.get(v)
+        if static is None:
+            static = (vehicle.getLength(v), vehicle.getMinGap(v), vehicle.getDecel(v))
+            self._merge_static[v] = static
+        length, min_gap, decel = static
+        return (
+            vehicle.getLanePosition(v),
+            vehicle.getSpeed(v),
+            length,
+            min_gap,
+            vehicle.getTau(v),
+            decel,
+        )
+
+    def _cap_free(self, caps: dict[str, float], now: float) -> None:
+        """The zipper's caps of controlled vehicles that SUMO drives this step (free: no leader
+        within range): SUMO's own speed (``getSpeedWithoutTraCI``, its safety included) capped
+        with ``setSpeed``; a vehicle capped last step and no longer is given back (``setSpeed``
+        −1). Vehicles the core commands have their caps in their command already."""
+        vehicle = self.traci.vehicle
+        error = self.traci.TraCIException
+        capped: set[str] = set()
+        try:
+            for v, cap in caps.items():
+                if v in self._commanded:
+                    continue
+                if cap < vehicle.getSpeedWithoutTraCI(v):
+                    vehicle.setSpeed(v, cap)
+                    capped.add(v)
+            for v in self._capped_free - capped:
+                if v not in self._commanded and v in self.session:
+                    vehicle.setSpeed(v, -1)
+        except error as exc:
+            self.errors.append(f"t = {now:.2f} s: merge cap: {exc}")
+        self._capped_free = capped
 
     def _forget(self, v: str) -> None:
         """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
         self._commanded.discard(v)
+        self._capped_free.discard(v)
         self._own_speed_mode.pop(v, None)
         self._own_tau.pop(v, None)
         self._shown.pop(v, None)
@@ -605,12 +626,11 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         )
 
 
-def merge_lanes(traci_module: Any) -> list[tuple[str, int]]:
-    """The merge lanes of the loaded network, each with the ``vehicle.getNeighbors`` mode of
-    the followers on the lane its vehicles must change to: a lane with no successor on an edge
-    (not internal) some of whose other lanes have one, such as an on-ramp's acceleration lane;
-    its vehicles must change towards the nearest lane that goes on (mode 0: followers on the
-    left; 1: on the right)."""
+def merge_lanes(traci_module: Any) -> list[tuple[str, str]]:
+    """The merge lanes of the loaded network, each with the lane its vehicles change to: a
+    merge lane is a lane with no successor on an edge (not internal) some of whose other lanes
+    have one, such as an on-ramp's acceleration lane; its vehicles change towards the nearest
+    lane that goes on, first to the neighbouring lane on that side (the target)."""
     edge, lane = traci_module.edge, traci_module.lane
     out = []
     for e in edge.getIDList():
@@ -623,7 +643,7 @@ def merge_lanes(traci_module: Any) -> list[tuple[str, int]]:
         for i, ln in enumerate(lanes):
             if i not in going_on:
                 nearest = min(going_on, key=lambda j, i=i: abs(j - i))
-                out.append((ln, 0 if nearest > i else 1))
+                out.append((ln, lanes[i + 1 if nearest > i else i - 1]))
     return out
 
 
