@@ -199,3 +199,50 @@ def test_sumo_headway_gives_each_commanded_vehicle_the_headway_of_its_safe_dista
     # The ramp still gets in, with no contact.
     assert run["contacts"] == set()
     assert len(run["merged"]) >= RAMP_VEHICLES // 2
+
+
+def test_no_lane_change_while_the_rear_is_behind_the_merge_lane_start() -> None:
+    """The hold of ``yield_to_merging`` on a stand-in for TraCI: a controlled vehicle whose
+    front is less than its length into the merge lane gets lane-change mode 0, and its own mode
+    back once it is wholly on the lane or gone from it; a human driver is never touched."""
+    from types import SimpleNamespace
+
+    from safegap.sumo.plugin import KEEP_LANE_MODE, PlatoonControl
+
+    modes = {"cav.0": 1621, "cav.1": 512, "human.0": 1621}
+    calls: list[tuple[str, int]] = []
+
+    def set_mode(v: str, mode: int) -> None:
+        calls.append((v, mode))
+        modes[v] = mode
+
+    control = object.__new__(PlatoonControl)
+    control.traci = SimpleNamespace(
+        vehicle=SimpleNamespace(getLaneChangeMode=modes.__getitem__, setLaneChangeMode=set_mode)
+    )
+    control.session = {"cav.0", "cav.1"}
+    control._lc_held = {}
+    # (front, speed, length, minGap, tau, decel): cav.0 3 m in, cav.1 40 m in, human 1 m in.
+    rows = [(3.0, 2.0, 5.0, 2.0, 0.3, 4.5), (40.0, 9.0, 5.0, 2.0, 0.3, 4.5)]
+    rows.append((1.0, 1.0, 5.0, 2.5, 1.0, 4.5))
+    holding: set[str] = set()
+    control._hold_lane_changes(["cav.0", "cav.1", "human.0"], rows, holding)
+    control._release_lane_changes(holding)
+    assert calls == [("cav.0", KEEP_LANE_MODE)]
+    # Held again next step: nothing new is sent.
+    holding = set()
+    control._hold_lane_changes(["cav.0"], rows[:1], holding)
+    control._release_lane_changes(holding)
+    assert calls == [("cav.0", KEEP_LANE_MODE)]
+    # Wholly on the lane: its own mode again.
+    holding = set()
+    control._hold_lane_changes(["cav.0"], [(6.0, *rows[0][1:])], holding)
+    control._release_lane_changes(holding)
+    assert calls[-1] == ("cav.0", 1621)
+    assert modes == {"cav.0": 1621, "cav.1": 512, "human.0": 1621}
+    # Held, then gone from the lane (changed or arrived): given back, once.
+    holding = set()
+    control._hold_lane_changes(["cav.1"], [(2.0, *rows[1][1:])], holding)
+    control._release_lane_changes(set())
+    assert calls[-2:] == [("cav.1", KEEP_LANE_MODE), ("cav.1", 512)]
+    assert control._lc_held == {}

@@ -28,7 +28,7 @@ import contextlib
 import math
 import time
 from collections import deque
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -331,6 +331,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._capped_free: set[str] = set()
         #: Per vehicle seen on a merge lane or its target: (length, minGap, decel).
         self._merge_static: dict[str, tuple[float, float, float]] = {}
+        #: Controlled merging vehicles whose rear is still behind the merge lane's start, with
+        #: their own lane-change mode (restored once they are wholly on the lane).
+        self._lc_held: dict[str, int] = {}
         #: Vehicle-steps in which a controlled vehicle was given a merging vehicle to follow.
         self.yields = 0
         self._register(traci_module.vehicle.getIDList())
@@ -409,6 +412,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         on_lane = self.traci.lane.getLastStepVehicleIDs
         session = self.session
         caps: dict[str, float] = {}
+        holding: set[str] = set()
         for lane, target in self._merge_lanes:
             kept = self._yielding.pop(lane, {})
             ramp = on_lane(lane)
@@ -416,8 +420,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 continue
             main = on_lane(target)
             index = {m: k for k, m in enumerate(main)}
+            ramp_rows = [self._merge_row(v) for v in ramp]
+            self._hold_lane_changes(ramp, ramp_rows, holding)
             ramp_caps, main_caps, yielders = _core.zipper_caps(
-                [self._merge_row(v) for v in ramp],
+                ramp_rows,
                 [self._merge_row(v) for v in main],
                 [index.get(kept.get(r, "")) for r in ramp],
                 self.dt,
@@ -433,7 +439,33 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     caps[m] = min(cap, caps.get(m, math.inf))
                     self.yields += 1
             self._yielding[lane] = pairs
+        self._release_lane_changes(holding)
         return caps
+
+    def _hold_lane_changes(
+        self, ramp: Sequence[str], rows: Sequence[tuple[float, ...]], holding: set[str]
+    ) -> None:
+        """No lane change for a controlled vehicle on a merge lane while its rear is still
+        behind the lane's start (front position < length): SUMO moves a vehicle that changes
+        lanes there to the target lane but leaves its rear on the junction lane it came
+        through, where the next vehicle, whose leader SUMO no longer reports, runs into it
+        (measured on ``merge``: two such contacts in 75 runs). Lane-change mode
+        :data:`KEEP_LANE_MODE` until it is wholly on the lane; the vehicles held are added to
+        ``holding`` (:meth:`_release_lane_changes` gives the others their own mode back)."""
+        vehicle = self.traci.vehicle
+        for v, row in zip(ramp, rows, strict=True):
+            if row[0] < row[2] and v in self.session:
+                holding.add(v)
+                if v not in self._lc_held:
+                    self._lc_held[v] = vehicle.getLaneChangeMode(v)
+                    vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
+
+    def _release_lane_changes(self, holding: set[str]) -> None:
+        """Gives every vehicle held before and not in ``holding`` its own lane-change mode."""
+        for v in [v for v in self._lc_held if v not in holding]:
+            own = self._lc_held.pop(v)
+            if v in self.session:
+                self.traci.vehicle.setLaneChangeMode(v, own)
 
     def _merge_row(self, v: str) -> tuple[float, float, float, float, float, float]:
         """(front position, speed, length, minGap, tau, decel) of vehicle ``v`` for the zipper;
@@ -479,6 +511,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         """Drops what the listener keeps about vehicle ``v`` (it is no longer controlled)."""
         self._commanded.discard(v)
         self._capped_free.discard(v)
+        self._lc_held.pop(v, None)
         self._own_speed_mode.pop(v, None)
         self._own_tau.pop(v, None)
         self._shown.pop(v, None)
