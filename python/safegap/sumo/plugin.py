@@ -112,8 +112,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     asks of the new follower is then open when the merging vehicle reaches it, at speed
     (:func:`safegap._core.zipper_caps`; formulas in ``src/control/merge.rs``). A cap only lowers
     the controller's command; a controlled merging vehicle that SUMO drives (no leader within
-    ``sensor_range_m``) gets SUMO's own speed capped instead. Human drivers are never capped:
-    they cooperate as SUMO's model makes them. Off by default: the control then never reacts to
+    ``sensor_range_m``) gets SUMO's own speed capped instead, and a controlled vehicle does not
+    change lanes while its rear is still behind the merge lane's start. Human drivers are never
+    capped: they cooperate as SUMO's model makes them. Off by default: the control then never reacts to
     other lanes. (Controlled vehicles on a merge lane must change lanes themselves: with
     ``keep_lane`` they cannot.)
     ``sumo_headway``: each commanded vehicle's SUMO ``tau`` is set to the headway of its own
