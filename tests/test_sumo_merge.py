@@ -218,7 +218,8 @@ def test_no_lane_change_while_the_rear_is_behind_the_merge_lane_start() -> None:
 
     control = object.__new__(PlatoonControl)
     control.traci = SimpleNamespace(
-        vehicle=SimpleNamespace(getLaneChangeMode=modes.__getitem__, setLaneChangeMode=set_mode)
+        vehicle=SimpleNamespace(getLaneChangeMode=modes.__getitem__, setLaneChangeMode=set_mode),
+        TraCIException=RuntimeError,
     )
     control.session = {"cav.0", "cav.1"}
     control._lc_held = {}

@@ -8,9 +8,9 @@
 //!
 //! ```text
 //! yielder(r) = the first target-lane vehicle m, behind the previous yielder and with its front
-//!              behind r's, that is last step's yielder of r, or can still stop behind r at its
-//!              deceleration b_m (v_m ≤ cap_m), or is beside r and not faster (room_m < 0,
-//!              v_m ≤ v_r)
+//!              not ahead of r's, that can still stop behind r at its deceleration b_m
+//!              (v_m ≤ cap_m), or is beside r and not faster (room_m < 0, v_m ≤ v_r), or is
+//!              last step's yielder of r and not beside it and faster
 //! room_m     = (x_r − L_r) − x_m − g_m − 0.5 m − h_m v_m          (g: minGap, h: headway)
 //! cap_m      = max(√((v_r² + 2 b_m room_m)⁺), v_m − b_m dt)
 //! P(r)       = the target-lane vehicle whose front is the nearest ahead of r's
@@ -24,11 +24,15 @@
 //! vehicle that passes it. Both are floored one step of deceleration b below the vehicle's
 //! speed, so no cap ever asks a vehicle to brake harder than b.
 //!
-//! Every cap points to a vehicle whose front is strictly ahead on the common axis (a yielder
-//! is behind its merging vehicle's front, P ahead of r's), so no chain of caps can come back
-//! to where it started: some vehicle, the frontmost, is never capped, and it can always move
-//! on. That is why a vehicle beside r and faster than it is not chosen (it must pass r first)
-//! and why r is capped behind P rather than behind any vehicle that is beside it.
+//! No chain of caps comes back to where it started. A target-lane vehicle's cap points to a
+//! merging vehicle whose front is not behind its own (a yielder's front is not ahead of its
+//! merging vehicle's), and a merging vehicle's cap to the target-lane vehicle P whose front is
+//! strictly ahead of its own. Along a chain the front never moves back, and it moves forward at
+//! every merging vehicle, which every cycle would have to contain (target-lane vehicles are
+//! capped only by merging ones). So the frontmost vehicle of any chain is never capped and can
+//! always move on. That is why a vehicle beside r and faster than it is not chosen (it must
+//! pass r first), not even when it yielded last step, and why r is capped behind P rather than
+//! behind a vehicle beside it.
 //!
 //! Two earlier policies measured on the bundled `merge` scenario (docs/experiments.md): a
 //! yielder for the first vehicle in line only (the merging vehicles waited at the lane's end,
@@ -173,8 +177,10 @@ pub fn zipper_caps(
             let m = &target[j];
             let room = m.room_behind(r);
             let cap = m.cap_behind(r, room, dt_s);
-            let beside_not_faster = room < 0.0 && m.speed_mps <= r.speed_mps;
-            if last == Some(j) || m.speed_mps <= cap || beside_not_faster {
+            let beside = room < 0.0;
+            let faster = m.speed_mps > r.speed_mps;
+            let kept = last == Some(j) && !(beside && faster);
+            if kept || m.speed_mps <= cap || (beside && !faster) {
                 out.yielder[i] = Some(j);
                 out.target_caps[j] = out.target_caps[j].min(cap);
                 next_yielder = k + 1;
@@ -221,9 +227,10 @@ mod tests {
         assert_eq!(z.target_caps[0], f64::INFINITY);
         // m1 has its front behind r's: r is not capped behind it (it passes r).
         assert_eq!(z.merging_caps[0], f64::INFINITY);
-        // The cap is the stopping condition: from it, m stops `room` behind where r stops.
+        // The cap is the stopping condition: from the returned cap, m stops `room` behind
+        // where r stops.
         let stop = |v: f64| v * v / (2.0 * 4.5);
-        assert!((stop(cap) - stop(25.0) - room).abs() < 1e-9);
+        assert!((stop(z.target_caps[1]) - stop(25.0) - room).abs() < 1e-9);
         // 3 m further forward m2 could no longer stop behind r: nobody yields this step.
         let z = zipper_caps(&[r], &[m1, car(53.0, 30.0)], &[], DT).unwrap();
         assert_eq!(z.yielder, vec![None]);
@@ -248,18 +255,23 @@ mod tests {
 
     #[test]
     fn the_merging_vehicle_keeps_behind_the_vehicle_just_ahead_of_its_front() {
-        let r = car(100.0, 30.0);
-        // P's front 3 m ahead of r's (overlapping): r must fall behind it.
-        let p = car(103.0, 28.0);
-        let far = car(200.0, 10.0);
+        let r = car(100.0, 20.0);
+        // P's front 21 m ahead of r's; a slower vehicle further ahead is not the one r follows.
+        let p = car(121.0, 18.0);
+        let far = car(160.0, 5.0);
         let z = zipper_caps(&[r], &[far, p], &[], DT).unwrap();
-        let room = (103.0 - 5.0) - 100.0 - 2.0 - MERGE_RESERVE_M - 0.3 * 30.0;
-        assert!(room < 0.0);
-        let cap = (28.0f64 * 28.0 + 2.0 * 4.5 * room).max(0.0).sqrt();
-        assert!((z.merging_caps[0] - cap.max(30.0 - 4.5 * DT)).abs() < 1e-12);
-        assert!(z.merging_caps[0] < 30.0);
-        // Far ahead and slow but not the nearest: it does not cap r.
-        assert!(z.merging_caps[0] > 10.0);
+        let room = (121.0 - 5.0) - 100.0 - 2.0 - MERGE_RESERVE_M - 0.3 * 20.0;
+        let behind_p = (18.0f64 * 18.0 + 2.0 * 4.5 * room).sqrt();
+        let room_far = (160.0 - 5.0) - 100.0 - 2.0 - MERGE_RESERVE_M - 0.3 * 20.0;
+        let behind_far = (5.0f64 * 5.0 + 2.0 * 4.5 * room_far).sqrt();
+        // Both above the one-step floor and apart from each other: the cap is P's.
+        let floor = 20.0 - 4.5 * DT;
+        assert!(behind_p > floor && behind_p < 20.0 && (behind_far - behind_p).abs() > 1.0);
+        assert!((z.merging_caps[0] - behind_p).abs() < 1e-12);
+        // Beside P (its front 3 m ahead of r's, overlapping): r drops back at most one step
+        // of its deceleration.
+        let z = zipper_caps(&[r], &[car(103.0, 18.0)], &[], DT).unwrap();
+        assert!((z.merging_caps[0] - floor).abs() < 1e-12);
     }
 
     #[test]
@@ -288,6 +300,21 @@ mod tests {
             }
         }
         assert!(yielders >= 6, "{yielders}");
+        // Each merging vehicle's cap is the one behind the target-lane vehicle whose front is
+        // the nearest strictly ahead of its own (none: no cap).
+        for (i, r) in merging.iter().enumerate() {
+            let p = target
+                .iter()
+                .filter(|t| t.front_m > r.front_m)
+                .min_by(|a, b| a.front_m.total_cmp(&b.front_m));
+            match p {
+                Some(p) => {
+                    let expected = r.cap_behind(p, r.room_behind(p), DT);
+                    assert!((z.merging_caps[i] - expected).abs() < 1e-12, "{i}");
+                }
+                None => assert_eq!(z.merging_caps[i], f64::INFINITY),
+            }
+        }
         // No vehicle is asked to brake harder than its deceleration in one step.
         for (v, c) in merging
             .iter()
@@ -314,6 +341,11 @@ mod tests {
         let kept = zipper_caps(&[r], &[m, behind], &[Some(0)], DT).unwrap();
         assert_eq!(kept.yielder, vec![Some(0)]);
         assert!((kept.target_caps[0] - (30.0 - 4.5 * DT)).abs() < 1e-12);
+        // Beside r and faster, it is not kept either: it passes r.
+        let beside_faster = car(97.0, 25.0);
+        let z = zipper_caps(&[r], &[beside_faster, behind], &[Some(0)], DT).unwrap();
+        assert_eq!(z.yielder, vec![Some(1)]);
+        assert_eq!(z.target_caps[0], f64::INFINITY);
         // Once its front is ahead of r's it is no longer kept (it passed).
         let passed = car(101.0, 30.0);
         let z = zipper_caps(&[r], &[passed, behind], &[Some(0)], DT).unwrap();

@@ -114,9 +114,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     the controller's command; a controlled merging vehicle that SUMO drives (no leader within
     ``sensor_range_m``) gets SUMO's own speed capped instead, and a controlled vehicle does not
     change lanes while its rear is still behind the merge lane's start. Human drivers are never
-    capped: they cooperate as SUMO's model makes them. Off by default: the control then never reacts to
-    other lanes. (Controlled vehicles on a merge lane must change lanes themselves: with
-    ``keep_lane`` they cannot.)
+    capped (they cooperate as SUMO's model makes them), though one can be a merging vehicle's
+    yielder. Off by default: the control then never reacts to other lanes. (Controlled vehicles
+    on a merge lane must change lanes themselves: with ``keep_lane`` they cannot.)
     ``sumo_headway``: each commanded vehicle's SUMO ``tau`` is set to the headway of its own
     safe distance, D + 2·dt (S ≈ (D + 2·dt)·v + s0, D the bound its controller planned with;
     sent when it moves by more than 5 %), and its own vType tau is restored when SUMO drives it
@@ -326,12 +326,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: (merge lane, the lane its vehicles change to) of every merge lane
         #: (``yield_to_merging``).
         self._merge_lanes = merge_lanes(traci_module) if yield_to_merging else []
+        #: Per merge lane, (lane, its length, the junction lane between, its length) of every
+        #: lane that leads into it (the lane-change hold starts there).
+        self._merge_feeders = merge_feeders(traci_module, [m for m, _ in self._merge_lanes])
         #: Per merge lane, {merging vehicle: the vehicle yielding to it} of the last step.
         self._yielding: dict[str, dict[str, str]] = {}
         #: Controlled vehicles SUMO drives whose speed the zipper capped in the last step.
         self._capped_free: set[str] = set()
-        #: Per vehicle seen on a merge lane or its target: (length, minGap, decel).
-        self._merge_static: dict[str, tuple[float, float, float]] = {}
         #: Controlled merging vehicles whose rear is still behind the merge lane's start, with
         #: their own lane-change mode (restored once they are wholly on the lane).
         self._lc_held: dict[str, int] = {}
@@ -346,14 +347,19 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         traci = self.traci
         sim = traci.simulation
         for v in sim.getArrivedIDList():
-            self._merge_static.pop(v, None)
             if self.session.remove(v):
                 self._forget(v)
         self._register(sim.getDepartedIDList())
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        caps = self._merging() if self._merge_lanes else None
+        caps = None
+        if self._merge_lanes:
+            try:
+                caps = self._merging()
+            except traci.TraCIException as exc:
+                # A vehicle gone mid-step (removed by the user's loop): no caps this step.
+                self.errors.append(f"t = {now:.2f} s: merging: {exc}")
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
             results, now, self._speed_of, self._leader_of, caps
         )
@@ -418,11 +424,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             kept = self._yielding.pop(lane, {})
             ramp = on_lane(lane)
             if not ramp:
+                self._hold_arriving(lane, holding)
                 continue
             main = on_lane(target)
             index = {m: k for k, m in enumerate(main)}
             ramp_rows = [self._merge_row(v) for v in ramp]
             self._hold_lane_changes(ramp, ramp_rows, holding)
+            self._hold_arriving(lane, holding)
             ramp_caps, main_caps, yielders = _core.zipper_caps(
                 ramp_rows,
                 [self._merge_row(v) for v in main],
@@ -461,29 +469,50 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     self._lc_held[v] = vehicle.getLaneChangeMode(v)
                     vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
 
+    def _hold_arriving(self, lane: str, holding: set[str]) -> None:
+        """The same hold for the controlled vehicles about to enter merge lane ``lane`` (SUMO
+        changes lanes after moving the vehicles, in the same step): those on the junction lane
+        into it, and those on a lane leading into it that can reach it within a step (distance
+        to the end ≤ v·dt + the junction lane's length)."""
+        vehicle = self.traci.vehicle
+        on_lane = self.traci.lane.getLastStepVehicleIDs
+        for feeder, length, via, via_length in self._merge_feeders.get(lane, ()):
+            near = []
+            if via:
+                near.extend(v for v in on_lane(via) if v in self.session)
+            for v in on_lane(feeder):
+                if (
+                    v in self.session
+                    and length - vehicle.getLanePosition(v)
+                    <= vehicle.getSpeed(v) * self.dt + via_length
+                ):
+                    near.append(v)
+            for v in near:
+                holding.add(v)
+                if v not in self._lc_held:
+                    self._lc_held[v] = vehicle.getLaneChangeMode(v)
+                    vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
+
     def _release_lane_changes(self, holding: set[str]) -> None:
         """Gives every vehicle held before and not in ``holding`` its own lane-change mode."""
         for v in [v for v in self._lc_held if v not in holding]:
             own = self._lc_held.pop(v)
             if v in self.session:
-                self.traci.vehicle.setLaneChangeMode(v, own)
+                # Still controlled but maybe gone mid-step: nothing to give back then.
+                with contextlib.suppress(self.traci.TraCIException):
+                    self.traci.vehicle.setLaneChangeMode(v, own)
 
     def _merge_row(self, v: str) -> tuple[float, float, float, float, float, float]:
-        """(front position, speed, length, minGap, tau, decel) of vehicle ``v`` for the zipper;
-        tau asked each step (``sumo_headway`` changes it), the rest kept per vehicle."""
+        """(front position, speed, length, minGap, tau, decel) of vehicle ``v`` for the zipper,
+        asked each step (``sumo_headway``, ``setType`` or the user's loop may change any)."""
         vehicle = self.traci.vehicle
-        static = self._merge_static.get(v)
-        if static is None:
-            static = (vehicle.getLength(v), vehicle.getMinGap(v), vehicle.getDecel(v))
-            self._merge_static[v] = static
-        length, min_gap, decel = static
         return (
             vehicle.getLanePosition(v),
             vehicle.getSpeed(v),
-            length,
-            min_gap,
+            vehicle.getLength(v),
+            vehicle.getMinGap(v),
             vehicle.getTau(v),
-            decel,
+            vehicle.getDecel(v),
         )
 
     def _cap_free(self, caps: dict[str, float], now: float) -> None:
@@ -494,18 +523,22 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         vehicle = self.traci.vehicle
         error = self.traci.TraCIException
         capped: set[str] = set()
-        try:
-            for v, cap in caps.items():
-                if v in self._commanded:
-                    continue
+        for v, cap in caps.items():
+            if v in self._commanded:
+                continue
+            try:
                 if cap < vehicle.getSpeedWithoutTraCI(v):
                     vehicle.setSpeed(v, cap)
                     capped.add(v)
-            for v in self._capped_free - capped:
-                if v not in self._commanded and v in self.session:
-                    vehicle.setSpeed(v, -1)
-        except error as exc:
-            self.errors.append(f"t = {now:.2f} s: merge cap: {exc}")
+            except error as exc:
+                self.errors.append(f"t = {now:.2f} s: merge cap of {v}: {exc}")
+        for v in self._capped_free - capped:
+            if v in self._commanded or v not in self.session:
+                continue
+            try:
+                vehicle.setSpeed(v, -1)
+            except error as exc:
+                self.errors.append(f"t = {now:.2f} s: merge cap of {v}: {exc}")
         self._capped_free = capped
 
     def _forget(self, v: str) -> None:
@@ -678,6 +711,26 @@ def merge_lanes(traci_module: Any) -> list[tuple[str, str]]:
             if i not in going_on:
                 nearest = min(going_on, key=lambda j, i=i: abs(j - i))
                 out.append((ln, lanes[i + 1 if nearest > i else i - 1]))
+    return out
+
+
+def merge_feeders(
+    traci_module: Any, merge: Sequence[str]
+) -> dict[str, list[tuple[str, float, str, float]]]:
+    """For each lane of ``merge``, (lane, its length, the junction lane between, its length) of
+    every lane (not internal) with a link into it; the junction lane is "" when there is none."""
+    lane = traci_module.lane
+    wanted = set(merge)
+    out: dict[str, list[tuple[str, float, str, float]]] = {m: [] for m in merge}
+    if not wanted:
+        return out
+    for ln in lane.getIDList():
+        if ln.startswith(":"):
+            continue
+        for link in lane.getLinks(ln):
+            to, via = link[0], link[4]
+            if to in wanted:
+                out[to].append((ln, lane.getLength(ln), via, lane.getLength(via) if via else 0.0))
     return out
 
 
