@@ -217,33 +217,55 @@ def test_no_lane_change_while_the_rear_is_behind_the_merge_lane_start() -> None:
         modes[v] = mode
 
     control = object.__new__(PlatoonControl)
+    on_lanes: dict[str, list[str]] = {}
+    positions = {"cav.2": 95.0, "cav.3": 60.0}
     control.traci = SimpleNamespace(
-        vehicle=SimpleNamespace(getLaneChangeMode=modes.__getitem__, setLaneChangeMode=set_mode),
+        vehicle=SimpleNamespace(
+            getLaneChangeMode=modes.__getitem__,
+            setLaneChangeMode=set_mode,
+            getLanePosition=positions.__getitem__,
+            getSpeed=lambda v: 20.0,
+        ),
+        lane=SimpleNamespace(getLastStepVehicleIDs=lambda ln: on_lanes.get(ln, [])),
         TraCIException=RuntimeError,
     )
     control.session = {"cav.0", "cav.1"}
     control._lc_held = {}
+    control._merge_feeders = {}
     # (front, speed, length, minGap, tau, decel): cav.0 3 m in, cav.1 40 m in, human 1 m in.
     rows = [(3.0, 2.0, 5.0, 2.0, 0.3, 4.5), (40.0, 9.0, 5.0, 2.0, 0.3, 4.5)]
     rows.append((1.0, 1.0, 5.0, 2.5, 1.0, 4.5))
     holding: set[str] = set()
-    control._hold_lane_changes(["cav.0", "cav.1", "human.0"], rows, holding)
+    control._hold_lane_changes("acc_0", ["cav.0", "cav.1", "human.0"], rows, holding)
     control._release_lane_changes(holding)
     assert calls == [("cav.0", KEEP_LANE_MODE)]
     # Held again next step: nothing new is sent.
     holding = set()
-    control._hold_lane_changes(["cav.0"], rows[:1], holding)
+    control._hold_lane_changes("acc_0", ["cav.0"], rows[:1], holding)
     control._release_lane_changes(holding)
     assert calls == [("cav.0", KEEP_LANE_MODE)]
     # Wholly on the lane: its own mode again.
     holding = set()
-    control._hold_lane_changes(["cav.0"], [(6.0, *rows[0][1:])], holding)
+    control._hold_lane_changes("acc_0", ["cav.0"], [(6.0, *rows[0][1:])], holding)
     control._release_lane_changes(holding)
     assert calls[-1] == ("cav.0", 1621)
     assert modes == {"cav.0": 1621, "cav.1": 512, "human.0": 1621}
     # Held, then gone from the lane (changed or arrived): given back, once.
     holding = set()
-    control._hold_lane_changes(["cav.1"], [(2.0, *rows[1][1:])], holding)
+    control._hold_lane_changes("acc_0", ["cav.1"], [(2.0, *rows[1][1:])], holding)
     control._release_lane_changes(set())
     assert calls[-2:] == [("cav.1", KEEP_LANE_MODE), ("cav.1", 512)]
     assert control._lc_held == {}
+    # About to enter: on the junction lane into it, or within one step of the end of the lane
+    # that leads to it (100 m long, junction lane 3 m: 5 m away at 20 m/s and dt 0.1 s is
+    # within 2 + 3 m; 40 m away is not).
+    control.dt = 0.1
+    control._merge_feeders = {"acc_0": [("ramp_0", 100.0, ":j_0", 3.0)]}
+    control.session = {"cav.0", "cav.1", "cav.2", "cav.3"}
+    modes.update({"cav.2": 1621, "cav.3": 1621})
+    on_lanes.update({":j_0": ["cav.0", "human.0"], "ramp_0": ["cav.2", "cav.3"]})
+    holding = set()
+    control._hold_lane_changes("acc_0", [], [], holding)
+    assert holding == {"cav.0", "cav.2"}
+    assert modes["cav.0"] == modes["cav.2"] == KEEP_LANE_MODE
+    assert modes["cav.3"] == 1621

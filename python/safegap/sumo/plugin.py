@@ -423,14 +423,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         for lane, target in self._merge_lanes:
             kept = self._yielding.pop(lane, {})
             ramp = on_lane(lane)
+            ramp_rows = [self._merge_row(v) for v in ramp]
+            self._hold_lane_changes(lane, ramp, ramp_rows, holding)
             if not ramp:
-                self._hold_arriving(lane, holding)
                 continue
             main = on_lane(target)
             index = {m: k for k, m in enumerate(main)}
-            ramp_rows = [self._merge_row(v) for v in ramp]
-            self._hold_lane_changes(ramp, ramp_rows, holding)
-            self._hold_arriving(lane, holding)
             ramp_caps, main_caps, yielders = _core.zipper_caps(
                 ramp_rows,
                 [self._merge_row(v) for v in main],
@@ -452,46 +450,43 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         return caps
 
     def _hold_lane_changes(
-        self, ramp: Sequence[str], rows: Sequence[tuple[float, ...]], holding: set[str]
+        self,
+        lane: str,
+        ramp: Sequence[str],
+        rows: Sequence[tuple[float, ...]],
+        holding: set[str],
     ) -> None:
-        """No lane change for a controlled vehicle on a merge lane while its rear is still
-        behind the lane's start (front position < length): SUMO moves a vehicle that changes
-        lanes there to the target lane but leaves its rear on the junction lane it came
-        through, where the next vehicle, whose leader SUMO no longer reports, runs into it
-        (measured on ``merge``: two such contacts in 75 runs). Lane-change mode
-        :data:`KEEP_LANE_MODE` until it is wholly on the lane; the vehicles held are added to
-        ``holding`` (:meth:`_release_lane_changes` gives the others their own mode back)."""
-        vehicle = self.traci.vehicle
-        for v, row in zip(ramp, rows, strict=True):
-            if row[0] < row[2] and v in self.session:
-                holding.add(v)
-                if v not in self._lc_held:
-                    self._lc_held[v] = vehicle.getLaneChangeMode(v)
-                    vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
-
-    def _hold_arriving(self, lane: str, holding: set[str]) -> None:
-        """The same hold for the controlled vehicles about to enter merge lane ``lane`` (SUMO
-        changes lanes after moving the vehicles, in the same step): those on the junction lane
-        into it, and those on a lane leading into it that can reach it within a step (distance
-        to the end ≤ v·dt + the junction lane's length)."""
+        """No lane change for a controlled vehicle whose rear is not yet on merge lane
+        ``lane``: SUMO moves a vehicle that changes lanes there to the target lane but leaves
+        its rear on the junction lane it came through, where the next vehicle, whose leader
+        SUMO no longer reports, runs into it (measured on ``merge``: two such contacts in 75
+        runs). Held: the vehicles on the lane (``ramp``, their ``rows``) whose front position
+        is below their length, and those about to enter it (SUMO changes lanes in the step it
+        moves them): on the junction lane into it, or on a lane leading into it within a step
+        of its end (distance ≤ v·dt + the junction lane's length). Lane-change mode
+        :data:`KEEP_LANE_MODE` until then; the vehicles held are added to ``holding``
+        (:meth:`_release_lane_changes` gives the others their own mode back)."""
         vehicle = self.traci.vehicle
         on_lane = self.traci.lane.getLastStepVehicleIDs
+        session = self.session
+        near = [v for v, row in zip(ramp, rows, strict=True) if row[0] < row[2]]
         for feeder, length, via, via_length in self._merge_feeders.get(lane, ()):
-            near = []
             if via:
-                near.extend(v for v in on_lane(via) if v in self.session)
-            for v in on_lane(feeder):
-                if (
-                    v in self.session
-                    and length - vehicle.getLanePosition(v)
-                    <= vehicle.getSpeed(v) * self.dt + via_length
-                ):
-                    near.append(v)
-            for v in near:
-                holding.add(v)
-                if v not in self._lc_held:
-                    self._lc_held[v] = vehicle.getLaneChangeMode(v)
-                    vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
+                near.extend(on_lane(via))
+            near.extend(
+                v
+                for v in on_lane(feeder)
+                if v in session
+                and length - vehicle.getLanePosition(v)
+                <= vehicle.getSpeed(v) * self.dt + via_length
+            )
+        for v in near:
+            if v not in session:
+                continue
+            holding.add(v)
+            if v not in self._lc_held:
+                self._lc_held[v] = vehicle.getLaneChangeMode(v)
+                vehicle.setLaneChangeMode(v, KEEP_LANE_MODE)
 
     def _release_lane_changes(self, holding: set[str]) -> None:
         """Gives every vehicle held before and not in ``holding`` its own lane-change mode."""
