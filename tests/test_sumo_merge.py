@@ -79,6 +79,10 @@ def _run(cfg: Path, yield_to_merging: bool, sumo_headway: bool = False) -> dict[
             libsumo,
             vtypes=["cav"],
             controller="idc",
+            # The vehicles' own acceleration (vType accel), as at the bottleneck: at IDC's
+            # comfort default of 1 m/s² a ramp vehicle cannot reach the mainline's speed on
+            # the acceleration lane.
+            params={"accel": 2.6},
             network="mmwave",
             delay_samples=2000,
             yield_to_merging=yield_to_merging,
@@ -152,7 +156,7 @@ def test_yielding_lets_the_ramp_in_sooner_and_every_ramp_vehicle_merges(
     assert early <= yielding["merged"]
     assert max(yielding["waits"].values()) < 60.0, yielding["waits"]
     assert max(held["waits"].values()) > 60.0, held["waits"]
-    # The typical wait is far shorter (measured: median 13 s against 69 s).
+    # The typical wait is far shorter (measured: median 12 s against 63 s).
     assert statistics.median(yielding["waits"].values()) < 0.5 * statistics.median(
         held["waits"].values()
     )
@@ -166,12 +170,15 @@ def test_the_zipper_merges_every_ramp_vehicle_and_at_speed(
     held, zipper = runs[False], runs[True]
     # Every ramp vehicle that reached the acceleration lane left it by changing lanes.
     assert zipper["merged"] == set(zipper["entered"])
-    # At speed rather than from a stop at the lane's end (measured: median 8.9 m/s with the
-    # zipper; 1.3 m/s with the earlier yielder for the first vehicle in line only, 0 m/s
-    # without yielding).
+    # At speed rather than from a stop at the lane's end (measured: median 15.0 m/s with the
+    # zipper; 8.9 m/s before controlled vehicles kept to the speed limit, when they left the
+    # 20 m/s ramp at up to IDC's 36 m/s, and 1.3 m/s with the earlier yielder for the first
+    # vehicle in line only).
     speeds = zipper["merge_speeds"]
     assert statistics.median(speeds.values()) > 5.0, speeds
-    assert statistics.median(held["merge_speeds"].values()) < 1.0, held["merge_speeds"]
+    # Without yielding most never merge within the run (measured: 3 of 12; the few that find
+    # a gap take it at speed).
+    assert len(held["merged"]) < len(held["entered"]) / 2, held["merge_speeds"]
 
 
 def test_yielding_has_no_contact(runs: dict[bool, dict[str, Any]]) -> None:

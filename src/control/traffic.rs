@@ -186,6 +186,15 @@ pub struct TrafficState<'a> {
     /// the vehicle that opens a gap for a merging one. A cap only lowers a command; a vehicle
     /// left to the simulator stays so.
     pub speed_caps: &'a [f64],
+    /// The road's speed limit for each vehicle, m/s (for SUMO its allowed speed: the lane's
+    /// limit times the vehicle's speed factor; NaN or `+∞`: none), one per vehicle, or empty for
+    /// none at all. A command above it is lowered to max(limit, v − b·dt), b the vehicle's
+    /// entry of `decels_mps2`: a vehicle keeps to the road's limit as the simulator's own
+    /// drivers do, and comes down to a lower one at its deceleration, never in one step.
+    pub speed_limits: &'a [f64],
+    /// Each vehicle's deceleration for coming down to a lower limit, m/s² (> 0; for SUMO its
+    /// vType's decel), one per vehicle; empty when `speed_limits` is.
+    pub decels_mps2: &'a [f64],
 }
 
 /// What one step commands.
@@ -431,6 +440,19 @@ impl TrafficSession {
                 n,
                 "one entry per controlled vehicle, like keys, or none",
             )?;
+        }
+        if !state.speed_limits.is_empty() {
+            check_lengths(
+                &[
+                    ("speed_limits", state.speed_limits.len()),
+                    ("decels_mps2", state.decels_mps2.len()),
+                ],
+                n,
+                "one entry per controlled vehicle, like keys, or none",
+            )?;
+            for &b in state.decels_mps2 {
+                check::positive("decels_mps2", b)?;
+            }
         }
         check::finite("time_s", time_s)?;
         if let Some(t) = self.last_time {
@@ -697,7 +719,15 @@ impl TrafficSession {
                 let entry = decision_and_offset.as_ref().map(|(d, off)| (d, k + off));
                 let command = match (&entry, mode) {
                     (Some((d, e)), Mode::Sensor | Mode::Cooperative) => {
-                        let cap = state.speed_caps.get(i).copied().unwrap_or(f64::INFINITY);
+                        let mut cap = state.speed_caps.get(i).copied().unwrap_or(f64::INFINITY);
+                        // The road's limit, reached at the vehicle's deceleration (NaN: none).
+                        if let Some(&limit) = state.speed_limits.get(i) {
+                            if limit >= 0.0 {
+                                let floor = state.speeds[i] - state.decels_mps2[i] * self.dt_s;
+                                // f64::min: a NaN cap gives way to the limit.
+                                cap = cap.min(limit.max(floor));
+                            }
+                        }
                         // NaN-safe: a NaN cap is no cap.
                         Some(if cap < d.speed[*e] {
                             cap.max(0.0)
@@ -962,6 +992,8 @@ mod tests {
         fuel: Vec<f64>,
         leaders: Vec<Leader>,
         caps: Vec<f64>,
+        limits: Vec<f64>,
+        decels: Vec<f64>,
     }
 
     impl World {
@@ -978,6 +1010,8 @@ mod tests {
                 fuel: vec![1.0; n],
                 leaders,
                 caps: Vec::new(),
+                limits: Vec::new(),
+                decels: Vec::new(),
             }
         }
         fn state(&self) -> TrafficState<'_> {
@@ -992,6 +1026,8 @@ mod tests {
                 fuel_mg_per_s: &self.fuel,
                 leaders: &self.leaders,
                 speed_caps: &self.caps,
+                speed_limits: &self.limits,
+                decels_mps2: &self.decels,
             }
         }
     }
@@ -1137,6 +1173,53 @@ mod tests {
         capped.caps = vec![5.0];
         let e = s.step(0.1, &capped.state()).unwrap_err();
         assert!(e.to_string().contains("speed_caps"), "{e}");
+    }
+
+    #[test]
+    fn a_command_keeps_to_the_road_limit_and_comes_down_to_it_at_the_deceleration() {
+        // A sensor head behind a human far ahead and its follower, both at 20 m/s: without a
+        // limit both are commanded faster (the head closes on the human 60 m ahead).
+        let far = Leader::Sensed {
+            key: 99,
+            gap_m: 60.0,
+            speed_mps: 30.0,
+        };
+        let w = World::new(&[100.0, 80.0], vec![far, ctl(0, 15.0)]);
+        // The commands of a fresh session's first step.
+        let first_step = |w: &World| -> FxHashMap<usize, f64> {
+            let mut s = session(traffic());
+            s.step(0.0, &w.state())
+                .unwrap()
+                .set
+                .iter()
+                .copied()
+                .collect()
+        };
+        let free = first_step(&w);
+        assert!(free[&0] > 20.0 && free[&1] > 20.0, "{free:?}");
+        // Limit 20.05 m/s on the head (just above its speed, below its command), none (NaN) on
+        // the follower: the head is held at the limit, the follower is not.
+        let mut limited = w;
+        limited.limits = vec![20.05, f64::NAN];
+        limited.decels = vec![2.0, 2.0];
+        let set = first_step(&limited);
+        assert_eq!(set[&0], 20.05);
+        assert_eq!(set[&1], free[&1]);
+        // A limit far below the speed (a slower lane entered): one step of the deceleration,
+        // 20 − 2·0.1 m/s, not the limit at once; a cap below that still wins.
+        limited.limits = vec![10.0, 10.0];
+        limited.caps = vec![f64::INFINITY, 15.0];
+        let set = first_step(&limited);
+        assert!((set[&0] - 19.8).abs() < 1e-12, "{set:?}");
+        assert_eq!(set[&1], 15.0);
+        // One limit and one deceleration per vehicle or none; decelerations positive.
+        let mut s = session(traffic());
+        limited.decels = vec![2.0];
+        let e = s.step(0.1, &limited.state()).unwrap_err();
+        assert!(e.to_string().contains("decels_mps2"), "{e}");
+        limited.decels = vec![2.0, 0.0];
+        let e = s.step(0.1, &limited.state()).unwrap_err();
+        assert!(e.to_string().contains("decels_mps2"), "{e}");
     }
 
     #[test]

@@ -32,6 +32,7 @@ struct Vehicle {
     key: u64,
     length_m: f64,
     min_gap_m: f64,
+    decel_mps2: f64,
 }
 
 struct Inner {
@@ -47,8 +48,9 @@ struct Inner {
 #[pyclass(module = "safegap._core", name = "TrafficSession", frozen)]
 pub struct PyTrafficSession {
     inner: Mutex<Inner>,
-    /// Codes of odometer, speed, acceleration, position (x, y), fuel and leader, in order.
-    variables: [Py<PyAny>; 6],
+    /// Codes of odometer, speed, acceleration, position (x, y), fuel, allowed speed and leader,
+    /// in order.
+    variables: [Py<PyAny>; 7],
     /// How far ahead a leader is asked for, m (the sensor range).
     lookahead_m: f64,
 }
@@ -93,7 +95,7 @@ impl PyTrafficSession {
         saturated = false, seed = None, record = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        variables: [Bound<'_, PyAny>; 6],
+        variables: [Bound<'_, PyAny>; 7],
         dt_s: f64,
         controller: PyRef<'_, PyController>,
         sensor_range_m: f64,
@@ -190,16 +192,25 @@ impl PyTrafficSession {
         })
     }
 
-    /// Registers a controlled vehicle (its length and minGap, m: SUMO's leader distance leaves
-    /// the minGap out). Registering an id again replaces its entry.
-    fn add(&self, vehicle: Bound<'_, PyString>, length_m: f64, min_gap_m: f64) -> PyResult<()> {
+    /// Registers a controlled vehicle: its length and minGap, m (SUMO's leader distance leaves
+    /// the minGap out), and its deceleration, m/s² (SUMO's decel: how fast a command comes
+    /// down to a lower speed limit). Registering an id again replaces its entry.
+    fn add(
+        &self,
+        vehicle: Bound<'_, PyString>,
+        length_m: f64,
+        min_gap_m: f64,
+        decel_mps2: f64,
+    ) -> PyResult<()> {
         crate::error::check::positive("length_m", length_m)?;
         crate::error::check::non_negative("min_gap_m", min_gap_m)?;
+        crate::error::check::positive("decel_mps2", decel_mps2)?;
         let mut g = self.lock();
         let id: String = vehicle.to_str()?.to_owned();
         if let Some(&slot) = g.by_id.get(&id) {
             g.vehicles[slot].length_m = length_m;
             g.vehicles[slot].min_gap_m = min_gap_m;
+            g.vehicles[slot].decel_mps2 = decel_mps2;
             return Ok(());
         }
         let key = g.next_key;
@@ -211,6 +222,7 @@ impl PyTrafficSession {
             key,
             length_m,
             min_gap_m,
+            decel_mps2,
         });
         g.by_id.insert(id, slot);
         Ok(())
@@ -243,7 +255,9 @@ impl PyTrafficSession {
     }
 
     /// One step at `time_s` from SUMO's subscription `results` (every controlled vehicle with
-    /// the five state `variables`, and the sixth, its leader, unless `leader_of` is given; any
+    /// the first six `variables`: five of its state and its allowed speed, the road's limit
+    /// its command keeps to, none when absent; and the seventh, its leader, unless `leader_of`
+    /// is given; any
     /// other vehicle with at least the speed, or, with `speed_of`, a callable `speed_of(id)`
     /// asked for the speed of each sensed leader not in `results`). `leader_of(id,
     /// sensor_range_m)`: a callable returning a vehicle's leader as `(id, distance)` (`None` or
@@ -285,7 +299,7 @@ impl PyTrafficSession {
             by_id,
             ..
         } = &mut *g;
-        let [odo_c, speed_c, acc_c, pos_c, fuel_c, leader_c] =
+        let [odo_c, speed_c, acc_c, pos_c, fuel_c, allowed_c, leader_c] =
             self.variables.each_ref().map(|c| c.bind(py));
         let n = vehicles.len();
         let mut columns: [Vec<f64>; 7] = std::array::from_fn(|_| Vec::with_capacity(n));
@@ -297,6 +311,8 @@ impl PyTrafficSession {
         let lookahead = PyFloat::new(py, self.lookahead_m);
         let caps_given = speed_caps.filter(|c| !c.is_empty());
         let mut caps: Vec<f64> = Vec::new();
+        let mut limits: Vec<f64> = Vec::with_capacity(n);
+        let mut decels: Vec<f64> = Vec::with_capacity(n);
         for (slot, veh) in vehicles.iter().enumerate() {
             let id = veh.id.bind(py);
             let Some(values) = results.get_item(id)? else {
@@ -327,6 +343,9 @@ impl PyTrafficSession {
                     None => f64::INFINITY,
                 });
             }
+            // Not subscribed (or not a number): no limit.
+            limits.push(number(&values, allowed_c)?);
+            decels.push(veh.decel_mps2);
             index_of_slot[slot] = keys.len();
             slots.push(slot);
             keys.push(veh.key);
@@ -405,6 +424,8 @@ impl PyTrafficSession {
             fuel_mg_per_s: fuel,
             leaders: &leaders,
             speed_caps: &caps,
+            speed_limits: &limits,
+            decels_mps2: &decels,
         };
         let commands = session.step(time_s, &state)?;
         let id = |i: usize| vehicles[slots[i]].id.bind(py);

@@ -92,6 +92,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     followed (the vehicle is left to SUMO). ``keep_lane`` disables SUMO's lane changes of
     controlled vehicles; ``colour_by_mode`` colours them by mode and sets :data:`GUI_PARAMETERS`
     (S, D and the mode, from the record) on each (for sumo-gui).
+    Commands keep to the road: a command above the vehicle's allowed speed (SUMO's lane limit
+    times its speed factor, the speed SUMO's own drivers keep to) is lowered to it, and to a
+    lower limit (a slower lane entered) it comes down at the vehicle's ``decel``, never in one
+    step; the controller's own ``v_max`` applies on top.
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
@@ -242,6 +246,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             tc.VAR_ACCELERATION,
             tc.VAR_POSITION,
             tc.VAR_FUELCONSUMPTION,
+            # The lane's limit times the vehicle's speed factor: commands keep to it.
+            tc.VAR_ALLOWED_SPEED,
             tc.VAR_LEADER,
         )
         series: dict[str, Any] = {}
@@ -578,7 +584,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             vehicle.subscribe(v, self._variables[:-1])
             if self._leader_of is None:
                 vehicle.subscribeLeader(v, self.sensor_range_m)
-            self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v))
+            self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v), vehicle.getDecel(v))
             self._own_speed_mode[v] = vehicle.getSpeedMode(v)
             if self.sumo_headway:
                 self._own_tau[v] = vehicle.getTau(v)
