@@ -118,6 +118,20 @@ def test_queue_state_needs_a_mainline_queue_and_waiting_vehicles(
     assert bottleneck.queue_state(_flow(up), _flow(ramp), backlog, ramp_backlog) == expected
 
 
+def test_vtype_accel_reads_the_cav_vtype_and_names_the_file(tmp_path: Path) -> None:
+    # Every vType of the bundled scenario accelerates at 2.6 m/s² (SUMO's Krauss default).
+    root = ET.parse(bottleneck.VTYPES).getroot()
+    assert {float(v.get("accel", "2.6")) for v in root.iter("vType")} == {2.6}
+    assert bottleneck.vtype_accel() == 2.6
+    other = tmp_path / "v.xml"
+    other.write_text('<routes><vType id="cav" accel="1.5"/><vType id="x"/></routes>')
+    assert bottleneck.vtype_accel(path=other) == 1.5
+    with pytest.raises(ValueError, match=r"v\.xml: vType 'x' has no accel"):
+        bottleneck.vtype_accel("x", other)
+    with pytest.raises(ValueError, match="no vType 'truck'"):
+        bottleneck.vtype_accel("truck", other)
+
+
 def test_mix_routes_draws_the_connected_share() -> None:
     def dist(p: float, vtype: str) -> dict[str, float]:
         d = ET.fromstring(bottleneck.mix_routes(p, vtype)).find("vTypeDistribution")

@@ -10,7 +10,8 @@ discharge (``queued`` in the summary says whether it did). Each run draws every 
 vehicle's vType from a distribution written for the run: a human driver (SUMO's Krauss model)
 with probability 1 − p, a connected vehicle with probability p. The connected vehicles are
 driven by safegap's controllers through :class:`safegap.sumo.PlatoonControl` (IDC on cellular
-or 6G mmWave, SCDC, VCDC) or by SUMO's own CACC and ACC car-following models (no plugin).
+or 6G mmWave, SCDC, VCDC; with the vType's acceleration, :func:`vtype_accel`, and the road's
+speed limits, as SUMO's models) or by SUMO's own CACC and ACC car-following models (no plugin).
 
 :func:`detector_flow` turns an E1 output file into flow per lane and mean speed, the warm-up
 cut; :func:`run` is one run; :func:`plan` and :func:`analyse` the experiment of
@@ -53,6 +54,7 @@ __all__ = [
     "plan",
     "queue_state",
     "run",
+    "vtype_accel",
 ]
 
 SCENARIO = Path(__file__).parent / "scenarios" / "merge"
@@ -75,6 +77,8 @@ RAMP = ("ramp_0",)
 #: supply is not capped by SUMO's insertion gap): insertion aside, SUMO uses it only where it
 #: drives a cav itself (no leader in the plugin's sensor range, lane-change safety checks).
 CAV_TAU_S = 0.6
+#: The vType of the connected vehicles safegap's controllers drive (merge.vtypes.xml).
+CAV_VTYPE = "cav"
 #: The flows of merge.rou.xml: mainline (inserted along the entry edge) and on-ramp.
 MAINLINE_FLOW = "main"
 RAMP_FLOW = "ramp"
@@ -344,6 +348,21 @@ def queue_state(
     return mainline, on_ramp, bool(backlog > 0 and mainline)
 
 
+def vtype_accel(vtype: str = CAV_VTYPE, path: str | Path = VTYPES) -> float:
+    """The ``accel`` (m/s²) of ``vtype`` in the vType file ``path``: the acceleration safegap's
+    controllers are given at the bottleneck, so that they drive the vehicle SUMO's own models
+    (its CACC and ACC vTypes, its human drivers) drive, 2.6 m/s², rather than their own
+    comfort default (A_a = 1 m/s², the paper's). Raises :class:`ValueError` naming the file
+    when the vType or its ``accel`` is missing."""
+    for node in ET.parse(path).getroot().iter("vType"):
+        if node.get("id") == vtype:
+            accel = node.get("accel")
+            if accel is None:
+                raise ValueError(f"{path}: vType {vtype!r} has no accel")
+            return float(accel)
+    raise ValueError(f"{path}: no vType {vtype!r}")
+
+
 def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
     """Runs ``cfg`` with its per-run files in ``folder`` (the mix, the detector file and its
     output, ``config.json`` with SUMO's command line) and returns its summary."""
@@ -373,8 +392,9 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
 
             control = PlatoonControl(
                 libsumo,
-                vtypes=["cav"],
+                vtypes=[CAV_VTYPE],
                 controller=driver.controller,
+                params={"accel": vtype_accel()},
                 network=driver.network,
                 delay_samples=cfg.delay_samples,
                 record=False,
@@ -389,7 +409,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
             for v in sim.getDepartedIDList():
                 # With sumo_headway the plugin sets a controlled cav's tau itself (and restores
                 # the vType's where SUMO drives it).
-                if libsumo.vehicle.getTypeID(v) == "cav" and not (control and cfg.sumo_headway):
+                if libsumo.vehicle.getTypeID(v) == CAV_VTYPE and not (control and cfg.sumo_headway):
                     libsumo.vehicle.setTau(v, CAV_TAU_S)
             for c in sim.getCollisions():
                 contacts.add((c.collider, c.victim))

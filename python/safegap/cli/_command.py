@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import argparse
 import inspect
-from collections.abc import Callable
-from typing import TypeAlias
+import json
+from collections.abc import Callable, Iterable
+from typing import Any, TypeAlias
 
 #: The sub-parsers a module's ``add_parser`` adds its command to (a string: argparse's class is
 #: generic only to type checkers).
@@ -48,3 +49,25 @@ def add_seed_and_duration(parser: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--duration``, the options of every command that runs SUMO once."""
     parser.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
     parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
+
+
+def key_values(items: Iterable[str], flag: str) -> dict[str, Any]:
+    """``KEY=JSON`` command-line items (``flag``'s, e.g. ``--set``) as a dict. Raises
+    :class:`~safegap.errors.InvalidParameterError` naming ``flag`` for an item without ``=``
+    or a key, and naming the key for a value that is not JSON."""
+    from safegap.errors import InvalidParameterError
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InvalidParameterError(
+                f"{flag} {item!r} is invalid: expected KEY=JSON", flag, item, "KEY=JSON"
+            )
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            raise InvalidParameterError(
+                f"{flag} {item!r} is invalid: the value is not JSON", key, value, "a JSON value"
+            ) from None
+    return out

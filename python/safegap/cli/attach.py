@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command, add_seed_and_duration
+from safegap.cli._command import Subparsers, add_command, add_seed_and_duration, key_values
 from safegap.registry import CORE_CONTROLLERS
 
 
@@ -31,6 +31,13 @@ def add_parser(subparsers: Subparsers) -> None:
         "--sumo-headway",
         action="store_true",
         help="set each controlled vehicle's SUMO tau to its safe distance's headway D + 2 dt",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=JSON",
+        help="a keyword argument of the controller (repeatable), e.g. accel=2.6",
     )
     p.add_argument("--out", type=Path, default=Path("results/attach"), help="output folder")
     p.add_argument("--gui", action="store_true", help="open sumo-gui (starts without a click)")
@@ -58,6 +65,7 @@ def _attach(args: argparse.Namespace) -> int:
         keep_lane=args.keep_lane,
         yield_to_merging=args.yield_to_merging,
         sumo_headway=args.sumo_headway,
+        params=key_values(args.param, "--param"),
     )
     paths = result.write(args.out)
     s = result.summary

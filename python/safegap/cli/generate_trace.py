@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
-from typing import Any
 
-from safegap.cli._command import Subparsers, add_command
-from safegap.errors import InvalidParameterError
+from safegap.cli._command import Subparsers, add_command, key_values
 
 
 def add_parser(subparsers: Subparsers) -> None:
@@ -35,19 +32,7 @@ def _generate_command(args: argparse.Namespace) -> int:
     """
     from safegap.traces import generate_trace, write_trace_csv
 
-    params: dict[str, Any] = {}
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise InvalidParameterError(
-                f"--set {item!r} is invalid: expected KEY=JSON", "--set", item, "KEY=JSON"
-            )
-        try:
-            params[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            raise InvalidParameterError(
-                f"--set {item!r} is invalid: the value is not JSON", key, value, "a JSON value"
-            ) from None
+    params = key_values(args.set, "--set")
     frame = generate_trace(args.n_steps, seed=args.seed, params=params or None)
     write_trace_csv(frame, args.out)
     print(f"wrote {len(frame)} samples to {args.out}")

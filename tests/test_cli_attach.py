@@ -1,0 +1,77 @@
+"""``safegap attach`` on the bundled plain-SUMO scenario, with a controller keyword argument from
+the command line (``--param NAME=JSON``), and the ``KEY=JSON`` parser it shares with
+``safegap generate-trace --set``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from safegap.cli import main
+from safegap.cli._command import key_values
+from safegap.errors import InvalidParameterError
+
+HIGHWAY_MIXED = (
+    Path(__file__).resolve().parents[1]
+    / "python"
+    / "safegap"
+    / "scenarios"
+    / "highway-mixed"
+    / "highway-mixed.sumocfg"
+)
+
+
+def test_key_values_parse_json_and_name_what_is_wrong() -> None:
+    assert key_values(["accel=2.6", 'guard="none"', " k1 =1"], "--param") == {
+        "accel": 2.6,
+        "guard": "none",
+        "k1": 1,
+    }
+    assert key_values([], "--param") == {}
+    with pytest.raises(InvalidParameterError, match="--param 'accel' is invalid") as e:
+        key_values(["accel"], "--param")
+    assert e.value.parameter == "--param"
+    with pytest.raises(InvalidParameterError, match="not JSON") as e:
+        key_values(["accel=fast"], "--param")
+    assert e.value.parameter == "accel"
+
+
+def test_attach_passes_the_params_to_the_controller(tmp_path: Path) -> None:
+    out = tmp_path / "attach"
+    code = main(
+        [
+            "attach",
+            str(HIGHWAY_MIXED),
+            "--vtype",
+            "cav",
+            "--controller",
+            "idc",
+            "--duration",
+            "20",
+            "--param",
+            "accel=2.6",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    configs = [json.loads(p.read_text()) for p in out.glob("*.json")]
+    assert any(c.get("plugin", {}).get("params") == {"accel": 2.6} for c in configs), configs
+    # An unknown keyword is the controller's error, naming it.
+    with pytest.raises(Exception, match="acceleration"):
+        main(
+            [
+                "attach",
+                str(HIGHWAY_MIXED),
+                "--vtype",
+                "cav",
+                "--duration",
+                "1",
+                "--param",
+                "acceleration=2.6",
+                "--out",
+                str(tmp_path / "bad"),
+            ]
+        )
