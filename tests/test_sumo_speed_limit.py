@@ -53,14 +53,18 @@ def _write_scenario(folder: Path) -> Path:
     return write_config(folder, "s", DT)
 
 
-@pytest.fixture(scope="module")
-def trace(tmp_path_factory: pytest.TempPathFactory) -> list[tuple[float, str, str, float, float]]:
-    """(time, cav, edge, speed, allowed speed) of every commanded cav at every step."""
-    import libsumo
+@pytest.fixture(scope="module", params=["libsumo", "traci"])
+def trace(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> list[tuple[float, str, str, float, float]]:
+    """(time, cav, edge, speed, allowed speed) of every commanded cav at every step, with
+    libsumo (the plugin asks for the allowed speed) and over TraCI (it subscribes to it)."""
+    import importlib
 
     from safegap.sumo import PlatoonControl
     from safegap.sumo.plugin import sumo_command
 
+    libsumo = importlib.import_module(request.param)
     cfg = _write_scenario(tmp_path_factory.mktemp("limit"))
     libsumo.start(sumo_command(cfg, extra=["--no-warnings", "true"]))
     rows: list[tuple[float, str, str, float, float]] = []

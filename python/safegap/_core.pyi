@@ -732,6 +732,7 @@ class TrafficSession:
         speed_of: Callable[[str], float] | None = None,
         leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
         speed_caps: Mapping[str, float] | None = None,
+        limit_of: Callable[[str], float] | None = None,
     ) -> tuple[
         list[str],
         list[float],

@@ -255,14 +255,15 @@ impl PyTrafficSession {
     }
 
     /// One step at `time_s` from SUMO's subscription `results` (every controlled vehicle with
-    /// the first six `variables`: five of its state and its allowed speed, the road's limit
-    /// its command keeps to, none when absent; and the seventh, its leader, unless `leader_of`
-    /// is given; any
+    /// the first five `variables`, its state; the sixth, its allowed speed, the road's limit
+    /// its command keeps to (none when absent), unless `limit_of` is given; and the seventh,
+    /// its leader, unless `leader_of` is given; any
     /// other vehicle with at least the speed, or, with `speed_of`, a callable `speed_of(id)`
     /// asked for the speed of each sensed leader not in `results`). `leader_of(id,
     /// sensor_range_m)`: a callable returning a vehicle's leader as `(id, distance)` (`None` or
     /// `("", …)`: none), such as libsumo's `vehicle.getLeader`, so that libsumo users need not
-    /// subscribe every controlled vehicle to its leader nor any other vehicle to its speed.
+    /// subscribe every controlled vehicle to its leader nor any other vehicle to its speed;
+    /// `limit_of(id)` likewise its allowed speed (libsumo's `vehicle.getAllowedSpeed`).
     /// Returns `(ids, speeds, taken, release, modes, missing, headways)`: the commands that
     /// changed (the vehicles' ids and their speeds, m/s, two lists in the same order, ready for
     /// `map(setSpeed, ids, speeds)`), the ids among them that had no command in force (taken
@@ -272,8 +273,10 @@ impl PyTrafficSession {
     /// h = D + 2·dt (s) changed by more than 5 % (`TrafficCommands::headways`). `speed_caps`: `{id: m/s}`, upper limits of this
     /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
     /// command.
-    #[allow(clippy::type_complexity)]
-    #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None))]
+    // Python's keyword arguments, one per optional input.
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None,
+        limit_of=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -282,6 +285,7 @@ impl PyTrafficSession {
         speed_of: Option<&Bound<'py, PyAny>>,
         leader_of: Option<&Bound<'py, PyAny>>,
         speed_caps: Option<&Bound<'py, PyDict>>,
+        limit_of: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -343,8 +347,14 @@ impl PyTrafficSession {
                     None => f64::INFINITY,
                 });
             }
-            // Not subscribed (or not a number): no limit.
-            limits.push(number(&values, allowed_c)?);
+            // Not subscribed (or not a number), or not known to SUMO any more: no limit.
+            limits.push(match limit_of {
+                Some(f) => f
+                    .call1((id,))
+                    .and_then(|v| v.extract::<f64>())
+                    .unwrap_or(f64::NAN),
+                None => number(&values, allowed_c)?,
+            });
             decels.push(veh.decel_mps2);
             index_of_slot[slot] = keys.len();
             slots.push(slot);

@@ -290,9 +290,20 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         compiled = getattr(traci_module, "_libsumo", None)
         get_speed = getattr(compiled, "vehicle_getSpeed", traci_module.vehicle.getSpeed)
         get_leader = getattr(compiled, "vehicle_getLeader", traci_module.vehicle.getLeader)
+        get_limit = getattr(
+            compiled, "vehicle_getAllowedSpeed", traci_module.vehicle.getAllowedSpeed
+        )
         self._set_speed = getattr(compiled, "vehicle_setSpeed", traci_module.vehicle.setSpeed)
         self._speed_of = None if subscribe_others else get_speed
         self._leader_of = None if subscribe_leaders else get_leader
+        # The allowed speed likewise: asked for with libsumo (a direct call costs less than a
+        # subscribed variable), subscribed over TraCI.
+        self._limit_of = None if remote else get_limit
+        self._subscribed = tuple(
+            c
+            for c in self._variables[:-1]
+            if not (c == tc.VAR_ALLOWED_SPEED and self._limit_of is not None)
+        )
         self.config = {
             "vtypes": sorted(self.vtypes),
             "select": getattr(select, "__name__", None) if select else None,
@@ -367,7 +378,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 # A vehicle gone mid-step (removed by the user's loop): no caps this step.
                 self.errors.append(f"t = {now:.2f} s: merging: {exc}")
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
-            results, now, self._speed_of, self._leader_of, caps
+            results, now, self._speed_of, self._leader_of, caps, self._limit_of
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -581,7 +592,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 if self._speed_of is None:
                     vehicle.subscribe(v, (tc.VAR_SPEED,))
                 continue
-            vehicle.subscribe(v, self._variables[:-1])
+            vehicle.subscribe(v, self._subscribed)
             if self._leader_of is None:
                 vehicle.subscribeLeader(v, self.sensor_range_m)
             self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v), vehicle.getDecel(v))
