@@ -59,8 +59,9 @@ def test_attach_passes_the_params_to_the_controller(tmp_path: Path) -> None:
     assert code == 0
     configs = [json.loads(p.read_text()) for p in out.glob("*.json")]
     assert any(c.get("plugin", {}).get("params") == {"accel": 2.6} for c in configs), configs
-    # An unknown keyword is the controller's error, naming it.
-    with pytest.raises(Exception, match="acceleration"):
+    # The params reach the controller: an unknown keyword is its error, naming `params` and
+    # the keyword.
+    with pytest.raises(InvalidParameterError, match="acceleration") as e:
         main(
             [
                 "attach",
@@ -75,3 +76,4 @@ def test_attach_passes_the_params_to_the_controller(tmp_path: Path) -> None:
                 str(tmp_path / "bad"),
             ]
         )
+    assert e.value.parameter == "params"

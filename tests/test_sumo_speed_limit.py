@@ -126,3 +126,39 @@ def test_a_lower_limit_is_reached_at_the_deceleration_then_kept(trace) -> None:
     late = [r for r in rows if r[0] >= settle]
     assert late, "c2 stays commanded"
     assert max(r[3] - r[4] for r in late) <= 1e-6
+
+
+def test_a_vehicle_whose_limit_cannot_be_asked_is_no_longer_controlled(tmp_path: Path) -> None:
+    # libsumo raises for a vehicle it does not know any more (gone mid-step): the vehicle is
+    # dropped from control as when its leader cannot be asked, never commanded without a limit.
+    import libsumo
+
+    from safegap.sumo import PlatoonControl
+    from safegap.sumo.plugin import sumo_command
+
+    libsumo.start(sumo_command(_write_scenario(tmp_path), extra=["--no-warnings", "true"]))
+    listener = None
+    try:
+        control = PlatoonControl(
+            libsumo, vtypes=["cav"], controller="idc", network="mmwave", delays="none"
+        )
+        listener = libsumo.addStepListener(control)
+        for _ in range(20):
+            libsumo.simulationStep()
+        assert "c1" in control._commanded
+        ask = control._limit_of
+
+        def failing(v: str) -> float:
+            if v == "c1":
+                raise libsumo.TraCIException(f"Vehicle '{v}' is not known")
+            return ask(v)
+
+        control._limit_of = failing
+        libsumo.simulationStep()
+        assert "c1" in control.vanished
+        assert "c1" not in control.session
+        assert "c2" in control.session
+    finally:
+        if listener is not None:
+            libsumo.removeStepListener(listener)
+        libsumo.close()

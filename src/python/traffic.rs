@@ -340,6 +340,18 @@ impl PyTrafficSession {
                     None => py.None().into_bound(py),
                 },
             };
+            // Not subscribed (or not a number): no limit; a vehicle SUMO cannot be asked about
+            // any more is gone mid-step, as for its leader.
+            let limit = match limit_of {
+                Some(f) => match f.call1((id,)) {
+                    Ok(v) => v.extract::<f64>()?,
+                    Err(_) => {
+                        missing.append(id)?;
+                        continue;
+                    }
+                },
+                None => number(&values, allowed_c)?,
+            };
             raw_leaders.push(leader_of_value(&leader).map(|(id, d)| (id, d + veh.min_gap_m)));
             if let Some(c) = caps_given {
                 caps.push(match c.get_item(id)? {
@@ -347,14 +359,7 @@ impl PyTrafficSession {
                     None => f64::INFINITY,
                 });
             }
-            // Not subscribed (or not a number), or not known to SUMO any more: no limit.
-            limits.push(match limit_of {
-                Some(f) => f
-                    .call1((id,))
-                    .and_then(|v| v.extract::<f64>())
-                    .unwrap_or(f64::NAN),
-                None => number(&values, allowed_c)?,
-            });
+            limits.push(limit);
             decels.push(veh.decel_mps2);
             index_of_slot[slot] = keys.len();
             slots.push(slot);

@@ -236,9 +236,20 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             communication=Communication(delays=delays, delay_samples=delay_samples),
             controllers={spec.params: dict(params or {})},
         )
+        from safegap.scenario import ScenarioError
         from safegap.sumo.controllers import make_controller
 
-        self._controller = make_controller(controller, self.scenario, seed=self.seed)
+        try:
+            self._controller = make_controller(controller, self.scenario, seed=self.seed)
+        except ScenarioError as exc:
+            # No scenario file here: the keyword arguments are the caller's own.
+            raise InvalidParameterError(
+                f"params = {dict(params or {})!r} is invalid for controller {controller!r}: "
+                f"{exc.problem}",
+                "params",
+                repr(dict(params or {})),
+                f"keyword arguments of safegap._core's {controller} controller",
+            ) from exc
         tc = self.tc
         self._variables = (
             tc.VAR_DISTANCE,
