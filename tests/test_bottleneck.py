@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -233,6 +234,29 @@ def test_a_bottleneck_spec_with_another_runner_keeps_distinct_ids() -> None:
         RunSpec("x", "merge", "scdc", 0, runner="nope")
 
 
+def _write_summaries(
+    out: Path,
+    specs: list[RunSpec],
+    flow: Callable[[RunSpec], float],
+    queued: Callable[[RunSpec], bool],
+) -> None:
+    """Run summaries written by hand (no SUMO), with the given flow and queue state per run."""
+    for s in specs:
+        folder = run_dir(out, s)
+        folder.mkdir(parents=True, exist_ok=True)
+        row = {
+            "controller": s.controller,
+            "penetration": dict(s.overrides)["penetration"],
+            "seed": s.seed,
+            "flow_veh_per_h_per_lane": flow(s),
+            "mean_speed_mps": 25.0,
+            "queued": queued(s),
+            "contacts": 0,
+            "run_id": s.run_id,
+        }
+        (folder / f"{s.run_id}.summary.json").write_text(json.dumps(row))
+
+
 def test_analyse_judges_with_the_flows_and_names_the_runs_without_a_queue(tmp_path: Path) -> None:
     # Summaries written by hand (no SUMO): the claim rows are computed from these flows, and a
     # run without a queue on an approach is named as a lower bound.
@@ -241,20 +265,9 @@ def test_analyse_judges_with_the_flows_and_names_the_runs_without_a_queue(tmp_pa
     )
     specs = bottleneck.plan(sweep)
     flows = {"human": 2000.0, "idc-6g": 4400.0, "scdc": 3000.0}
-    for s in specs:
-        folder = run_dir(tmp_path, s)
-        folder.mkdir(parents=True, exist_ok=True)
-        row = {
-            "controller": s.controller,
-            "penetration": dict(s.overrides)["penetration"],
-            "seed": s.seed,
-            "flow_veh_per_h_per_lane": flows[s.controller],
-            "mean_speed_mps": 25.0,
-            "queued": s.controller != "scdc",
-            "contacts": 0,
-            "run_id": s.run_id,
-        }
-        (folder / f"{s.run_id}.summary.json").write_text(json.dumps(row))
+    _write_summaries(
+        tmp_path, specs, lambda s: flows[s.controller], lambda s: s.controller != "scdc"
+    )
     claims = {c["claim"]: c for c in bottleneck.analyse(tmp_path, specs)}
     three, ten, target, contact = claims.values()
     assert f"{4400 / 2000:.2f}×" in three["measured"]
@@ -271,6 +284,31 @@ def test_analyse_judges_with_the_flows_and_names_the_runs_without_a_queue(tmp_pa
     top = agg[agg["penetration"] == 1.0].set_index("controller")
     assert top.loc["idc-6g", "ratio_to_human_only"] == pytest.approx(4400 / 2000)
     assert not top.loc["scdc", "queued_in_every_run"]
+
+
+def test_the_target_needs_every_seed_at_twice_its_own_human_only_flow(tmp_path: Path) -> None:
+    # Two seeds: the mean is 2.05x the human-only flow, but seed 1 reaches only 1.9x of its
+    # own human-only run, so the target is not confirmed; the row gives the per-seed range.
+    sweep = bottleneck.BottleneckSweep(
+        penetrations=(0.0, 1.0), controllers=("idc-6g", "scdc"), seeds=2
+    )
+    specs = bottleneck.plan(sweep)
+    flows = {
+        ("human", 0): 2000.0,
+        ("human", 1): 2000.0,
+        ("idc-6g", 0): 4400.0,
+        ("idc-6g", 1): 3800.0,
+        ("scdc", 0): 2500.0,
+        ("scdc", 1): 2500.0,
+    }
+    _write_summaries(tmp_path, specs, lambda s: flows[(s.controller, s.seed)], lambda s: True)
+    summary = bottleneck.summaries(tmp_path, specs)
+    assert sorted(bottleneck.per_seed_ratios(summary, "idc-6g", 1.0)) == [1.9, 2.2]
+    target = {c["claim"]: c for c in bottleneck.analyse(tmp_path, specs)}[
+        "Bottleneck target: IDC on 6G at 100 % ≥ 2× human-only and above every peer"
+    ]
+    assert "= 2.05× human-only, per seed 1.90–2.20×" in target["measured"]
+    assert target["verdict"] == "not confirmed"
 
 
 def test_the_report_header_describes_the_bottleneck_sweep_that_ran(tmp_path: Path) -> None:

@@ -51,6 +51,7 @@ __all__ = [
     "lane_column",
     "lane_flows",
     "mix_routes",
+    "per_seed_ratios",
     "plan",
     "queue_state",
     "run",
@@ -672,6 +673,19 @@ def figure(agg: pd.DataFrame, path: Path) -> Path:
     return path
 
 
+def per_seed_ratios(s: pd.DataFrame, controller: str, penetration: float) -> list[float]:
+    """``controller``'s flow at ``penetration`` over the human-only flow, one ratio per seed:
+    each run against the human-only run of its own seed (the pooled human-only mean where that
+    seed has none)."""
+    human = s[s["controller"] == "human"].set_index("seed")["flow_veh_per_h_per_lane"]
+    pooled = float(human.mean())
+    rows = s[(s["controller"] == controller) & np.isclose(s["penetration"], penetration)]
+    return [
+        float(r.flow_veh_per_h_per_lane) / float(human.get(r.seed, pooled))
+        for r in rows.itertuples()
+    ]
+
+
 def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[dict[str, Any]]:
     """Writes ``bottleneck/summary.csv``, ``aggregate.csv`` and ``bottleneck.png`` and returns
     the report's rows: the paper's two capacity claims judged with flows (``settled``: the
@@ -730,18 +744,27 @@ def analyse(out: Path, specs: Sequence[RunSpec], *, settled: str = "") -> list[d
     ]
     peers = {c: at(c, top) for c in controllers if c != "idc-6g" and math.isfinite(at(c, top))}
     best_peer = max(peers, key=lambda c: peers[c]) if peers else None
+    seed_ratios = per_seed_ratios(s, "idc-6g", top)
+    spread = (
+        f", per seed {min(seed_ratios):.2f}–{max(seed_ratios):.2f}× of its own human-only run"
+        if len(seed_ratios) > 1
+        else ""
+    )
     claims.append(
         claim(
             "Bottleneck target: IDC on 6G at 100 % ≥ 2× human-only and above every peer",
-            f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only (downstream lanes "
-            f"{' / '.join(DOWNSTREAM)}: {lanes_at('idc-6g', top)} veh/h); best other "
+            f"IDC 6G {idc6:.0f} veh/h/lane = {idc6 / human:.2f}× human-only{spread} (downstream "
+            f"lanes {' / '.join(DOWNSTREAM)}: {lanes_at('idc-6g', top)} veh/h); best other "
             + (
                 f"{BOTTLENECK_CONTROLLERS[best_peer].label} {peers[best_peer]:.0f}"
                 if best_peer
                 else "none"
             )
-            + caveat,
-            idc6 >= 2 * human and all(idc6 > v for v in peers.values()),
+            + caveat
+            + "; confirmed only if every seed reaches 2×",
+            idc6 >= 2 * human
+            and all(r >= 2.0 for r in seed_ratios)
+            and all(idc6 > v for v in peers.values()),
         )
     )
     contacts = int(s["contacts"].fillna(0).sum())
