@@ -25,24 +25,24 @@ RAMP_VEHICLES = 12
 
 def _write_scenario(folder: Path) -> Path:
 
-    (folder / "m.nod.xml").write_text(
-        '<nodes><node id="a" x="0" y="0"/><node id="b" x="600" y="0"/>'
-        '<node id="r" x="300" y="-150"/><node id="c" x="900" y="0"/>'
-        '<node id="d" x="1500" y="0"/></nodes>'
-    )
-    (folder / "m.edg.xml").write_text(
-        '<edges><edge id="main" from="a" to="b" numLanes="1" speed="30"/>'
-        '<edge id="ramp" from="r" to="b" numLanes="1" speed="20"/>'
-        '<edge id="acc" from="b" to="c" numLanes="2" speed="30"/>'
-        '<edge id="down" from="c" to="d" numLanes="1" speed="30"/></edges>'
-    )
     # The acceleration lane acc_0 has no successor: its vehicles must change to acc_1.
     (folder / "m.con.xml").write_text(
         '<connections><connection from="main" to="acc" fromLane="0" toLane="1"/>'
         '<connection from="ramp" to="acc" fromLane="0" toLane="0"/>'
         '<connection from="acc" to="down" fromLane="1" toLane="0"/></connections>'
     )
-    build_net(folder, "m", connections=True)
+    build_net(
+        folder,
+        "m",
+        connections=True,
+        nodes={"a": (0, 0), "b": (600, 0), "r": (300, -150), "c": (900, 0), "d": (1500, 0)},
+        edges=[
+            ("main", "a", "b", 1, 30),
+            ("ramp", "r", "b", 1, 20),
+            ("acc", "b", "c", 2, 30),
+            ("down", "c", "d", 1, 30),
+        ],
+    )
     (folder / "m.rou.xml").write_text(
         f"""<routes>
   <vType id="human" length="5" minGap="2.5" accel="2.6" decel="4.5" emergencyDecel="6"

@@ -27,16 +27,12 @@ SUMO_SEED = 23423
 
 def _write_scenario(folder: Path) -> Path:
 
-    (folder / "n.nod.xml").write_text(
-        '<nodes><node id="a" x="0" y="0"/><node id="b" x="250" y="0"/>'
-        '<node id="c" x="500" y="0"/><node id="d" x="750" y="0"/></nodes>'
+    build_net(
+        folder,
+        "n",
+        nodes={"a": (0, 0), "b": (250, 0), "c": (500, 0), "d": (750, 0)},
+        edges=[("e0", "a", "b", 2, 20), ("e1", "b", "c", 2, 20), ("e2", "c", "d", 2, 20)],
     )
-    (folder / "n.edg.xml").write_text(
-        '<edges><edge id="e0" from="a" to="b" numLanes="2" speed="20"/>'
-        '<edge id="e1" from="b" to="c" numLanes="2" speed="20"/>'
-        '<edge id="e2" from="c" to="d" numLanes="2" speed="20"/></edges>'
-    )
-    build_net(folder, "n")
     platoon = "\n".join(
         f'<vehicle id="{v}" type="cav" route="r" depart="0" departLane="0" '
         f'departPos="{x}" departSpeed="20" insertionChecks="none"/>'

@@ -23,15 +23,12 @@ DROP_AT_S = 10.0
 
 
 def _write_scenario(folder: Path) -> Path:
-    (folder / "s.nod.xml").write_text(
-        '<nodes><node id="a" x="0" y="0"/><node id="b" x="1500" y="0"/>'
-        '<node id="c" x="2600" y="0"/></nodes>'
+    build_net(
+        folder,
+        "s",
+        nodes={"a": (0, 0), "b": (1500, 0), "c": (2600, 0)},
+        edges=[("fast", "a", "b", 1, FAST), ("slow", "b", "c", 1, SLOW)],
     )
-    (folder / "s.edg.xml").write_text(
-        f'<edges><edge id="fast" from="a" to="b" numLanes="1" speed="{FAST}"/>'
-        f'<edge id="slow" from="b" to="c" numLanes="1" speed="{SLOW}"/></edges>'
-    )
-    build_net(folder, "s")
     cavs = "\n".join(
         f'<vehicle id="{v}" type="cav" route="r" depart="0" departPos="{x}" departSpeed="25" '
         'insertionChecks="none"/>'

@@ -4,17 +4,45 @@ a minimal ``.sumocfg`` (the scenarios that the benchmarks and tests write for th
 from __future__ import annotations
 
 import subprocess
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 __all__ = ["build_net", "write_config"]
 
+#: An edge of :func:`build_net`: (id, from node, to node, lanes, speed limit in m/s).
+Edge = tuple[str, str, str, int, float]
 
-def build_net(folder: Path, stem: str, *, connections: bool = False) -> Path:
+
+def build_net(
+    folder: Path,
+    stem: str,
+    *,
+    connections: bool = False,
+    nodes: Mapping[str, tuple[float, float]] | None = None,
+    edges: Iterable[Edge] | None = None,
+) -> Path:
     """Runs the ``netconvert`` of the ``eclipse-sumo`` package in ``folder`` on
     ``{stem}.nod.xml`` and ``{stem}.edg.xml`` (and ``{stem}.con.xml`` with ``connections``),
-    without turnarounds, and returns the ``{stem}.net.xml`` it wrote. Raises
+    without turnarounds, and returns the ``{stem}.net.xml`` it wrote. With ``nodes`` (id: (x,
+    y), m) and ``edges`` it writes those two files first. Raises
     :class:`subprocess.CalledProcessError` (with netconvert's output) when it fails."""
     import sumo
+
+    if nodes is not None:
+        (folder / f"{stem}.nod.xml").write_text(
+            "<nodes>"
+            + "".join(f'<node id="{n}" x="{x:.1f}" y="{y:.1f}"/>' for n, (x, y) in nodes.items())
+            + "</nodes>"
+        )
+    if edges is not None:
+        (folder / f"{stem}.edg.xml").write_text(
+            "<edges>"
+            + "".join(
+                f'<edge id="{e}" from="{a}" to="{b}" numLanes="{lanes}" speed="{speed:g}"/>'
+                for e, a, b, lanes, speed in edges
+            )
+            + "</edges>"
+        )
 
     command = [
         str(Path(sumo.SUMO_HOME) / "bin" / "netconvert"),

@@ -43,20 +43,12 @@ def _scenario(folder: Path, controlled: int, humans: int) -> Path:
     per_lane = -(-total // LANES)
     length = per_lane * SPACING_M + 4000.0
     third = length / 3
-    (folder / "b.nod.xml").write_text(
-        "<nodes>"
-        + "".join(f'<node id="n{k}" x="{k * third:.1f}" y="0"/>' for k in range(4))
-        + "</nodes>"
+    build_net(
+        folder,
+        "b",
+        nodes={f"n{k}": (k * third, 0.0) for k in range(4)},
+        edges=[(f"e{k}", f"n{k}", f"n{k + 1}", LANES, 30.0) for k in range(3)],
     )
-    (folder / "b.edg.xml").write_text(
-        "<edges>"
-        + "".join(
-            f'<edge id="e{k}" from="n{k}" to="n{k + 1}" numLanes="{LANES}" speed="30"/>'
-            for k in range(3)
-        )
-        + "</edges>"
-    )
-    build_net(folder, "b")
     rows = []
     # Cavs and humans mixed in a fixed pseudo-random order (platoons of a few cavs each).
     kinds = ["cav"] * controlled + ["human"] * humans
