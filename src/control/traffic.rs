@@ -16,6 +16,9 @@
 //!                              a controlled vehicle that already has a closer follower)
 //!              =  free         otherwise (no leader in range): left to the simulator
 //! mode(f_k)    =  cooperative
+//! mode(i)      =  junction     whatever the above, where the caller says the simulator drives
+//!                              i (`TrafficState::simulator_drives`: SUMO at a junction where i
+//!                              may have to stop or yield); i stays in its platoon, uncommanded
 //! ```
 //!
 //! A cycle of links (a ring road full of controlled vehicles) is broken at its largest gap, whose
@@ -99,18 +102,23 @@ pub enum Mode {
     Sensor = 1,
     /// Follows a controlled predecessor: beacons with drawn delays, emergency messages.
     Cooperative = 2,
+    /// At a junction where it may have to stop or yield (a traffic light, a minor road, a
+    /// zipper), as the caller says (`TrafficState::simulator_drives`): left to the simulator's
+    /// own model, which keeps the junction's rules, whatever its platoon.
+    Junction = 3,
 }
 
 impl Mode {
     /// Every mode, by its code.
-    pub const ALL: [Mode; 3] = [Mode::Free, Mode::Sensor, Mode::Cooperative];
+    pub const ALL: [Mode; 4] = [Mode::Free, Mode::Sensor, Mode::Cooperative, Mode::Junction];
 
-    /// `"free"`, `"sensor"` or `"cooperative"`.
+    /// `"free"`, `"sensor"`, `"cooperative"` or `"junction"`.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Free => "free",
             Mode::Sensor => "sensor",
             Mode::Cooperative => "cooperative",
+            Mode::Junction => "junction",
         }
     }
 }
@@ -195,6 +203,13 @@ pub struct TrafficState<'a> {
     /// Each vehicle's deceleration for coming down to a lower limit, m/s² (> 0; for SUMO its
     /// vType's decel), one per vehicle; empty when `speed_limits` is.
     pub decels_mps2: &'a [f64],
+    /// Vehicles the simulator drives this step whatever their platoon (true), one entry per
+    /// vehicle, or empty for none: for SUMO those approaching or inside a junction where they
+    /// may have to stop or yield, whose rules (signals, right of way, foes inside the junction)
+    /// only SUMO's own model keeps. Their mode is [`Mode::Junction`], they get no command (one
+    /// in force is released) and stay members of their platoon: their followers keep following
+    /// them by beacons and sensing.
+    pub simulator_drives: &'a [bool],
 }
 
 /// What one step commands.
@@ -437,6 +452,13 @@ impl TrafficSession {
         if !state.speed_caps.is_empty() {
             check_lengths(
                 &[("speed_caps", state.speed_caps.len())],
+                n,
+                "one entry per controlled vehicle, like keys, or none",
+            )?;
+        }
+        if !state.simulator_drives.is_empty() {
+            check_lengths(
+                &[("simulator_drives", state.simulator_drives.len())],
                 n,
                 "one entry per controlled vehicle, like keys, or none",
             )?;
@@ -709,7 +731,9 @@ impl TrafficSession {
                 },
             );
             for (k, &i) in chain.iter().enumerate() {
-                let mode = if failed {
+                let mode = if state.simulator_drives.get(i).copied().unwrap_or(false) {
+                    Mode::Junction
+                } else if failed {
                     Mode::Free
                 } else if k == 0 {
                     head_mode
@@ -994,6 +1018,7 @@ mod tests {
         caps: Vec<f64>,
         limits: Vec<f64>,
         decels: Vec<f64>,
+        junction: Vec<bool>,
     }
 
     impl World {
@@ -1012,6 +1037,7 @@ mod tests {
                 caps: Vec::new(),
                 limits: Vec::new(),
                 decels: Vec::new(),
+                junction: Vec::new(),
             }
         }
         fn state(&self) -> TrafficState<'_> {
@@ -1028,6 +1054,7 @@ mod tests {
                 speed_caps: &self.caps,
                 speed_limits: &self.limits,
                 decels_mps2: &self.decels,
+                simulator_drives: &self.junction,
             }
         }
     }
@@ -1220,6 +1247,44 @@ mod tests {
         limited.decels = vec![2.0, 0.0];
         let e = s.step(0.1, &limited.state()).unwrap_err();
         assert!(e.to_string().contains("decels_mps2"), "{e}");
+    }
+
+    #[test]
+    fn a_vehicle_at_a_junction_is_left_to_the_simulator_and_stays_in_its_platoon() {
+        // A sensor head and two followers, all commanded at the first step.
+        let human = human_ahead();
+        let mut w = World::new(
+            &[100.0, 75.0, 50.0],
+            vec![human, ctl(0, 20.0), ctl(1, 20.0)],
+        );
+        let mut s = session(traffic());
+        let c = s.step(0.0, &w.state()).unwrap();
+        assert_eq!(c.set.len(), 3);
+        assert!(c.release.is_empty());
+        // The middle one reaches a junction where it may have to stop: released, mode junction;
+        // the head and the last one stay commanded, the last one still in the same platoon
+        // behind it (cooperative, its predecessor the middle one).
+        w.junction = vec![false, true, false];
+        let c = s.step(0.1, &w.state()).unwrap();
+        assert_eq!(c.release, &[1]);
+        assert!(c.set.iter().all(|&(i, _)| i != 1), "{:?}", c.set);
+        assert!(c.modes.contains(&(1, Mode::Junction)), "{:?}", c.modes);
+        let rows = last_rows(&s, 3);
+        assert_eq!(rows[&11].0, Mode::Junction as u8);
+        assert_eq!(rows[&12], (Mode::Cooperative as u8, rows[&10].1, 11));
+        assert_eq!(rows[&11].1, rows[&10].1);
+        let rec = s.record();
+        let last = rec.key.iter().rposition(|&k| k == 11).unwrap();
+        assert!(rec.vehicle.commanded_speed_mps[last].is_nan());
+        // Past the junction: taken again (a new command, reported as taken).
+        w.junction = Vec::new();
+        let c = s.step(0.2, &w.state()).unwrap();
+        assert!(c.taken.contains(&1), "{:?}", c.taken);
+        assert!(c.modes.contains(&(1, Mode::Cooperative)), "{:?}", c.modes);
+        // One entry per vehicle or none.
+        w.junction = vec![true];
+        let e = s.step(0.3, &w.state()).unwrap_err();
+        assert!(e.to_string().contains("simulator_drives"), "{e}");
     }
 
     #[test]

@@ -272,11 +272,13 @@ impl PyTrafficSession {
     /// (skipped: they left the simulation), and `(id, h)` for commanded vehicles whose headway
     /// h = D + 2·dt (s) changed by more than 5 % (`TrafficCommands::headways`). `speed_caps`: `{id: m/s}`, upper limits of this
     /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
-    /// command.
+    /// command. `junction`: the ids SUMO drives this step whatever their platoon (any
+    /// container with `in`; the plugin's vehicles at a junction where they may have to stop or
+    /// yield): no command, mode `"junction"` (`TrafficState::simulator_drives`).
     // Python's keyword arguments, one per optional input.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None,
-        limit_of=None))]
+        limit_of=None, junction=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -286,6 +288,7 @@ impl PyTrafficSession {
         leader_of: Option<&Bound<'py, PyAny>>,
         speed_caps: Option<&Bound<'py, PyDict>>,
         limit_of: Option<&Bound<'py, PyAny>>,
+        junction: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -314,6 +317,11 @@ impl PyTrafficSession {
         let missing = PyList::empty(py);
         let lookahead = PyFloat::new(py, self.lookahead_m);
         let caps_given = speed_caps.filter(|c| !c.is_empty());
+        let junction = match junction {
+            Some(j) if !j.is_none() && j.len()? > 0 => Some(j),
+            _ => None,
+        };
+        let mut at_junction: Vec<bool> = Vec::new();
         let mut caps: Vec<f64> = Vec::new();
         let mut limits: Vec<f64> = Vec::with_capacity(n);
         let mut decels: Vec<f64> = Vec::with_capacity(n);
@@ -358,6 +366,9 @@ impl PyTrafficSession {
                     Some(v) => v.extract::<f64>()?,
                     None => f64::INFINITY,
                 });
+            }
+            if let Some(j) = junction {
+                at_junction.push(j.contains(id)?);
             }
             limits.push(limit);
             decels.push(veh.decel_mps2);
@@ -441,6 +452,7 @@ impl PyTrafficSession {
             speed_caps: &caps,
             speed_limits: &limits,
             decels_mps2: &decels,
+            simulator_drives: &at_junction,
         };
         let commands = session.step(time_s, &state)?;
         let id = |i: usize| vehicles[slots[i]].id.bind(py);

@@ -20,18 +20,29 @@ def build_net(
     connections: bool = False,
     nodes: Mapping[str, tuple[float, float]] | None = None,
     edges: Iterable[Edge] | None = None,
+    node_types: Mapping[str, str] | None = None,
 ) -> Path:
     """Runs the ``netconvert`` of the ``eclipse-sumo`` package in ``folder`` on
     ``{stem}.nod.xml`` and ``{stem}.edg.xml`` (and ``{stem}.con.xml`` with ``connections``),
     without turnarounds, and returns the ``{stem}.net.xml`` it wrote. With ``nodes`` (id: (x,
-    y), m) and ``edges`` it writes those two files first. Raises
+    y), m) and ``edges`` it writes those two files first; ``node_types`` gives nodes a SUMO
+    junction type (``traffic_light``, ``priority``, …; netconvert's choice otherwise). Raises
     :class:`subprocess.CalledProcessError` (with netconvert's output) when it fails."""
     import sumo
 
     if nodes is not None:
+        types = node_types or {}
+        unknown = sorted(set(types) - set(nodes))
+        if unknown:
+            raise ValueError(f"node_types: {unknown} are not among the nodes")
         (folder / f"{stem}.nod.xml").write_text(
             "<nodes>"
-            + "".join(f'<node id="{n}" x="{x:.1f}" y="{y:.1f}"/>' for n, (x, y) in nodes.items())
+            + "".join(
+                f'<node id="{n}" x="{x:.1f}" y="{y:.1f}"'
+                + (f' type="{types[n]}"' if n in types else "")
+                + "/>"
+                for n, (x, y) in nodes.items()
+            )
             + "</nodes>"
         )
     if edges is not None:

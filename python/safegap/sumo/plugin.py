@@ -58,12 +58,26 @@ CONTROLLED_SPEED_MODE = 32
 #: Lane-change mode with ``keep_lane``: no lane change of SUMO's own.
 KEEP_LANE_MODE = 0
 
-#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative.
+#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative, junction.
 MODE_COLOURS = {
     "free": (160, 160, 160, 255),
     "sensor": (255, 140, 0, 255),
     "cooperative": (0, 150, 255, 255),
+    "junction": (170, 0, 200, 255),
 }
+
+#: The modes in which safegap's controller commands the vehicle (in "free" and "junction"
+#: SUMO drives it).
+COMMANDED_MODES = ("sensor", "cooperative")
+
+#: SUMO's link states at which a vehicle may have to stop or yield without a signal: minor
+#: ('m'), equal ('='), stop ('s'), all-way stop ('w'), zipper ('Z'). A lane with such a link, or
+#: one controlled by a traffic light, leads into a *controlled junction*.
+YIELD_LINK_STATES = frozenset("m=swZ")
+
+#: Room added to a controlled vehicle's braking distance when it approaches a controlled
+#: junction, m: from the stop line this far plus v²/(2b) + 2·v·dt, SUMO drives it.
+JUNCTION_MARGIN_M = 10.0
 
 #: Vehicle parameters set with ``colour_by_mode`` (sumo-gui shows them in a vehicle's parameter
 #: dialog): the safe distance S and the delay bound D the controller planned with, and the mode.
@@ -96,6 +110,11 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     times its speed factor, the speed SUMO's own drivers keep to) is lowered to it, and to a
     lower limit (a slower lane entered) it comes down at the vehicle's ``decel``, never in one
     step; the controller's own ``v_max`` applies on top.
+    Junctions keep their rules: a controlled vehicle on a lane into a junction where it may have
+    to stop or yield (a traffic light, a minor road, a stop, a zipper; :func:`junction_lanes`),
+    within v²/(2b) + 2·v·dt + :data:`JUNCTION_MARGIN_M` of the stop line, or inside such a
+    junction, is driven by SUMO (mode ``"junction"``; it stays in its platoon), so that signals,
+    right of way and foes inside the junction hold for it as for SUMO's own drivers.
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
@@ -366,6 +385,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._lc_held: dict[str, int] = {}
         #: Vehicle-steps in which a controlled vehicle was given a merging vehicle to follow.
         self.yields = 0
+        #: The lanes into controlled junctions ({lane: length}) and the junctions' internal
+        #: lanes behind them: where SUMO drives the controlled vehicles (``junction`` mode).
+        self._junction_approach, self._junction_inside = junction_lanes(traci_module)
+        #: Each controlled vehicle's vType decel (m/s²), for its braking distance there.
+        self._decel: dict[str, float] = {}
+        #: Vehicle-steps in "junction" mode.
+        self.junction_steps = 0
         self._register(traci_module.vehicle.getIDList())
 
     # -- the listener ---------------------------------------------------------------------------
@@ -381,6 +407,14 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
+        junction: set[str] = set()
+        if self._junction_approach or self._junction_inside:
+            try:
+                junction = self._at_junctions()
+            except traci.TraCIException as exc:
+                # A vehicle gone mid-step: it is among the missing below.
+                self.errors.append(f"t = {now:.2f} s: junctions: {exc}")
+            self.junction_steps += len(junction)
         caps = None
         if self._merge_lanes:
             try:
@@ -389,7 +423,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 # A vehicle gone mid-step (removed by the user's loop): no caps this step.
                 self.errors.append(f"t = {now:.2f} s: merging: {exc}")
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
-            results, now, self._speed_of, self._leader_of, caps, self._limit_of
+            results, now, self._speed_of, self._leader_of, caps, self._limit_of, junction
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -437,6 +471,28 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.steps += 1
         self.step_wall_s += time.perf_counter() - wall0
         return True
+
+    def _at_junctions(self) -> set[str]:
+        """The controlled vehicles SUMO drives this step because of a controlled junction (a
+        traffic light, a minor road, a stop, a zipper: its rules, foes and signals are SUMO's
+        junction model's, which a speed command would override): those on a lane into one
+        within v²/(2b) + 2·v·dt + :data:`JUNCTION_MARGIN_M` of its end (b: the vType's decel;
+        SUMO then still stops at its own deceleration), and those inside one."""
+        on_lane = self.traci.lane.getLastStepVehicleIDs
+        vehicle = self.traci.vehicle
+        decel = self._decel
+        out: set[str] = set()
+        for lane, length in self._junction_approach.items():
+            for v in on_lane(lane):
+                if v not in decel:
+                    continue
+                speed = vehicle.getSpeed(v)
+                reach = speed * speed / (2.0 * decel[v]) + 2.0 * speed * self.dt
+                if length - vehicle.getLanePosition(v) <= reach + JUNCTION_MARGIN_M:
+                    out.add(v)
+        for lane in self._junction_inside:
+            out.update(v for v in on_lane(lane) if v in decel)
+        return out
 
     def _merging(self) -> dict[str, float]:
         """``{controlled vehicle: speed cap, m/s}`` for this step (``yield_to_merging``): the
@@ -572,6 +628,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._own_speed_mode.pop(v, None)
         self._own_tau.pop(v, None)
         self._shown.pop(v, None)
+        self._decel.pop(v, None)
 
     def _show_parameters(self, now: float) -> None:
         """Sets :data:`GUI_PARAMETERS` on every vehicle controlled in the last step (from the
@@ -606,7 +663,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             vehicle.subscribe(v, self._subscribed)
             if self._leader_of is None:
                 vehicle.subscribeLeader(v, self.sensor_range_m)
-            self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v), vehicle.getDecel(v))
+            decel = vehicle.getDecel(v)
+            self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v), decel)
+            self._decel[v] = decel
             self._own_speed_mode[v] = vehicle.getSpeedMode(v)
             if self.sumo_headway:
                 self._own_tau[v] = vehicle.getTau(v)
@@ -669,7 +728,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     def summary(self, table: pd.DataFrame | None = None) -> dict[str, Any]:
         """What the control did: vehicles, platoons, modes, contact, guard interventions."""
         t = self.table() if table is None else table
-        commanded = t[t["mode"] != "free"]
+        commanded = t[t["mode"].isin(COMMANDED_MODES)]
         hours = len(commanded) * self.dt / 3600.0
         shares = t["mode"].value_counts(normalize=True) if len(t) else pd.Series(dtype=float)
         gaps = commanded["gap"].to_numpy(dtype=float)
@@ -699,6 +758,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "plugin_step_wall_s": self.step_wall_s / max(self.steps, 1),
             "merge_lanes": [lane for lane, _ in self._merge_lanes],
             "merge_yield_steps": self.yields,
+            "junction_lanes": len(self._junction_approach),
+            "junction_steps": self.junction_steps,
         }
 
     def result(self) -> Any:
@@ -714,6 +775,41 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             self.seed,
             {"plugin": self.config},
         )
+
+
+def junction_lanes(traci_module: Any) -> tuple[dict[str, float], set[str]]:
+    """The lanes into the loaded network's controlled junctions, ``{lane: length}``, and those
+    junctions' internal lanes: a lane leads into a controlled junction when a traffic light
+    controls it or one of its links has a state of :data:`YIELD_LINK_STATES` (its vehicles may
+    have to stop or yield there). Internal lanes: every junction lane reached from such a lane
+    before the next normal lane. Both empty on a network without (a freeway, the bundled
+    scenarios): nothing is asked per step then."""
+    lane_api = traci_module.lane
+    signalled: set[str] = set()
+    for tls in traci_module.trafficlight.getIDList():
+        signalled.update(traci_module.trafficlight.getControlledLanes(tls))
+    approach: dict[str, float] = {}
+    inside: set[str] = set()
+    for lane in lane_api.getIDList():
+        if lane.startswith(":"):
+            continue
+        links = lane_api.getLinks(lane)
+        if lane not in signalled and not any(link[5] in YIELD_LINK_STATES for link in links):
+            continue
+        approach[lane] = lane_api.getLength(lane)
+        todo = [x for link in links for x in (link[4], link[0]) if x.startswith(":")]
+        while todo:
+            internal = todo.pop()
+            if internal in inside:
+                continue
+            inside.add(internal)
+            todo.extend(
+                x
+                for link in lane_api.getLinks(internal)
+                for x in (link[4], link[0])
+                if x.startswith(":")
+            )
+    return approach, inside
 
 
 def merge_lanes(traci_module: Any) -> list[tuple[str, str]]:
@@ -784,8 +880,9 @@ def send_speeds(
 def sumo_command(
     sumocfg: str | Path, *, gui: bool = False, seed: int = 0, extra: Iterable[str] = ()
 ) -> list[str]:
-    """The SUMO command line of :func:`attach`: contact-only collisions (gap ≤ 0) counted and
-    kept (``warn``), and with ``gui`` a sumo-gui that starts and closes by itself."""
+    """The SUMO command line of :func:`attach`: contact-only collisions (gap ≤ 0), inside
+    junctions too, counted and kept (``warn``), and with ``gui`` a sumo-gui that starts and
+    closes by itself."""
     cmd = [
         "sumo-gui" if gui else "sumo",
         "-c",
@@ -796,6 +893,9 @@ def sumo_command(
         "warn",
         "--collision.mingap-factor",
         "0",
+        # Contact inside junctions too (SUMO checks only lanes by default).
+        "--collision.check-junctions",
+        "true",
         "--no-step-log",
         "true",
         "--duration-log.disable",

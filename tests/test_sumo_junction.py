@@ -1,0 +1,134 @@
+"""Controlled vehicles keep a junction's rules, on a scenario this test writes itself: an
+east-west road through a signalised crossing ``C`` (a north-south road crosses it) and then a
+priority junction ``P`` where a minor road joins from the south; human drivers and cavs on every
+road, every cav of the east-west and the minor road under IDC. SUMO's junction model (signals,
+right of way, foes inside the junction) drives a controlled vehicle near and inside such a
+junction (mode ``junction``), IDC everywhere else: zero contact, junctions included, no cav
+enters the crossing on red, and IDC still commands the cavs between the junctions. Without the
+hand-over (a network-wide ``PlatoonControl`` that never sees the junctions) the same scenario has
+red-light entries and contacts (checked, so the test has power). Once through libsumo and once
+through TraCI with ``sumo``."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from safegap.sumo.netgen import build_net, write_config
+
+DT = 0.1
+DURATION_S = 240.0
+
+
+def _write_scenario(folder: Path) -> Path:
+    build_net(
+        folder,
+        "j",
+        nodes={
+            "W": (-600, 0),
+            "C": (0, 0),
+            "P": (300, 0),
+            "E": (900, 0),
+            "S": (0, -500),
+            "N": (0, 500),
+            "Q": (300, -400),
+        },
+        node_types={"C": "traffic_light", "P": "priority"},
+        edges=[
+            ("WC", "W", "C", 1, 16.0),
+            ("CP", "C", "P", 1, 16.0),
+            ("PE", "P", "E", 1, 16.0),
+            ("SC", "S", "C", 1, 16.0),
+            ("CN", "C", "N", 1, 16.0),
+            ("QP", "Q", "P", 1, 13.0),
+        ],
+    )
+    (folder / "j.rou.xml").write_text(
+        """<routes>
+  <vType id="human" length="5" minGap="2.5" decel="4.5" emergencyDecel="6" sigma="0.5"/>
+  <vType id="cav" length="5" minGap="2" accel="2.6" decel="4.5" emergencyDecel="6" sigma="0"/>
+  <vTypeDistribution id="mix" vTypes="human cav" probabilities="0.4 0.6"/>
+  <route id="east" edges="WC CP PE"/>
+  <route id="north" edges="SC CN"/>
+  <route id="minor" edges="QP PE"/>
+  <flow id="e" type="mix" route="east" begin="0" end="200" vehsPerHour="900"
+        departSpeed="max"/>
+  <flow id="n" type="mix" route="north" begin="0" end="200" vehsPerHour="700"
+        departSpeed="max"/>
+  <flow id="m" type="mix" route="minor" begin="0" end="200" vehsPerHour="500"
+        departSpeed="max"/>
+</routes>
+"""
+    )
+    return write_config(folder, "j", DT)
+
+
+def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
+    """One run: the control's summary, the contacts SUMO reports (any pair, at junctions too)
+    and the cavs that entered the crossing ``C`` while their signal was red."""
+    from safegap.sumo import PlatoonControl
+    from safegap.sumo.plugin import sumo_command
+
+    traci = importlib.import_module(module)
+    traci.start(sumo_command(_write_scenario(folder), seed=3, extra=["--no-warnings", "true"]))
+    listener = None
+    contacts: set[tuple[str, str]] = set()
+    red_entries: list[tuple[float, str]] = []
+    try:
+        control = PlatoonControl(traci, vtypes=["cav"], controller="idc", network="mmwave")
+        if not junctions:
+            # As before the hand-over: no lane leads into a controlled junction.
+            control._junction_approach, control._junction_inside = {}, set()
+        listener = traci.addStepListener(control)
+        vehicle = traci.vehicle
+        signal: dict[str, str] = {}
+        while traci.simulation.getTime() < DURATION_S - 1e-9:
+            traci.simulationStep()
+            now = traci.simulation.getTime()
+            contacts.update((c.collider, c.victim) for c in traci.simulation.getCollisions())
+            for v in vehicle.getIDList():
+                if vehicle.getTypeID(v) != "cav":
+                    continue
+                lane = vehicle.getLaneID(v)
+                if lane.startswith(":C_") and signal.get(v) == "r":
+                    red_entries.append((now, v))
+                nxt = vehicle.getNextTLS(v)
+                signal[v] = "" if lane.startswith(":") or not nxt else nxt[0][3].lower()
+        summary = control.summary()
+    finally:
+        if listener is not None:
+            traci.removeStepListener(listener)
+        traci.close()
+    return {"summary": summary, "contacts": contacts, "red_entries": red_entries}
+
+
+@pytest.fixture(scope="module", params=["libsumo", "traci"])
+def handed_over(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    return _run(request.param, tmp_path_factory.mktemp("junction"), junctions=True)
+
+
+def test_controlled_vehicles_keep_the_junctions_rules(handed_over) -> None:
+    s = handed_over["summary"]
+    # The crossing's two approaches (signalised) and the minor road into P; not the major
+    # road into P.
+    assert s["junction_lanes"] == 3
+    assert not handed_over["contacts"], handed_over["contacts"]
+    assert s["collisions"] == 0
+    assert not handed_over["red_entries"], handed_over["red_entries"]
+    assert s["error_count"] == 0, s["errors"]
+
+
+def test_idc_still_drives_between_the_junctions(handed_over) -> None:
+    shares = handed_over["summary"]["mode_share"]
+    assert shares.get("junction", 0.0) > 0.05, shares
+    assert shares.get("sensor", 0.0) + shares.get("cooperative", 0.0) > 0.2, shares
+
+
+def test_without_the_hand_over_cavs_run_red_lights(tmp_path: Path) -> None:
+    # The same scenario with the junctions hidden from the control: the speed commands
+    # override SUMO's junction model, so the test above has power.
+    bare = _run("libsumo", tmp_path, junctions=False)
+    assert bare["red_entries"] or bare["contacts"], "no violation without the hand-over"
