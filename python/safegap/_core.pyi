@@ -1,6 +1,6 @@
 """Type stubs of the compiled core, checked with ``python -m mypy.stubtest safegap._core``."""
 
-from collections.abc import Callable, Collection, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from os import PathLike
 from typing import Any, ClassVar, Literal, final, overload
 
@@ -733,7 +733,7 @@ class TrafficSession:
         leader_of: Callable[[str, float], tuple[str, float] | None] | None = None,
         speed_caps: Mapping[str, float] | None = None,
         limit_of: Callable[[str], float] | None = None,
-        junction: Collection[str] | None = None,
+        handed_over: Mapping[str, str] | None = None,
     ) -> tuple[
         list[str],
         list[float],

@@ -45,8 +45,8 @@ pub use session::{
     SpeedProfile, VehicleColumns,
 };
 pub use traffic::{
-    Leader, Mode, TrafficCommands, TrafficConditions, TrafficDelays, TrafficRecord, TrafficSession,
-    TrafficSetup, TrafficState,
+    Handover, Leader, Mode, TrafficCommands, TrafficConditions, TrafficDelays, TrafficRecord,
+    TrafficSession, TrafficSetup, TrafficState,
 };
 pub use vcdc::{Vcdc, VcdcParams};
 

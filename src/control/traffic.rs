@@ -16,9 +16,10 @@
 //!                              a controlled vehicle that already has a closer follower)
 //!              =  free         otherwise (no leader in range): left to the simulator
 //! mode(f_k)    =  cooperative
-//! mode(i)      =  junction     whatever the above, where the caller says the simulator drives
-//!                              i (`TrafficState::simulator_drives`: SUMO at a junction where i
-//!                              may have to stop or yield); i stays in its platoon, uncommanded
+//! mode(i)      =  junction     whatever the above, where the caller hands i to the simulator
+//!                 or stop      (`TrafficState::simulator_drives`: SUMO at a junction where i
+//!                              may have to stop or yield, or at a stop of i's route); i stays
+//!                              in its platoon, uncommanded
 //! ```
 //!
 //! A cycle of links (a ring road full of controlled vehicles) is broken at its largest gap, whose
@@ -106,19 +107,49 @@ pub enum Mode {
     /// zipper), as the caller says (`TrafficState::simulator_drives`): left to the simulator's
     /// own model, which keeps the junction's rules, whatever its platoon.
     Junction = 3,
+    /// Approaching or at a stop of its route (a bus stop, a parking place), as the caller says:
+    /// left to the simulator's own model, which stops it there.
+    Stop = 4,
+}
+
+/// Why the simulator drives a controlled vehicle this step whatever its platoon
+/// (`TrafficState::simulator_drives`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Handover {
+    /// A junction where it may have to stop or yield: [`Mode::Junction`].
+    Junction,
+    /// A stop of its route: [`Mode::Stop`].
+    Stop,
+}
+
+impl Handover {
+    /// The mode of a vehicle handed over for this reason.
+    pub fn mode(self) -> Mode {
+        match self {
+            Handover::Junction => Mode::Junction,
+            Handover::Stop => Mode::Stop,
+        }
+    }
 }
 
 impl Mode {
     /// Every mode, by its code.
-    pub const ALL: [Mode; 4] = [Mode::Free, Mode::Sensor, Mode::Cooperative, Mode::Junction];
+    pub const ALL: [Mode; 5] = [
+        Mode::Free,
+        Mode::Sensor,
+        Mode::Cooperative,
+        Mode::Junction,
+        Mode::Stop,
+    ];
 
-    /// `"free"`, `"sensor"`, `"cooperative"` or `"junction"`.
+    /// `"free"`, `"sensor"`, `"cooperative"`, `"junction"` or `"stop"`.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Free => "free",
             Mode::Sensor => "sensor",
             Mode::Cooperative => "cooperative",
             Mode::Junction => "junction",
+            Mode::Stop => "stop",
         }
     }
 }
@@ -203,13 +234,14 @@ pub struct TrafficState<'a> {
     /// Each vehicle's deceleration for coming down to a lower limit, m/s² (> 0; for SUMO its
     /// vType's decel), one per vehicle; empty when `speed_limits` is.
     pub decels_mps2: &'a [f64],
-    /// Vehicles the simulator drives this step whatever their platoon (true), one entry per
-    /// vehicle, or empty for none: for SUMO those approaching or inside a junction where they
-    /// may have to stop or yield, whose rules (signals, right of way, foes inside the junction)
-    /// only SUMO's own model keeps. Their mode is [`Mode::Junction`], they get no command (one
-    /// in force is released) and stay members of their platoon: their followers keep following
-    /// them by beacons and sensing.
-    pub simulator_drives: &'a [bool],
+    /// Vehicles the simulator drives this step whatever their platoon (`Some(why)`), one entry
+    /// per vehicle, or empty for none: for SUMO those approaching or inside a junction where
+    /// they may have to stop or yield, whose rules (signals, right of way, foes inside the
+    /// junction) only SUMO's own model keeps, and those approaching or at a stop of their
+    /// route. Their mode is [`Handover::mode`], they get no command (one in force is released)
+    /// and stay members of their platoon: their followers keep following them by beacons and
+    /// sensing.
+    pub simulator_drives: &'a [Option<Handover>],
 }
 
 /// What one step commands.
@@ -731,8 +763,8 @@ impl TrafficSession {
                 },
             );
             for (k, &i) in chain.iter().enumerate() {
-                let mode = if state.simulator_drives.get(i).copied().unwrap_or(false) {
-                    Mode::Junction
+                let mode = if let Some(Some(why)) = state.simulator_drives.get(i) {
+                    why.mode()
                 } else if failed {
                     Mode::Free
                 } else if k == 0 {
@@ -1018,7 +1050,7 @@ mod tests {
         caps: Vec<f64>,
         limits: Vec<f64>,
         decels: Vec<f64>,
-        junction: Vec<bool>,
+        junction: Vec<Option<Handover>>,
     }
 
     impl World {
@@ -1264,7 +1296,7 @@ mod tests {
         // The middle one reaches a junction where it may have to stop: released, mode junction;
         // the head and the last one stay commanded, the last one still in the same platoon
         // behind it (cooperative, its predecessor the middle one).
-        w.junction = vec![false, true, false];
+        w.junction = vec![None, Some(Handover::Junction), None];
         let c = s.step(0.1, &w.state()).unwrap();
         assert_eq!(c.release, &[1]);
         assert!(c.set.iter().all(|&(i, _)| i != 1), "{:?}", c.set);
@@ -1281,8 +1313,16 @@ mod tests {
         let c = s.step(0.2, &w.state()).unwrap();
         assert!(c.taken.contains(&1), "{:?}", c.taken);
         assert!(c.modes.contains(&(1, Mode::Cooperative)), "{:?}", c.modes);
+        // The head reaches a stop of its route: released, mode stop; its follower still
+        // cooperative behind it.
+        w.junction = vec![Some(Handover::Stop), None, None];
+        let c = s.step(0.25, &w.state()).unwrap();
+        assert_eq!(c.release, &[0]);
+        let rows = last_rows(&s, 3);
+        assert_eq!(rows[&10].0, Mode::Stop as u8);
+        assert_eq!(rows[&11].0, Mode::Cooperative as u8);
         // One entry per vehicle or none.
-        w.junction = vec![true];
+        w.junction = vec![Some(Handover::Stop)];
         let e = s.step(0.3, &w.state()).unwrap_err();
         assert!(e.to_string().contains("simulator_drives"), "{e}");
     }

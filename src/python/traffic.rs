@@ -18,7 +18,7 @@ use super::control::{network_profile, PyController};
 use super::convert::{count, f64_vec};
 use super::session::CONDITION_COLUMNS;
 use crate::control::{
-    zipper_caps as zipper, ConditionSeries, Conditions, Leader, MergeVehicle, Mode,
+    zipper_caps as zipper, ConditionSeries, Conditions, Handover, Leader, MergeVehicle, Mode,
     TrafficConditions, TrafficDelays, TrafficSession, TrafficSetup, TrafficState, VehicleColumns,
 };
 use crate::Error;
@@ -272,13 +272,14 @@ impl PyTrafficSession {
     /// (skipped: they left the simulation), and `(id, h)` for commanded vehicles whose headway
     /// h = D + 2·dt (s) changed by more than 5 % (`TrafficCommands::headways`). `speed_caps`: `{id: m/s}`, upper limits of this
     /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
-    /// command. `junction`: the ids SUMO drives this step whatever their platoon (any
-    /// container with `in`; the plugin's vehicles at a junction where they may have to stop or
-    /// yield): no command, mode `"junction"` (`TrafficState::simulator_drives`).
+    /// command. `handed_over`: `{id: "junction" | "stop"}`, the vehicles SUMO drives this step
+    /// whatever their platoon (the plugin's vehicles at a junction where they may have to stop
+    /// or yield, or at a stop of their route): no command, that mode
+    /// (`TrafficState::simulator_drives`).
     // Python's keyword arguments, one per optional input.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None,
-        limit_of=None, junction=None))]
+        limit_of=None, handed_over=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -288,7 +289,7 @@ impl PyTrafficSession {
         leader_of: Option<&Bound<'py, PyAny>>,
         speed_caps: Option<&Bound<'py, PyDict>>,
         limit_of: Option<&Bound<'py, PyAny>>,
-        junction: Option<&Bound<'py, PyAny>>,
+        handed_over: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -317,11 +318,8 @@ impl PyTrafficSession {
         let missing = PyList::empty(py);
         let lookahead = PyFloat::new(py, self.lookahead_m);
         let caps_given = speed_caps.filter(|c| !c.is_empty());
-        let junction = match junction {
-            Some(j) if !j.is_none() && j.len()? > 0 => Some(j),
-            _ => None,
-        };
-        let mut at_junction: Vec<bool> = Vec::new();
+        let handed_over = handed_over.filter(|h| !h.is_empty());
+        let mut handovers: Vec<Option<Handover>> = Vec::new();
         let mut caps: Vec<f64> = Vec::new();
         let mut limits: Vec<f64> = Vec::with_capacity(n);
         let mut decels: Vec<f64> = Vec::with_capacity(n);
@@ -367,8 +365,22 @@ impl PyTrafficSession {
                     None => f64::INFINITY,
                 });
             }
-            if let Some(j) = junction {
-                at_junction.push(j.contains(id)?);
+            if let Some(h) = handed_over {
+                handovers.push(match h.get_item(id)? {
+                    None => None,
+                    Some(why) => Some(match why.extract::<String>()?.as_str() {
+                        "junction" => Handover::Junction,
+                        "stop" => Handover::Stop,
+                        other => {
+                            return Err(Error::invalid(
+                                "handed_over",
+                                format!("{other:?} for {id}"),
+                                "\"junction\" or \"stop\"",
+                            )
+                            .into())
+                        }
+                    }),
+                });
             }
             limits.push(limit);
             decels.push(veh.decel_mps2);
@@ -452,7 +464,7 @@ impl PyTrafficSession {
             speed_caps: &caps,
             speed_limits: &limits,
             decels_mps2: &decels,
-            simulator_drives: &at_junction,
+            simulator_drives: &handovers,
         };
         let commands = session.step(time_s, &state)?;
         let id = |i: usize| vehicles[slots[i]].id.bind(py);

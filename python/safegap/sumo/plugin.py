@@ -58,16 +58,16 @@ CONTROLLED_SPEED_MODE = 32
 #: Lane-change mode with ``keep_lane``: no lane change of SUMO's own.
 KEEP_LANE_MODE = 0
 
-#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative, junction.
+#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative, junction, stop.
 MODE_COLOURS = {
     "free": (160, 160, 160, 255),
     "sensor": (255, 140, 0, 255),
     "cooperative": (0, 150, 255, 255),
     "junction": (170, 0, 200, 255),
+    "stop": (220, 0, 0, 255),
 }
 
-#: The modes in which safegap's controller commands the vehicle (in "free" and "junction"
-#: SUMO drives it).
+#: The modes in which safegap's controller commands the vehicle (in the others SUMO drives it).
 COMMANDED_MODES = ("sensor", "cooperative")
 
 #: SUMO's link states at which a vehicle may have to stop or yield without a signal: minor
@@ -76,8 +76,16 @@ COMMANDED_MODES = ("sensor", "cooperative")
 YIELD_LINK_STATES = frozenset("m=swZ")
 
 #: Room added to a controlled vehicle's braking distance when it approaches a controlled
-#: junction, m: from the stop line this far plus v²/(2b) + 2·v·dt, SUMO drives it.
-JUNCTION_MARGIN_M = 10.0
+#: junction or a stop of its route, m: from this far plus v²/(2b) + 2·v·dt before the stop
+#: line or the stop, SUMO drives it.
+HANDOVER_MARGIN_M = 10.0
+
+#: Steps over which every controlled vehicle is asked once for stops added to its route after
+#: it departed (by the user's loop; stops of its route file are seen at departure): a share
+#: 1/STOP_CHECK_STEPS of them each step, so that the asking costs little at thousands of
+#: vehicles. A stop added less than this many steps before the vehicle reaches it may be seen
+#: too late for SUMO to stop it there.
+STOP_CHECK_STEPS = 100
 
 #: Vehicle parameters set with ``colour_by_mode`` (sumo-gui shows them in a vehicle's parameter
 #: dialog): the safe distance S and the delay bound D the controller planned with, and the mode.
@@ -112,9 +120,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     step; the controller's own ``v_max`` applies on top.
     Junctions keep their rules: a controlled vehicle on a lane into a junction where it may have
     to stop or yield (a traffic light, a minor road, a stop, a zipper; :func:`junction_lanes`),
-    within v²/(2b) + 2·v·dt + :data:`JUNCTION_MARGIN_M` of the stop line, or inside such a
+    within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of the stop line, or inside such a
     junction, is driven by SUMO (mode ``"junction"``; it stays in its platoon), so that signals,
-    right of way and foes inside the junction hold for it as for SUMO's own drivers.
+    right of way and foes inside the junction hold for it as for SUMO's own drivers. Likewise a
+    vehicle that approaches a stop of its route (a bus stop, a parking place) or stands at one
+    (mode ``"stop"``; stops added later by the user's loop are seen within
+    :data:`STOP_CHECK_STEPS` steps).
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
@@ -390,8 +401,14 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._junction_approach, self._junction_inside = junction_lanes(traci_module)
         #: Each controlled vehicle's vType decel (m/s²), for its braking distance there.
         self._decel: dict[str, float] = {}
-        #: Vehicle-steps in "junction" mode.
+        #: Controlled vehicles with a stop of their route still ahead (or being made).
+        self._with_stops: set[str] = set()
+        #: Controlled vehicles in registration order, and where the stop check goes on.
+        self._stop_check: list[str] = []
+        self._stop_check_at = 0
+        #: Vehicle-steps in "junction" and "stop" mode.
         self.junction_steps = 0
+        self.stop_steps = 0
         self._register(traci_module.vehicle.getIDList())
 
     # -- the listener ---------------------------------------------------------------------------
@@ -407,14 +424,21 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        junction: set[str] = set()
-        if self._junction_approach or self._junction_inside:
-            try:
-                junction = self._at_junctions()
-            except traci.TraCIException as exc:
-                # A vehicle gone mid-step: it is among the missing below.
-                self.errors.append(f"t = {now:.2f} s: junctions: {exc}")
-            self.junction_steps += len(junction)
+        handed_over: dict[str, str] = {}
+        try:
+            if self._junction_approach or self._junction_inside:
+                handed_over.update(dict.fromkeys(self._at_junctions(), "junction"))
+            self._check_stops()
+            if self._with_stops:
+                handed_over.update(dict.fromkeys(self._at_stops(), "stop"))
+        except traci.TraCIException as exc:
+            # A vehicle gone mid-step: it is among the missing below.
+            self.errors.append(f"t = {now:.2f} s: junctions and stops: {exc}")
+        for why in handed_over.values():
+            if why == "junction":
+                self.junction_steps += 1
+            else:
+                self.stop_steps += 1
         caps = None
         if self._merge_lanes:
             try:
@@ -423,7 +447,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 # A vehicle gone mid-step (removed by the user's loop): no caps this step.
                 self.errors.append(f"t = {now:.2f} s: merging: {exc}")
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
-            results, now, self._speed_of, self._leader_of, caps, self._limit_of, junction
+            results, now, self._speed_of, self._leader_of, caps, self._limit_of, handed_over
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -476,7 +500,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         """The controlled vehicles SUMO drives this step because of a controlled junction (a
         traffic light, a minor road, a stop, a zipper: its rules, foes and signals are SUMO's
         junction model's, which a speed command would override): those on a lane into one
-        within v²/(2b) + 2·v·dt + :data:`JUNCTION_MARGIN_M` of its end (b: the vType's decel;
+        within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of its end (b: the vType's decel;
         SUMO then still stops at its own deceleration), and those inside one."""
         on_lane = self.traci.lane.getLastStepVehicleIDs
         vehicle = self.traci.vehicle
@@ -488,10 +512,51 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                     continue
                 speed = vehicle.getSpeed(v)
                 reach = speed * speed / (2.0 * decel[v]) + 2.0 * speed * self.dt
-                if length - vehicle.getLanePosition(v) <= reach + JUNCTION_MARGIN_M:
+                if length - vehicle.getLanePosition(v) <= reach + HANDOVER_MARGIN_M:
                     out.add(v)
         for lane in self._junction_inside:
             out.update(v for v in on_lane(lane) if v in decel)
+        return out
+
+    def _check_stops(self) -> None:
+        """Asks the next 1/:data:`STOP_CHECK_STEPS` of the controlled vehicles whether their
+        route has a stop ahead (one added by the user's loop since the last time)."""
+        order = self._stop_check
+        if self._stop_check_at >= len(order):
+            # A round done: the vehicles no longer controlled leave the rotation.
+            order[:] = [v for v in order if v in self._decel]
+            self._stop_check_at = 0
+        if not order:
+            return
+        count = -(-len(order) // STOP_CHECK_STEPS)
+        get_stops = self.traci.vehicle.getStops
+        start = self._stop_check_at
+        for v in order[start : start + count]:
+            if v in self._decel and get_stops(v, 1):
+                self._with_stops.add(v)
+        self._stop_check_at = start + count
+
+    def _at_stops(self) -> set[str]:
+        """The controlled vehicles SUMO drives this step because of a stop of their route: those
+        within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of their next stop's end (along
+        their route) or standing at it. A vehicle with no stop left is dropped from the set."""
+        vehicle = self.traci.vehicle
+        out: set[str] = set()
+        for v in list(self._with_stops):
+            stops = vehicle.getStops(v, 1)
+            if not stops:
+                self._with_stops.discard(v)
+                continue
+            if vehicle.isStopped(v):
+                out.add(v)
+                continue
+            stop = stops[0]
+            edge, index = stop.lane.rsplit("_", 1)
+            distance = vehicle.getDrivingDistance(v, edge, stop.endPos, int(index))
+            speed = vehicle.getSpeed(v)
+            reach = speed * speed / (2.0 * self._decel[v]) + 2.0 * speed * self.dt
+            if 0.0 <= distance <= reach + HANDOVER_MARGIN_M:
+                out.add(v)
         return out
 
     def _merging(self) -> dict[str, float]:
@@ -629,6 +694,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._own_tau.pop(v, None)
         self._shown.pop(v, None)
         self._decel.pop(v, None)
+        self._with_stops.discard(v)
 
     def _show_parameters(self, now: float) -> None:
         """Sets :data:`GUI_PARAMETERS` on every vehicle controlled in the last step (from the
@@ -666,6 +732,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             decel = vehicle.getDecel(v)
             self.session.add(v, vehicle.getLength(v), vehicle.getMinGap(v), decel)
             self._decel[v] = decel
+            self._stop_check.append(v)
+            if vehicle.getStops(v, 1):
+                self._with_stops.add(v)
             self._own_speed_mode[v] = vehicle.getSpeedMode(v)
             if self.sumo_headway:
                 self._own_tau[v] = vehicle.getTau(v)
@@ -760,6 +829,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "merge_yield_steps": self.yields,
             "junction_lanes": len(self._junction_approach),
             "junction_steps": self.junction_steps,
+            "stop_steps": self.stop_steps,
         }
 
     def result(self) -> Any:
@@ -882,28 +952,26 @@ def sumo_command(
 ) -> list[str]:
     """The SUMO command line of :func:`attach`: contact-only collisions (gap ≤ 0), inside
     junctions too, counted and kept (``warn``), and with ``gui`` a sumo-gui that starts and
-    closes by itself."""
-    cmd = [
-        "sumo-gui" if gui else "sumo",
-        "-c",
-        str(sumocfg),
-        "--seed",
-        str(seed),
-        "--collision.action",
-        "warn",
-        "--collision.mingap-factor",
-        "0",
+    closes by itself. ``extra`` is appended; an option of these defaults that ``extra`` also
+    gives is left to ``extra`` (SUMO refuses an option set twice)."""
+    extra = [str(a) for a in extra]
+    given = {a.split("=", 1)[0] for a in extra if a.startswith("-")}
+    defaults = [
+        ("--seed", str(seed)),
+        ("--collision.action", "warn"),
+        ("--collision.mingap-factor", "0"),
         # Contact inside junctions too (SUMO checks only lanes by default).
-        "--collision.check-junctions",
-        "true",
-        "--no-step-log",
-        "true",
-        "--duration-log.disable",
-        "true",
+        ("--collision.check-junctions", "true"),
+        ("--no-step-log", "true"),
+        ("--duration-log.disable", "true"),
     ]
+    cmd = ["sumo-gui" if gui else "sumo", "-c", str(sumocfg)]
+    for option, value in defaults:
+        if option not in given:
+            cmd += [option, value]
     if gui:
-        cmd += ["--start", "--quit-on-end"]
-    return cmd + [str(a) for a in extra]
+        cmd += [o for o in ("--start", "--quit-on-end") if o not in given]
+    return cmd + extra
 
 
 def attach(

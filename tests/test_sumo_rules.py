@@ -1,13 +1,14 @@
-"""Controlled vehicles keep a junction's rules, on a scenario this test writes itself: an
-east-west road through a signalised crossing ``C`` (a north-south road crosses it) and then a
-priority junction ``P`` where a minor road joins from the south; human drivers and cavs on every
-road, every cav of the east-west and the minor road under IDC. SUMO's junction model (signals,
-right of way, foes inside the junction) drives a controlled vehicle near and inside such a
-junction (mode ``junction``), IDC everywhere else: zero contact, junctions included, no cav
-enters the crossing on red, and IDC still commands the cavs between the junctions. Without the
-hand-over (a network-wide ``PlatoonControl`` that never sees the junctions) the same scenario has
-red-light entries and contacts (checked, so the test has power). Once through libsumo and once
-through TraCI with ``sumo``."""
+"""Controlled vehicles keep SUMO's rules at junctions and stops, on a scenario this test writes
+itself: an east-west road through a signalised crossing ``C`` (a north-south road crosses it)
+and then a priority junction ``P`` where a minor road joins from the south; human drivers and
+cavs on every road, every cav under IDC. SUMO's junction model (signals, right of way, foes
+inside the junction) drives a controlled vehicle near and inside such a junction (mode
+``junction``), IDC everywhere else: zero contact, junctions included, no cav enters the crossing
+on red, and IDC still commands the cavs between the junctions. Without the hand-over (a
+``PlatoonControl`` that never sees the junctions) the same scenario has red-light entries or
+contact (checked, so the test has power). Two cavs have a stop: one in its route, one added by
+the loop after it departed; SUMO stops each at its stop (mode ``stop``). Once through libsumo
+and once through TraCI with ``sumo``."""
 
 from __future__ import annotations
 
@@ -21,6 +22,10 @@ from safegap.sumo.netgen import build_net, write_config
 
 DT = 0.1
 DURATION_S = 240.0
+#: (vehicle, edge, end position of its stop, m): "bus" has it in the route file, "late" gets it
+#: from the loop at LATE_STOP_AT_S.
+STOPS = (("bus", "CP", 150.0), ("late", "PE", 400.0))
+LATE_STOP_AT_S = 5.0
 
 
 def _write_scenario(folder: Path) -> Path:
@@ -60,6 +65,10 @@ def _write_scenario(folder: Path) -> Path:
         departSpeed="max"/>
   <flow id="m" type="mix" route="minor" begin="0" end="200" vehsPerHour="500"
         departSpeed="max"/>
+  <vehicle id="late" type="cav" route="east" depart="0" departSpeed="max"/>
+  <vehicle id="bus" type="cav" route="east" depart="20" departSpeed="max">
+    <stop lane="CP_0" endPos="150" duration="10"/>
+  </vehicle>
 </routes>
 """
     )
@@ -67,8 +76,9 @@ def _write_scenario(folder: Path) -> Path:
 
 
 def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
-    """One run: the control's summary, the contacts SUMO reports (any pair, at junctions too)
-    and the cavs that entered the crossing ``C`` while their signal was red."""
+    """One run: the control's summary, the contacts SUMO reports (any pair, at junctions too),
+    the cavs that entered the crossing ``C`` while their signal was red and, per vehicle of
+    :data:`STOPS`, the (edge, position) at which it stood at a stop."""
     from safegap.sumo import PlatoonControl
     from safegap.sumo.plugin import sumo_command
 
@@ -77,6 +87,7 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
     listener = None
     contacts: set[tuple[str, str]] = set()
     red_entries: list[tuple[float, str]] = []
+    stood: dict[str, set[tuple[str, float]]] = {v: set() for v, _, _ in STOPS}
     try:
         control = PlatoonControl(traci, vtypes=["cav"], controller="idc", network="mmwave")
         if not junctions:
@@ -88,6 +99,11 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
         while traci.simulation.getTime() < DURATION_S - 1e-9:
             traci.simulationStep()
             now = traci.simulation.getTime()
+            if abs(now - LATE_STOP_AT_S) < DT / 2:
+                vehicle.setStop("late", "PE", pos=400.0, duration=5.0)
+            for v in stood:
+                if v in vehicle.getIDList() and vehicle.isStopped(v):
+                    stood[v].add((vehicle.getRoadID(v), round(vehicle.getLanePosition(v), 1)))
             contacts.update((c.collider, c.victim) for c in traci.simulation.getCollisions())
             for v in vehicle.getIDList():
                 if vehicle.getTypeID(v) != "cav":
@@ -102,7 +118,12 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
         if listener is not None:
             traci.removeStepListener(listener)
         traci.close()
-    return {"summary": summary, "contacts": contacts, "red_entries": red_entries}
+    return {
+        "summary": summary,
+        "contacts": contacts,
+        "red_entries": red_entries,
+        "stood": stood,
+    }
 
 
 @pytest.fixture(scope="module", params=["libsumo", "traci"])
@@ -132,3 +153,29 @@ def test_without_the_hand_over_cavs_run_red_lights(tmp_path: Path) -> None:
     # override SUMO's junction model, so the test above has power.
     bare = _run("libsumo", tmp_path, junctions=False)
     assert bare["red_entries"] or bare["contacts"], "no violation without the hand-over"
+
+
+def test_controlled_vehicles_stop_at_their_stops(handed_over) -> None:
+    for v, edge, pos in STOPS:
+        stood = handed_over["stood"][v]
+        assert stood, f"{v} never stood at a stop"
+        assert {e for e, _ in stood} == {edge}, stood
+        assert all(abs(x - pos) < 1.0 for _, x in stood), stood
+    assert handed_over["summary"]["stop_steps"] > 0
+
+
+def test_the_command_counts_contact_in_junctions_and_leaves_options_to_the_user() -> None:
+    from safegap.sumo.plugin import sumo_command
+
+    default = sumo_command("x.sumocfg", seed=4)
+    assert default[default.index("--collision.check-junctions") + 1] == "true"
+    assert default[default.index("--seed") + 1] == "4"
+    # An option the caller gives is the caller's (SUMO refuses one set twice).
+    mine = sumo_command(
+        "x.sumocfg", seed=4, gui=True, extra=["--collision.check-junctions", "false", "--start"]
+    )
+    assert mine.count("--collision.check-junctions") == 1
+    assert mine[mine.index("--collision.check-junctions") + 1] == "false"
+    assert mine.count("--start") == 1
+    assert "--quit-on-end" in mine
+    assert mine[:3] == ["sumo-gui", "-c", "x.sumocfg"]
