@@ -8,7 +8,11 @@ on red, and IDC still commands the cavs between the junctions. Without the hand-
 ``PlatoonControl`` that never sees the junctions) the same scenario has red-light entries or
 contact (checked, so the test has power). Two cavs have a stop: one in its route, one added by
 the loop after it departed; SUMO stops each at its stop (mode ``stop``). Once through libsumo
-and once through TraCI with ``sumo``."""
+and once through TraCI with ``sumo``. A second scenario has a lane drop (three lanes to two)
+and then an exit that only the right lane leads to: a cav near the end of a lane that does not
+lead where its route goes is SUMO's to change lanes or stop (mode ``lane_end``), so none runs
+into the lane's end at speed, where SUMO stops it at once and its follower hits it (measured:
+six contact pairs without the hand-over, checked below)."""
 
 from __future__ import annotations
 
@@ -161,7 +165,7 @@ def test_controlled_vehicles_stop_at_their_stops(handed_over) -> None:
         assert stood, f"{v} never stood at a stop"
         assert {e for e, _ in stood} == {edge}, stood
         assert all(abs(x - pos) < 1.0 for _, x in stood), stood
-    assert handed_over["summary"]["stop_steps"] > 0
+    assert handed_over["summary"]["handover_steps"]["stop"] > 0
 
 
 def test_the_command_counts_contact_in_junctions_and_leaves_options_to_the_user() -> None:
@@ -179,3 +183,76 @@ def test_the_command_counts_contact_in_junctions_and_leaves_options_to_the_user(
     assert mine.count("--start") == 1
     assert "--quit-on-end" in mine
     assert mine[:3] == ["sumo-gui", "-c", "x.sumocfg"]
+
+
+def _run_lanes(folder: Path, lane_ends: bool) -> dict[str, Any]:
+    """The lane-drop and diverge scenario: contacts, arrivals by route, vehicles left."""
+    import libsumo
+
+    folder.mkdir(parents=True)
+    from safegap.sumo import PlatoonControl
+    from safegap.sumo.plugin import sumo_command
+
+    build_net(
+        folder,
+        "d",
+        nodes={"a": (0, 0), "b": (1500, 0), "c": (2500, 0), "d": (4000, 0), "x": (3000, -300)},
+        edges=[
+            ("e1", "a", "b", 3, 30.0),
+            ("e2", "b", "c", 2, 30.0),
+            ("e3", "c", "d", 2, 30.0),
+            ("ex", "c", "x", 1, 20.0),
+        ],
+    )
+    (folder / "d.rou.xml").write_text(
+        """<routes>
+  <vType id="human" length="5" minGap="2.5" decel="4.5" emergencyDecel="6" sigma="0.5"/>
+  <vType id="cav" length="5" minGap="2" accel="2.6" decel="4.5" emergencyDecel="6" sigma="0"/>
+  <vTypeDistribution id="mix" vTypes="human cav" probabilities="0.3 0.7"/>
+  <route id="main" edges="e1 e2 e3"/>
+  <route id="exit" edges="e1 e2 ex"/>
+  <flow id="m" type="mix" route="main" begin="0" end="300" vehsPerHour="2500"
+        departLane="random" departSpeed="max"/>
+  <flow id="x" type="mix" route="exit" begin="0" end="300" vehsPerHour="1200"
+        departLane="random" departSpeed="max"/>
+</routes>
+"""
+    )
+    cfg = write_config(folder, "d", DT)
+    libsumo.start(sumo_command(cfg, extra=["--no-warnings", "true", "--time-to-teleport", "-1"]))
+    listener = None
+    contacts: set[tuple[str, str]] = set()
+    arrived = {"m": 0, "x": 0}
+    try:
+        control = PlatoonControl(libsumo, vtypes=["cav"], controller="idc", network="mmwave")
+        if not lane_ends:
+            control._lane_ends = {}
+        listener = libsumo.addStepListener(control)
+        while libsumo.simulation.getTime() < 480.0 - 1e-9:
+            libsumo.simulationStep()
+            contacts.update((c.collider, c.victim) for c in libsumo.simulation.getCollisions())
+            for v in libsumo.simulation.getArrivedIDList():
+                arrived[v.split(".")[0]] += 1
+        left = len(libsumo.vehicle.getIDList())
+        summary = control.summary()
+    finally:
+        if listener is not None:
+            libsumo.removeStepListener(listener)
+        libsumo.close()
+    return {"summary": summary, "contacts": contacts, "arrived": arrived, "left": left}
+
+
+def test_a_vehicle_on_a_lane_that_does_not_lead_its_way_is_sumos_near_its_end(
+    tmp_path: Path,
+) -> None:
+    run = _run_lanes(tmp_path / "with", lane_ends=True)
+    s = run["summary"]
+    # The dropped lane of e1 and the lane of e2 that leads to e3 only.
+    assert s["lane_end_lanes"] == 2
+    assert s["handover_steps"]["lane_end"] > 0
+    assert not run["contacts"], run["contacts"]
+    assert run["left"] == 0, "every vehicle reached the end of its route"
+    assert run["arrived"]["x"] > 50, run["arrived"]
+    assert run["arrived"]["m"] > 100, run["arrived"]
+    bare = _run_lanes(tmp_path / "without", lane_ends=False)
+    assert bare["contacts"], "no contact without the hand-over: the test has no power"

@@ -16,10 +16,10 @@
 //!                              a controlled vehicle that already has a closer follower)
 //!              =  free         otherwise (no leader in range): left to the simulator
 //! mode(f_k)    =  cooperative
-//! mode(i)      =  junction     whatever the above, where the caller hands i to the simulator
-//!                 or stop      (`TrafficState::simulator_drives`: SUMO at a junction where i
-//!                              may have to stop or yield, or at a stop of i's route); i stays
-//!                              in its platoon, uncommanded
+//! mode(i)      =  junction, stop or lane_end, whatever the above, where the caller hands i
+//!                 to the simulator (`TrafficState::simulator_drives`: SUMO at a junction where
+//!                 i may have to stop or yield, at a stop of i's route, or near the end of a
+//!                 lane that does not lead where i goes); i stays in its platoon, uncommanded
 //! ```
 //!
 //! A cycle of links (a ring road full of controlled vehicles) is broken at its largest gap, whose
@@ -110,6 +110,10 @@ pub enum Mode {
     /// Approaching or at a stop of its route (a bus stop, a parking place), as the caller says:
     /// left to the simulator's own model, which stops it there.
     Stop = 4,
+    /// Near the end of a lane that does not lead where its route goes (a lane drop, the wrong
+    /// lane before a diverge), as the caller says: left to the simulator's own model, which
+    /// changes lanes or stops it at the lane's end.
+    LaneEnd = 5,
 }
 
 /// Why the simulator drives a controlled vehicle this step whatever its platoon
@@ -120,6 +124,8 @@ pub enum Handover {
     Junction,
     /// A stop of its route: [`Mode::Stop`].
     Stop,
+    /// The end of a lane that does not lead where its route goes: [`Mode::LaneEnd`].
+    LaneEnd,
 }
 
 impl Handover {
@@ -128,21 +134,23 @@ impl Handover {
         match self {
             Handover::Junction => Mode::Junction,
             Handover::Stop => Mode::Stop,
+            Handover::LaneEnd => Mode::LaneEnd,
         }
     }
 }
 
 impl Mode {
     /// Every mode, by its code.
-    pub const ALL: [Mode; 5] = [
+    pub const ALL: [Mode; 6] = [
         Mode::Free,
         Mode::Sensor,
         Mode::Cooperative,
         Mode::Junction,
         Mode::Stop,
+        Mode::LaneEnd,
     ];
 
-    /// `"free"`, `"sensor"`, `"cooperative"`, `"junction"` or `"stop"`.
+    /// `"free"`, `"sensor"`, `"cooperative"`, `"junction"`, `"stop"` or `"lane_end"`.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Free => "free",
@@ -150,6 +158,7 @@ impl Mode {
             Mode::Cooperative => "cooperative",
             Mode::Junction => "junction",
             Mode::Stop => "stop",
+            Mode::LaneEnd => "lane_end",
         }
     }
 }
@@ -237,8 +246,8 @@ pub struct TrafficState<'a> {
     /// Vehicles the simulator drives this step whatever their platoon (`Some(why)`), one entry
     /// per vehicle, or empty for none: for SUMO those approaching or inside a junction where
     /// they may have to stop or yield, whose rules (signals, right of way, foes inside the
-    /// junction) only SUMO's own model keeps, and those approaching or at a stop of their
-    /// route. Their mode is [`Handover::mode`], they get no command (one in force is released)
+    /// junction) only SUMO's own model keeps, those approaching or at a stop of their route,
+    /// and those near the end of a lane that does not lead where they go. Their mode is [`Handover::mode`], they get no command (one in force is released)
     /// and stay members of their platoon: their followers keep following them by beacons and
     /// sensing.
     pub simulator_drives: &'a [Option<Handover>],

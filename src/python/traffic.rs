@@ -272,9 +272,10 @@ impl PyTrafficSession {
     /// (skipped: they left the simulation), and `(id, h)` for commanded vehicles whose headway
     /// h = D + 2·dt (s) changed by more than 5 % (`TrafficCommands::headways`). `speed_caps`: `{id: m/s}`, upper limits of this
     /// step's commands (a vehicle opening a gap for a merging one); a cap only lowers a
-    /// command. `handed_over`: `{id: "junction" | "stop"}`, the vehicles SUMO drives this step
-    /// whatever their platoon (the plugin's vehicles at a junction where they may have to stop
-    /// or yield, or at a stop of their route): no command, that mode
+    /// command. `handed_over`: `{id: "junction" | "stop" | "lane_end"}`, the vehicles SUMO
+    /// drives this step whatever their platoon (the plugin's vehicles at a junction where they
+    /// may have to stop or yield, at a stop of their route, near the end of a lane that does
+    /// not lead where they go): no command, that mode
     /// (`TrafficState::simulator_drives`).
     // Python's keyword arguments, one per optional input.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
@@ -371,11 +372,12 @@ impl PyTrafficSession {
                     Some(why) => Some(match why.extract::<String>()?.as_str() {
                         "junction" => Handover::Junction,
                         "stop" => Handover::Stop,
+                        "lane_end" => Handover::LaneEnd,
                         other => {
                             return Err(Error::invalid(
                                 "handed_over",
                                 format!("{other:?} for {id}"),
-                                "\"junction\" or \"stop\"",
+                                "\"junction\", \"stop\" or \"lane_end\"",
                             )
                             .into())
                         }

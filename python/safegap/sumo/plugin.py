@@ -125,7 +125,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
     right of way and foes inside the junction hold for it as for SUMO's own drivers. Likewise a
     vehicle that approaches a stop of its route (a bus stop, a parking place) or stands at one
     (mode ``"stop"``; stops added later by the user's loop are seen within
-    :data:`STOP_CHECK_STEPS` steps).
+    :data:`STOP_CHECK_STEPS` steps), and one near the end of a lane that does not lead where its
+    route goes (a lane drop, the wrong lane before a diverge; mode ``"lane_end"``; with
+    ``yield_to_merging`` the merge lanes are the zipper's).
     ``subscribe_others``: whether every other vehicle is subscribed to its speed (the sensed
     speed of a leader); by default not with libsumo (the speed of a sensed leader is asked for
     when needed: the same value, a fraction of the cost) and yes over TraCI (each call a round
@@ -399,6 +401,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: The lanes into controlled junctions ({lane: length}) and the junctions' internal
         #: lanes behind them: where SUMO drives the controlled vehicles (``junction`` mode).
         self._junction_approach, self._junction_inside = junction_lanes(traci_module)
+        #: The lanes that do not lead to every edge their edge leads to, {lane: (length, the
+        #: edges it leads to)}, without the merge lanes the zipper looks after.
+        merging = {m for m, _ in self._merge_lanes}
+        self._lane_ends = {
+            lane: ends for lane, ends in lane_ends(traci_module).items() if lane not in merging
+        }
         #: Each controlled vehicle's vType decel (m/s²), for its braking distance there.
         self._decel: dict[str, float] = {}
         #: Controlled vehicles with a stop of their route still ahead (or being made).
@@ -406,9 +414,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: Controlled vehicles in registration order, and where the stop check goes on.
         self._stop_check: list[str] = []
         self._stop_check_at = 0
-        #: Vehicle-steps in "junction" and "stop" mode.
-        self.junction_steps = 0
-        self.stop_steps = 0
+        #: Vehicle-steps handed to SUMO, by mode ("junction", "stop", "lane_end").
+        self.handover_steps = dict.fromkeys(("junction", "stop", "lane_end"), 0)
         self._register(traci_module.vehicle.getIDList())
 
     # -- the listener ---------------------------------------------------------------------------
@@ -426,6 +433,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         results = traci.vehicle.getAllSubscriptionResults()
         handed_over: dict[str, str] = {}
         try:
+            if self._lane_ends:
+                handed_over.update(dict.fromkeys(self._at_lane_ends(), "lane_end"))
             if self._junction_approach or self._junction_inside:
                 handed_over.update(dict.fromkeys(self._at_junctions(), "junction"))
             self._check_stops()
@@ -435,10 +444,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             # A vehicle gone mid-step: it is among the missing below.
             self.errors.append(f"t = {now:.2f} s: junctions and stops: {exc}")
         for why in handed_over.values():
-            if why == "junction":
-                self.junction_steps += 1
-            else:
-                self.stop_steps += 1
+            self.handover_steps[why] += 1
         caps = None
         if self._merge_lanes:
             try:
@@ -503,19 +509,43 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of its end (b: the vType's decel;
         SUMO then still stops at its own deceleration), and those inside one."""
         on_lane = self.traci.lane.getLastStepVehicleIDs
-        vehicle = self.traci.vehicle
-        decel = self._decel
         out: set[str] = set()
         for lane, length in self._junction_approach.items():
-            for v in on_lane(lane):
-                if v not in decel:
-                    continue
-                speed = vehicle.getSpeed(v)
-                reach = speed * speed / (2.0 * decel[v]) + 2.0 * speed * self.dt
-                if length - vehicle.getLanePosition(v) <= reach + HANDOVER_MARGIN_M:
-                    out.add(v)
+            out.update(self._near_end(lane, length))
         for lane in self._junction_inside:
-            out.update(v for v in on_lane(lane) if v in decel)
+            out.update(v for v in on_lane(lane) if v in self._decel)
+        return out
+
+    def _near_end(self, lane: str, length: float) -> list[str]:
+        """The controlled vehicles on ``lane`` (``length`` m) within v²/(2b) + 2·v·dt +
+        :data:`HANDOVER_MARGIN_M` of its end (b: the vType's decel; SUMO, given the vehicle
+        there, can still stop it at the end at its own deceleration)."""
+        vehicle = self.traci.vehicle
+        decel = self._decel
+        out = []
+        for v in self.traci.lane.getLastStepVehicleIDs(lane):
+            if v not in decel:
+                continue
+            speed = vehicle.getSpeed(v)
+            reach = speed * speed / (2.0 * decel[v]) + 2.0 * speed * self.dt
+            if length - vehicle.getLanePosition(v) <= reach + HANDOVER_MARGIN_M:
+                out.append(v)
+        return out
+
+    def _at_lane_ends(self) -> set[str]:
+        """The controlled vehicles SUMO drives this step because their lane does not lead where
+        their route goes (a lane drop, the wrong lane before a diverge): those near its end
+        (:meth:`_near_end`) whose next route edge is not among the lane's successors. SUMO then
+        changes their lane or stops them at its end, at its own deceleration; a speed command
+        would drive them to the end at speed, where SUMO stops them at once."""
+        vehicle = self.traci.vehicle
+        out: set[str] = set()
+        for lane, (length, successors) in self._lane_ends.items():
+            for v in self._near_end(lane, length):
+                route = vehicle.getRoute(v)
+                at = vehicle.getRouteIndex(v)
+                if 0 <= at < len(route) - 1 and route[at + 1] not in successors:
+                    out.add(v)
         return out
 
     def _check_stops(self) -> None:
@@ -828,8 +858,8 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             "merge_lanes": [lane for lane, _ in self._merge_lanes],
             "merge_yield_steps": self.yields,
             "junction_lanes": len(self._junction_approach),
-            "junction_steps": self.junction_steps,
-            "stop_steps": self.stop_steps,
+            "lane_end_lanes": len(self._lane_ends),
+            "handover_steps": dict(self.handover_steps),
         }
 
     def result(self) -> Any:
@@ -845,6 +875,27 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             self.seed,
             {"plugin": self.config},
         )
+
+
+def lane_ends(traci_module: Any) -> dict[str, tuple[float, frozenset[str]]]:
+    """The lanes of the loaded network on which a vehicle can be on the wrong lane for its
+    route, ``{lane: (length, the edges it leads to)}``: a normal lane that does not lead to
+    every edge some lane of its edge leads to (a lane that ends while its neighbours go on, a
+    lane before a diverge that leads to one branch only). Empty where every lane of an edge
+    leads everywhere its edge does (the bundled scenarios, except their merge lanes)."""
+    lane_api = traci_module.lane
+    leads: dict[str, frozenset[str]] = {}
+    for lane in lane_api.getIDList():
+        if not lane.startswith(":"):
+            leads[lane] = frozenset(link[0].rsplit("_", 1)[0] for link in lane_api.getLinks(lane))
+    by_edge: dict[str, set[str]] = {}
+    for lane, edges in leads.items():
+        by_edge.setdefault(lane.rsplit("_", 1)[0], set()).update(edges)
+    return {
+        lane: (lane_api.getLength(lane), edges)
+        for lane, edges in leads.items()
+        if edges < by_edge[lane.rsplit("_", 1)[0]]
+    }
 
 
 def junction_lanes(traci_module: Any) -> tuple[dict[str, float], set[str]]:
