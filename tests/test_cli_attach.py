@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from safegap.cli import main
+from safegap.cli import TRACEBACK_ENV, main
 from safegap.cli._command import key_values
 from safegap.errors import InvalidParameterError
 
@@ -38,7 +38,9 @@ def test_key_values_parse_json_and_name_what_is_wrong() -> None:
     assert e.value.parameter == "accel"
 
 
-def test_attach_passes_the_params_to_the_controller(tmp_path: Path) -> None:
+def test_attach_passes_the_params_to_the_controller(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     out = tmp_path / "attach"
     code = main(
         [
@@ -60,20 +62,24 @@ def test_attach_passes_the_params_to_the_controller(tmp_path: Path) -> None:
     configs = [json.loads(p.read_text()) for p in out.glob("*.json")]
     assert any(c.get("plugin", {}).get("params") == {"accel": 2.6} for c in configs), configs
     # The params reach the controller: an unknown keyword is its error, naming `params` and
-    # the keyword.
+    # the keyword; the command reports it in one line (exit 2), and a traceback on request.
+    bad = [
+        "attach",
+        str(HIGHWAY_MIXED),
+        "--vtype",
+        "cav",
+        "--duration",
+        "1",
+        "--param",
+        "acceleration=2.6",
+        "--out",
+        str(tmp_path / "bad"),
+    ]
+    assert main(bad) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("safegap attach: error: params = {'acceleration': 2.6} is invalid"), err
+    assert "Traceback" not in err
+    monkeypatch.setenv(TRACEBACK_ENV, "1")
     with pytest.raises(InvalidParameterError, match="acceleration") as e:
-        main(
-            [
-                "attach",
-                str(HIGHWAY_MIXED),
-                "--vtype",
-                "cav",
-                "--duration",
-                "1",
-                "--param",
-                "acceleration=2.6",
-                "--out",
-                str(tmp_path / "bad"),
-            ]
-        )
+        main(bad)
     assert e.value.parameter == "params"

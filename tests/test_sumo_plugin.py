@@ -261,6 +261,25 @@ def test_unknown_vtype_is_a_clear_error(scenario: Path) -> None:
         assert info.value.parameter == "vtypes"
         with pytest.raises(InvalidParameterError, match="controller"):
             PlatoonControl(libsumo, vtypes=["cav"], controller="sumo-cacc")
+        # Wrong types are named, never taken for something else ("no" is truthy, a string is
+        # a sequence of letters, 3.7 vehicles would be rounded).
+        bad = {
+            "yield_to_merging": "no",
+            "keep_lane": 1,
+            "select": 5,
+            "vtypes": "cav",
+            "delay_samples": 10**12,
+            "beacon_rate_hz": 0.0,
+            "conditions": [(0.0, 20.0, 2.0)],
+        }
+        for name, value in bad.items():
+            kwargs: dict[str, Any] = {"vtypes": ["cav"], name: value}
+            with pytest.raises(InvalidParameterError) as info:
+                PlatoonControl(libsumo, **kwargs)
+            assert info.value.parameter == name, (name, info.value)
+        with pytest.raises(InvalidParameterError, match="whole number") as info:
+            PlatoonControl(libsumo, vtypes=["cav"], conditions=[(0.0, 20.0, 2.0, 3.7)])
+        assert info.value.parameter == "conditions"
     finally:
         libsumo.close()
 

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_write", "atomic_write_text"]
+import numpy as np
+
+__all__ = ["atomic_write", "atomic_write_text", "jsonable"]
 
 
 def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], object]) -> Path:
@@ -34,3 +38,19 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], object]) 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     """:func:`atomic_write` of a UTF-8 text."""
     return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with what strict JSON cannot hold replaced: NaN by ``None`` (``null``), ±∞ by
+    the strings ``"inf"`` and ``"-inf"``, numpy scalars by Python numbers, mapping keys by
+    strings, tuples by lists (``json.dumps`` would write ``NaN``, which no JSON parser but
+    Python's reads)."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    return value

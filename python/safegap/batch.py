@@ -143,8 +143,23 @@ def open_executor(
     replacements once both workers had retired (a 205-run batch hung at run 100 with 50 per
     worker).
     """
-    if workers < 1:
-        raise ValueError(f"workers = {workers} is invalid: expected an integer >= 1")
+    from safegap.errors import InvalidParameterError
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameterError(
+            f"workers = {workers!r} is invalid: expected an integer >= 1",
+            "workers",
+            repr(workers),
+            ">= 1",
+        )
+    if scheduler is not None and kind != "dask":
+        raise InvalidParameterError(
+            f"scheduler = {scheduler!r} is given with executor {kind!r}: a scheduler is "
+            "Dask's; use the 'dask' executor (--executor dask) or drop it",
+            "scheduler",
+            repr(scheduler),
+            "None unless the executor is 'dask'",
+        )
     if kind == "local":
         ctx = multiprocessing.get_context("spawn")
         per_child = 1 if fresh_process_per_task else None

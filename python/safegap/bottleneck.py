@@ -38,6 +38,7 @@ from safegap.batch import RunSpec, finished_summaries, run_dir
 from safegap.errors import InvalidParameterError, check_seed
 from safegap.experiments import claim
 from safegap.registry import CORE_CONTROLLERS
+from safegap.scenario import MAX_DELAY_SAMPLES
 
 __all__ = [
     "BOTTLENECK_CONTROLLERS",
@@ -160,7 +161,7 @@ class BottleneckConfig:
                 valid,
             )
         p = self.penetration
-        if not (isinstance(p, int | float) and 0.0 <= p <= 1.0):
+        if isinstance(p, bool) or not (isinstance(p, int | float) and 0.0 <= p <= 1.0):
             raise InvalidParameterError(
                 f"penetration = {p!r} is invalid: expected a share in [0, 1]",
                 "penetration",
@@ -175,6 +176,24 @@ class BottleneckConfig:
                 "0",
             )
         check_seed(self.seed)
+        for name in ("duration_s", "warmup_s"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InvalidParameterError(
+                    f"{name} = {value!r} is invalid: expected a number of seconds",
+                    name,
+                    repr(value),
+                    "a number",
+                )
+        for name in ("yield_to_merging", "sumo_headway"):
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise InvalidParameterError(
+                    f"{name} = {value!r} is invalid: expected True or False",
+                    name,
+                    repr(value),
+                    "True or False",
+                )
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise InvalidParameterError(
                 f"duration_s = {self.duration_s!r} is invalid: expected a number > 0",
@@ -192,12 +211,14 @@ class BottleneckConfig:
                 repr(w),
                 f"a multiple of {AGGREGATION_S:g} in [0, {self.duration_s:g})",
             )
-        if self.delay_samples < 1:
+        n = self.delay_samples
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_DELAY_SAMPLES:
             raise InvalidParameterError(
-                f"delay_samples = {self.delay_samples!r} is invalid: expected an integer >= 1",
+                f"delay_samples = {n!r} is invalid: expected an integer in "
+                f"[1, {MAX_DELAY_SAMPLES}]",
                 "delay_samples",
-                repr(self.delay_samples),
-                ">= 1",
+                repr(n),
+                f"[1, {MAX_DELAY_SAMPLES}]",
             )
 
     @property

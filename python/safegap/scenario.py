@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from safegap.errors import SafegapError
-from safegap.registry import PARAMETER_TABLES, controller_spec
+from safegap.registry import CONTROLLERS, PARAMETER_TABLES, controller_spec
 
 __all__ = [
     "Communication",
@@ -43,6 +43,12 @@ __all__ = [
 #: Controllers the runner knows, by name. The last two are SUMO's own models, set through vTypes.
 
 _BUNDLED = Path(__file__).resolve().parent / "scenarios"
+
+
+#: Most Monte Carlo delays per distinct network condition (``delay_samples``, of a scenario, the
+#: plugin or a bottleneck run): a pool is kept per condition (tens of them in traffic), 8 bytes
+#: per delay, and simulating it takes about a second per 10⁶ at the defaults.
+MAX_DELAY_SAMPLES = 1_000_000
 
 
 class ScenarioError(SafegapError, ValueError):
@@ -328,12 +334,15 @@ class _Reader:
             raise self.fail(name, f"must be <= {hi}, got {value}")
         return value
 
-    def integer(self, name: str, default: Any = dataclasses.MISSING, *, lo: int = 0) -> int:
+    def integer(
+        self, name: str, default: Any = dataclasses.MISSING, *, lo: int = 0, hi: int | None = None
+    ) -> int:
         value = self.get(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(name, f"must be an integer, got {value!r}")
-        if value < lo:
-            raise self.fail(name, f"must be >= {lo}, got {value}")
+        if value < lo or (hi is not None and value > hi):
+            valid = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+            raise self.fail(name, f"must be {valid}, got {value}")
         return value
 
     def string(
@@ -394,6 +403,13 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         controllers=_controllers(r),
         raw=raw,
     )
+    late = [e for e in scenario.events if e.time_s >= duration]
+    if late:
+        raise r.fail(
+            "events",
+            f"an event at time_s = {late[0].time_s:g} would never happen: expected times below "
+            f"duration_s ({duration:g})",
+        )
     r.finish()
     return scenario
 
@@ -414,12 +430,17 @@ def _platoon(p: _Reader) -> Platoon:
         route=p.string("route", "main"),
         leader_position_m=p.number("leader_position_m", 200.0, lo=0.0),
         initial_speed_mps=p.number("initial_speed_mps", 7.5, lo=0.0),
-        initial_gap_m=p.number("initial_gap_m", 10.0, lo=0.0),
+        initial_gap_m=p.number("initial_gap_m", 10.0, lo=0.0, lo_open=True),
         max_accel_mps2=p.number("max_accel_mps2", 1.0, lo=0.0, lo_open=True),
         max_decel_mps2=p.number("max_decel_mps2", 2.0, lo=0.0, lo_open=True),
         max_brake_mps2=p.number("max_brake_mps2", 6.0, lo=0.0, lo_open=True),
         v_max_mps=p.number("v_max_mps", 36.0, lo=0.0, lo_open=True),
     )
+    if platoon.initial_speed_mps > platoon.v_max_mps:
+        raise p.fail(
+            "initial_speed_mps",
+            f"must be <= v_max_mps ({platoon.v_max_mps:g}), got {platoon.initial_speed_mps:g}",
+        )
     p.finish()
     return platoon
 
@@ -427,6 +448,13 @@ def _platoon(p: _Reader) -> Platoon:
 def _leader(lr: _Reader, platoon: Platoon) -> Leader:
     profile_raw = lr.get("profile", [[0.0, platoon.initial_speed_mps]])
     leader = Leader(profile=_points(lr, "profile", profile_raw))
+    fast = [v for _, v in leader.profile if v > platoon.v_max_mps]
+    if fast:
+        raise lr.fail(
+            "profile",
+            f"speeds must be <= platoon.v_max_mps ({platoon.v_max_mps:g}: the followers could "
+            f"not follow), got {max(fast):g}",
+        )
     lr.finish()
     return leader
 
@@ -456,7 +484,7 @@ def _communication(cr: _Reader) -> Communication:
         lr.finish()
     communication = Communication(
         delays=cr.string("delays", "simulated", choices=("simulated", "within_bound", "none")),
-        delay_samples=cr.integer("delay_samples", 20000, lo=100),
+        delay_samples=cr.integer("delay_samples", 20000, lo=100, hi=MAX_DELAY_SAMPLES),
         saturated=cr.boolean("saturated", False),
         loss=loss,
         emergency=cr.string("emergency", "auto", choices=EMERGENCY_ROUTINGS),
@@ -497,11 +525,26 @@ def _controllers(r: _Reader) -> dict[str, dict[str, Any]]:
     ctl = r.get("controllers", {})
     if not isinstance(ctl, Mapping) or not all(isinstance(v, Mapping) for v in ctl.values()):
         raise r.fail("controllers", "must be a table of tables, one per controller")
-    for cname in ctl:
+    for cname, table in ctl.items():
         if cname not in PARAMETER_TABLES:
             raise r.fail(
                 f"controllers.{cname}",
                 f"is not a known controller table (one of {', '.join(PARAMETER_TABLES)})",
+            )
+        spec = controller_spec(cname) if cname in CONTROLLERS else None
+        if spec is not None and spec.decides == "sumo" and table:
+            # Nothing would read it: SUMO's own model takes its parameters from its vType.
+            raise r.fail(
+                f"controllers.{cname}",
+                f"{spec.label} is SUMO's own model and takes its parameters from its vType "
+                f"({spec.vtype!r} in the scenario's routes file), not from this table; got "
+                f"{', '.join(sorted(table))}",
+            )
+        if "network" in table:
+            raise r.fail(
+                f"controllers.{cname}.network",
+                "is the scenario's [network] (the channel the delays are drawn from), not a "
+                "controller parameter: set network.kind instead",
             )
     return {k: dict(v) for k, v in ctl.items()}
 

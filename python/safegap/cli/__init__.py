@@ -6,6 +6,7 @@ library functions they call, which a script can call the same way."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -21,6 +22,7 @@ from safegap.cli import (
     train_surrogate,
 )
 from safegap.cli._command import Subparsers
+from safegap.errors import SafegapError
 
 Registrar = Callable[[Subparsers], None]
 COMMANDS: list[Registrar] = [
@@ -51,15 +53,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Set (to anything) to get the traceback of an error instead of its one-line message.
+TRACEBACK_ENV = "SAFEGAP_TRACEBACK"
+
+
+def user_error(err: BaseException) -> bool:
+    """Whether ``err`` is a mistake of the command's input or environment (a bad parameter, a
+    scenario or file that cannot be used, SUMO refusing its input), reported in one line,
+    rather than a defect of safegap, whose traceback is shown."""
+    if isinstance(err, SafegapError | ValueError | OSError):
+        return True
+    # libsumo's and traci's own errors (their modules are imported only by the commands).
+    return type(err).__name__ in ("TraCIException", "FatalTraCIError")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script; returns the process exit code."""
+    """Entry point of the console script; returns the process exit code: 0 done, 2 a bad
+    input (one line on stderr, ``safegap COMMAND: error: ...``; set :data:`TRACEBACK_ENV` for
+    the traceback), 130 interrupted."""
     parser = build_parser()
     args = parser.parse_args(argv)
     handler = getattr(args, "handler", None)
     if handler is None:
         parser.print_help()
         return 0
-    return int(handler(args) or 0)
+    try:
+        return int(handler(args) or 0)
+    except KeyboardInterrupt:
+        print(f"safegap {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:
+        if not user_error(err) or os.environ.get(TRACEBACK_ENV):
+            raise
+        print(f"safegap {args.command}: error: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

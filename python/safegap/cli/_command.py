@@ -6,7 +6,9 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import os
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import Any, TypeAlias
 
 #: The sub-parsers a module's ``add_parser`` adds its command to (a string: argparse's class is
@@ -65,9 +67,84 @@ def key_values(items: Iterable[str], flag: str) -> dict[str, Any]:
                 f"{flag} {item!r} is invalid: expected KEY=JSON", flag, item, "KEY=JSON"
             )
         try:
-            out[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
+            out[key.strip()] = json.loads(value, parse_constant=_no_constant)
+        except (json.JSONDecodeError, ValueError):
             raise InvalidParameterError(
-                f"{flag} {item!r} is invalid: the value is not JSON", key, value, "a JSON value"
+                f"{flag} {item!r} is invalid: the value is not JSON (NaN and Infinity are not "
+                "JSON either)",
+                key,
+                value,
+                "a JSON value",
             ) from None
     return out
+
+
+def _no_constant(name: str) -> Any:
+    """``json.loads``' hook for ``NaN``, ``Infinity`` and ``-Infinity``: not JSON, refused."""
+    raise ValueError(name)
+
+
+def gui_display(gui: bool) -> None:
+    """Raises :class:`~safegap.errors.InvalidParameterError` naming ``--gui`` when ``gui`` is
+    asked for and there is no display to open sumo-gui on (neither ``DISPLAY`` nor
+    ``WAYLAND_DISPLAY`` set): sumo-gui would retry for ever instead of failing."""
+    from safegap.errors import InvalidParameterError
+
+    if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InvalidParameterError(
+            "--gui needs a display: neither DISPLAY nor WAYLAND_DISPLAY is set",
+            "--gui",
+            "True",
+            "a desktop session, or no --gui",
+        )
+
+
+def output_folder(path: Path, flag: str = "--out") -> Path:
+    """``path``, made if missing, checked before any work is done: a folder that can be
+    written to. Raises :class:`~safegap.errors.InvalidParameterError` naming ``flag`` when it
+    is a file or cannot be written, so that nothing is computed only to be lost."""
+    from safegap.errors import InvalidParameterError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidParameterError(
+            f"{flag} = {str(path)!r} is a file: expected a folder (made if missing)",
+            flag,
+            str(path),
+            "a folder",
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InvalidParameterError(
+            f"{flag} = {str(path)!r}: the folder cannot be made ({err.strerror})",
+            flag,
+            str(path),
+            "a folder that can be made",
+        ) from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise InvalidParameterError(
+            f"{flag} = {str(path)!r}: the folder cannot be written to",
+            flag,
+            str(path),
+            "a writable folder",
+        )
+    return path
+
+
+def output_file(path: Path, flag: str = "--out") -> Path:
+    """``path`` checked before any work is done: not a folder, in a folder that exists or can
+    be made and can be written to (:func:`output_folder`). Raises
+    :class:`~safegap.errors.InvalidParameterError` naming ``flag``."""
+    from safegap.errors import InvalidParameterError
+
+    path = Path(path)
+    if path.is_dir():
+        raise InvalidParameterError(
+            f"{flag} = {str(path)!r} is a folder: expected a file to write",
+            flag,
+            str(path),
+            "a file path",
+        )
+    output_folder(path.parent if str(path.parent) else Path("."), flag)
+    return path

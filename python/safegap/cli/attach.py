@@ -6,7 +6,15 @@ import argparse
 import json
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command, add_seed_and_duration, key_values
+from safegap._io import jsonable
+from safegap.cli._command import (
+    Subparsers,
+    add_command,
+    add_seed_and_duration,
+    gui_display,
+    key_values,
+    output_folder,
+)
 from safegap.registry import CORE_CONTROLLERS
 
 
@@ -53,6 +61,9 @@ def _attach(args: argparse.Namespace) -> int:
     """
     from safegap.sumo.plugin import attach
 
+    gui_display(args.gui)
+    output_folder(args.out)
+    params = key_values(args.param, "--param")
     result = attach(
         args.sumocfg,
         gui=args.gui,
@@ -65,23 +76,26 @@ def _attach(args: argparse.Namespace) -> int:
         keep_lane=args.keep_lane,
         yield_to_merging=args.yield_to_merging,
         sumo_headway=args.sumo_headway,
-        params=key_values(args.param, "--param"),
+        params=params,
     )
     paths = result.write(args.out)
     s = result.summary
     print(
         json.dumps(
-            {
-                k: s[k]
-                for k in (
-                    "controlled_vehicles",
-                    "platoons",
-                    "collisions",
-                    "min_gap_m",
-                    "mode_share",
-                    "uncontrolled_platoon_steps",
-                )
-            }
+            jsonable(
+                {
+                    k: s[k]
+                    for k in (
+                        "controlled_vehicles",
+                        "platoons",
+                        "collisions",
+                        "min_gap_m",
+                        "mode_share",
+                        "uncontrolled_platoon_steps",
+                        "handover_steps",
+                    )
+                }
+            )
         )
     )
     for name, path in paths.items():

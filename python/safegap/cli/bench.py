@@ -7,7 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command
+from safegap._io import jsonable
+from safegap.cli._command import Subparsers, add_command, output_file
 
 
 def add_parser(subparsers: Subparsers) -> None:
@@ -28,11 +29,12 @@ def _run(args: argparse.Namespace) -> int:
     """
     from safegap.bench import format_table, run_bench
 
+    if args.out is not None:
+        output_file(args.out)
     report = run_bench(quick=args.quick)
     print(format_table(report))
     if args.out is not None:
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(report, indent=2) + "\n")
+        out.write_text(json.dumps(jsonable(report), indent=2) + "\n")
         print(f"wrote {out}")
     return 0

@@ -15,13 +15,12 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import sys
 from collections.abc import Callable
 from typing import Any
 
 from safegap import CellularV2V, Hybrid, MmWaveChain
+from safegap._io import jsonable
 from safegap.cli._command import Handler, Subparsers, add_command
-from safegap.errors import SafegapError
 
 __all__ = ["MODELS", "add_parser"]
 
@@ -257,18 +256,15 @@ MODELS: list[ModelRegistrar] = [_add_cellular, _add_mmwave, _add_hybrid]
 
 
 def _run(report: Callable[[argparse.Namespace], Report]) -> Handler:
-    """The handler of a model's command: prints ``report(args)`` as text or JSON; a safegap
-    error is exit code 2. Its docstring, the command's help, is the report's."""
+    """The handler of a model's command: prints ``report(args)`` as text or JSON (a bad
+    parameter is exit code 2, :func:`safegap.cli.main`). Its docstring, the command's help, is
+    the report's."""
 
     @functools.wraps(report)
     def handler(args: argparse.Namespace) -> int:
-        try:
-            result = report(args)
-        except SafegapError as err:
-            print(f"safegap bound: error: {err}", file=sys.stderr)
-            return 2
+        result = report(args)
         if args.json:
-            print(json.dumps(result, indent=2))
+            print(json.dumps(jsonable(result), indent=2))
         else:
             _print_text(result)
         return 0

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command
-from safegap.errors import SafegapError
+from safegap.cli._command import Subparsers, add_command, output_folder
 
 
 def _delay_handler(args: argparse.Namespace) -> int:
@@ -16,11 +14,7 @@ def _delay_handler(args: argparse.Namespace) -> int:
     from safegap.figures import DelayFigureConfig, delay_figures
 
     cfg = DelayFigureConfig.quick(args.seed) if args.quick else DelayFigureConfig(seed=args.seed)
-    try:
-        paths = delay_figures(Path(args.out), cfg)
-    except SafegapError as err:
-        print(f"safegap figures: error: {err}", file=sys.stderr)
-        return 2
+    paths = delay_figures(output_folder(Path(args.out)), cfg)
     for p in paths:
         print(p)
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command, key_values
+from safegap.cli._command import Subparsers, add_command, key_values, output_file
 
 
 def add_parser(subparsers: Subparsers) -> None:
@@ -34,6 +34,6 @@ def _generate_command(args: argparse.Namespace) -> int:
 
     params = key_values(args.set, "--set")
     frame = generate_trace(args.n_steps, seed=args.seed, params=params or None)
-    write_trace_csv(frame, args.out)
+    write_trace_csv(frame, output_file(args.out))
     print(f"wrote {len(frame)} samples to {args.out}")
     return 0

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from safegap.cli._command import Subparsers, add_command
+from safegap.cli._command import Subparsers, add_command, output_folder
+from safegap.errors import InvalidParameterError
 from safegap.experiments import EXPERIMENTS, ReproduceConfig, reproduce, selected_plan
 
 
@@ -27,6 +28,11 @@ def add_parser(subparsers: Subparsers) -> None:
     )
 
 
+#: Most seeds per configuration the command takes (a full sweep at 3 seeds is ≈ 20 min on two
+#: cores; 1,000 would be a week).
+MAX_SEEDS = 1000
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     """``safegap reproduce``: reproduce the paper's evaluation: batch SUMO runs, figures and a
     report.
@@ -41,8 +47,14 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     from safegap.batch import open_executor
 
-    if args.seeds is not None and args.seeds < 1:
-        raise SystemExit(f"safegap: --seeds = {args.seeds} is invalid: expected an integer >= 1")
+    if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
+        raise InvalidParameterError(
+            f"--seeds = {args.seeds} is invalid: expected an integer in [1, {MAX_SEEDS}]",
+            "--seeds",
+            str(args.seeds),
+            f"[1, {MAX_SEEDS}]",
+        )
+    output_folder(args.out)
     cfg = ReproduceConfig.make(args.out, quick=args.quick, seeds=args.seeds)
     experiments = tuple(args.only or EXPERIMENTS)
     n = sum(len(v) for v in selected_plan(cfg, experiments).values())

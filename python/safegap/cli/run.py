@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
 from typing import Any
 
-from safegap.cli._command import Subparsers, add_command, add_seed_and_duration
+from safegap._io import jsonable
+from safegap.cli._command import (
+    Subparsers,
+    add_command,
+    add_seed_and_duration,
+    gui_display,
+    output_folder,
+)
 from safegap.registry import CONTROLLERS
 
 
@@ -62,8 +68,8 @@ def _run(args: argparse.Namespace) -> int:
     overrides = parse_overrides(args.set)
     if args.duration is not None:
         overrides["duration_s"] = args.duration
-    if args.gui and not os.environ.get("DISPLAY"):
-        raise SystemExit("safegap: --gui needs a display (DISPLAY is not set)")
+    gui_display(args.gui)
+    output_folder(args.out)
     run = PlatoonRun(
         args.scenario,
         controller=args.controller,
@@ -94,14 +100,16 @@ def _run(args: argparse.Namespace) -> int:
     s = result.summary
     print(
         json.dumps(
-            {
-                "end_reason": s["end_reason"],
-                "collisions": s["collisions"],
-                "mean_gap_m": s["mean_gap_m"],
-                "min_gap_m": s["min_gap_m"],
-                "convergence_time_s": s["convergence_time_s"],
-                "files": {k: str(v) for k, v in paths.items()},
-            },
+            jsonable(
+                {
+                    "end_reason": s["end_reason"],
+                    "collisions": s["collisions"],
+                    "mean_gap_m": s["mean_gap_m"],
+                    "min_gap_m": s["min_gap_m"],
+                    "convergence_time_s": s["convergence_time_s"],
+                    "files": {k: str(v) for k, v in paths.items()},
+                }
+            ),
             indent=2,
             default=str,
         )

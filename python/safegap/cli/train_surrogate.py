@@ -10,7 +10,7 @@ from typing import Any
 from tqdm import tqdm
 
 from safegap import _core
-from safegap.cli._command import Subparsers, add_command
+from safegap.cli._command import Subparsers, add_command, output_file
 
 
 class _Bar:
@@ -64,6 +64,7 @@ def _handler(args: argparse.Namespace) -> int:
     """
     # The command as parsed (not sys.argv, which is another program's when main() is called
     # from Python): enough to reproduce the file.
+    output_file(args.out)
     words = ["safegap", "train-surrogate", "--kind", args.kind, "--out", str(args.out)]
     command = shlex.join([*words, "--points", str(args.points), "--seed", str(args.seed)])
     bar = _Bar()

@@ -40,6 +40,7 @@ from safegap import _core
 from safegap.errors import InvalidParameterError, check_seed
 from safegap.registry import controller_spec
 from safegap.scenario import (
+    MAX_DELAY_SAMPLES,
     Communication,
     ConditionPoint,
     Conditions,
@@ -213,6 +214,59 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 repr(delays),
                 "simulated, none",
             )
+        flags = {
+            "keep_lane": keep_lane,
+            "colour_by_mode": colour_by_mode,
+            "record": record,
+            "yield_to_merging": yield_to_merging,
+            "sumo_headway": sumo_headway,
+        }
+        for name, flag in flags.items():
+            if not isinstance(flag, bool | np.bool_):
+                raise InvalidParameterError(
+                    f"{name} = {flag!r} is invalid: expected True or False",
+                    name,
+                    repr(flag),
+                    "True or False",
+                )
+        if isinstance(vtypes, str):
+            raise InvalidParameterError(
+                f"vtypes = {vtypes!r} is invalid: expected a list of vType ids "
+                f"(vtypes=[{vtypes!r}])",
+                "vtypes",
+                repr(vtypes),
+                "a list of vType ids",
+            )
+        if select is not None and not callable(select):
+            raise InvalidParameterError(
+                f"select = {select!r} is invalid: expected a function select(vehicle_id, vtype_id)",
+                "select",
+                repr(select),
+                "a callable or None",
+            )
+        if (
+            isinstance(delay_samples, bool)
+            or not isinstance(delay_samples, int | np.integer)
+            or not 1 <= delay_samples <= MAX_DELAY_SAMPLES
+        ):
+            raise InvalidParameterError(
+                f"delay_samples = {delay_samples!r} is invalid: expected an integer in "
+                f"[1, {MAX_DELAY_SAMPLES}]",
+                "delay_samples",
+                repr(delay_samples),
+                f"[1, {MAX_DELAY_SAMPLES}]",
+            )
+        try:
+            rate = float(beacon_rate_hz)
+        except (TypeError, ValueError):
+            rate = math.nan
+        if not (math.isfinite(rate) and rate > 0):
+            raise InvalidParameterError(
+                f"beacon_rate_hz = {beacon_rate_hz!r} is invalid: expected a rate > 0 (/s)",
+                "beacon_rate_hz",
+                repr(beacon_rate_hz),
+                "> 0",
+            )
         self.vtypes = frozenset(vtypes or ())
         if not self.vtypes and select is None:
             raise InvalidParameterError(
@@ -236,7 +290,6 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.keep_lane = keep_lane
         self.colour_by_mode = colour_by_mode
         self.dt = float(traci_module.simulation.getDeltaT())
-        rate = float(beacon_rate_hz)
         traffic = isinstance(conditions, str)
         if traffic and conditions != "traffic":
             raise InvalidParameterError(
@@ -252,6 +305,15 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             raise InvalidParameterError(
                 "conditions: an empty schedule", "conditions", "[]", "at least one point"
             )
+        for point in points:
+            if len(point) != 4 or float(point[3]) != int(point[3]):
+                raise InvalidParameterError(
+                    f"conditions: point {point!r} is invalid: expected (time_s, snr_db, "
+                    "arrival_rate, n_vehicles) with a whole number of vehicles",
+                    "conditions",
+                    repr(point),
+                    "(time_s, snr_db, arrival_rate, n_vehicles) points",
+                )
         self.scenario = Scenario(
             name="attach",
             folder=Path.cwd(),

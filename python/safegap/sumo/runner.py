@@ -15,7 +15,6 @@ car-following model; the runner then only sets the leader's speed profile.
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import tempfile
 import time
@@ -30,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from safegap import _core, metrics
-from safegap._io import atomic_write
+from safegap._io import atomic_write, jsonable
 from safegap.conditions import ConditionSource
 from safegap.errors import check_seed
 from safegap.registry import controller_spec
@@ -85,7 +84,7 @@ class RunResult:
         atomic_write(paths["scenario"], lambda p: p.write_text(json.dumps(self.config, indent=2)))
         atomic_write(
             paths["summary"],
-            lambda p: p.write_text(json.dumps(_jsonable(self.summary), indent=2)),
+            lambda p: p.write_text(json.dumps(jsonable(self.summary), indent=2)),
         )
         return paths
 
@@ -106,18 +105,6 @@ def _vtype_lengths(routes: Path, vtypes: set[str]) -> dict[str, float]:
             str(routes), "vType", f"vType(s) {unset} must set length (the platoon is placed by it)"
         )
     return {vt: float(found[vt]) for vt in vtypes}
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, np.generic):
-        return _jsonable(value.item())
-    return value
 
 
 class PlatoonRun:
@@ -381,7 +368,7 @@ class PlatoonRun:
             }
         )
         config = {
-            "scenario": _jsonable(dict(sc.raw)),
+            "scenario": jsonable(dict(sc.raw)),
             "controller": self.controller_name,
             "seed": self.seed,
             "command": self.command(),
