@@ -47,6 +47,35 @@ def _fails(argv: list[str], capsys: pytest.CaptureFixture[str], *words: str) -> 
         (["reproduce", "--seeds", "0", "--out", "{tmp}/r"], ["--seeds", "[1, 1000]"]),
         (["reproduce", "--scheduler", "tcp://localhost:1", "--out", "{tmp}/r"], ["scheduler"]),
         (["attach", "/nonexistent/my.sumocfg", "--vtype", "cav", "--out", "{tmp}/a"], []),
+        (
+            [
+                "run",
+                "straight",
+                "--set",
+                "network.params.foo=1",
+                "--no-progress",
+                "--out",
+                "{tmp}/n",
+            ],
+            ["network.params", "foo"],
+        ),
+        (
+            [
+                "bound",
+                "hybrid",
+                "--n-vehicles",
+                "5",
+                "--arrival-rate",
+                "8",
+                "--cellular-slot-s",
+                "0",
+            ],
+            ["--cellular-slot-s = 0"],
+        ),
+        (
+            ["bound", "hybrid", "--n-vehicles", "5", "--arrival-rate", "8", "--mmwave-slot-s", "0"],
+            ["--mmwave-slot-s = 0"],
+        ),
     ],
 )
 def test_a_bad_input_is_one_line_and_exit_code_2(

@@ -13,14 +13,16 @@ shared code here prints it as text or JSON and turns safegap errors into exit co
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from safegap import CellularV2V, Hybrid, MmWaveChain
 from safegap._io import jsonable
 from safegap.cli._command import Handler, Subparsers, add_command
+from safegap.errors import InvalidParameterError
 
 __all__ = ["MODELS", "add_parser"]
 
@@ -217,18 +219,39 @@ def _add_mmwave(subparsers: Subparsers) -> None:
     _common_options(parser)
 
 
+@contextlib.contextmanager
+def _option_for(parameter: str, option: str) -> Iterator[None]:
+    """Re-raises an :class:`InvalidParameterError` of ``parameter`` as one of the command-line
+    ``option`` that set it (the same value and valid range)."""
+    try:
+        yield
+    except InvalidParameterError as err:
+        if err.parameter != parameter:
+            raise
+        raise InvalidParameterError(
+            f"{option} = {err.value} is invalid: expected {err.expected}",
+            option,
+            err.value,
+            err.expected,
+        ) from err
+
+
 def _hybrid_report(args: argparse.Namespace) -> Report:
     """``safegap bound hybrid``: cellular V2V and mmWave together (split or parallel).
 
     Delay bound of the hybrid network (DESIGN §4); the cellular link uses the paper's protocol
     defaults (see 'safegap bound cellular').
     """
-    cellular = CellularV2V(
-        n_vehicles=args.n_vehicles, arrival_rate=args.arrival_rate, slot_s=args.cellular_slot_s
-    )
+    # Both components have a slot_s: name the option that set the bad one.
+    with _option_for("slot_s", "--cellular-slot-s"):
+        cellular = CellularV2V(
+            n_vehicles=args.n_vehicles, arrival_rate=args.arrival_rate, slot_s=args.cellular_slot_s
+        )
+    with _option_for("slot_s", "--mmwave-slot-s"):
+        mmwave = _mmwave_model(args)
     model = Hybrid(
         cellular=cellular,
-        mmwave=_mmwave_model(args),
+        mmwave=mmwave,
         mmwave_share=args.mmwave_share,
         combine=args.combine,
     )

@@ -31,13 +31,21 @@ def network_template(
     """
     params = dict(network.params)
     common = {"n_vehicles": int(n_vehicles), "arrival_rate": float(arrival_rate)}
-    if network.kind == "cellular":
-        return _core.CellularV2V(**common, **params)
-    if network.kind == "mmwave":
-        return _core.MmWaveChain(**common, snr_db=float(snr_db), **params)
-    cellular = _core.CellularV2V(**common, **dict(params.pop("cellular", {})))
-    mmwave = _core.MmWaveChain(**common, snr_db=float(snr_db), **dict(params.pop("mmwave", {})))
-    return _core.Hybrid(cellular=cellular, mmwave=mmwave, **params)
+    try:
+        if network.kind == "cellular":
+            return _core.CellularV2V(**common, **params)
+        if network.kind == "mmwave":
+            return _core.MmWaveChain(**common, snr_db=float(snr_db), **params)
+        cellular = _core.CellularV2V(**common, **dict(params.pop("cellular", {})))
+        mmwave = _core.MmWaveChain(**common, snr_db=float(snr_db), **dict(params.pop("mmwave", {})))
+        return _core.Hybrid(cellular=cellular, mmwave=mmwave, **params)
+    except TypeError as exc:
+        # An unknown or misspelt key of [network.params]: the scenario's, not a controller's.
+        from safegap.scenario import ScenarioError
+
+        raise ScenarioError(
+            "scenario.toml", "network.params", f"{exc} (network.kind = {network.kind!r})"
+        ) from exc
 
 
 def network_model(network: Network, *, snr_db: float, arrival_rate: float, n_vehicles: int) -> Any:
