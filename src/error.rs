@@ -36,14 +36,16 @@ pub enum Error {
         /// What was found, in words.
         detail: String,
     },
-    /// A model file (surrogate or predictor) could not be read: missing, truncated, corrupt, or
-    /// written by an incompatible format version.
-    #[error("cannot load model file {path}: {reason}")]
+    /// A model file (surrogate or predictor) could not be loaded (missing, truncated, corrupt,
+    /// or written by an incompatible format version) or saved (the path cannot be written).
+    #[error("cannot {} model file {path}: {reason}", if *.saving { "save" } else { "load" })]
     ModelFile {
         /// The file's path, as given.
         path: String,
         /// Why it could not be used.
         reason: String,
+        /// Whether the file was being saved (written) rather than loaded.
+        saving: bool,
     },
     /// A numerical routine did not converge (a bracketing search left its range). This signals a
     /// bug or an extreme input rather than a caller mistake.
@@ -81,11 +83,21 @@ impl Error {
         }
     }
 
-    /// An [`Error::ModelFile`] for `path` with the `reason`.
+    /// An [`Error::ModelFile`] for a file at `path` that could not be loaded, with the `reason`.
     pub fn model_file(path: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::ModelFile {
             path: path.into(),
             reason: reason.into(),
+            saving: false,
+        }
+    }
+
+    /// An [`Error::ModelFile`] for a file at `path` that could not be saved, with the `reason`.
+    pub fn model_file_save(path: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::ModelFile {
+            path: path.into(),
+            reason: reason.into(),
+            saving: true,
         }
     }
 }

@@ -286,7 +286,7 @@ impl ModelFile {
     /// [`Error::ModelFile`] when the file cannot be written.
     pub fn write(&self, path: &Path) -> Result<()> {
         crate::io::write_atomic(path, self.to_json().as_bytes()).map_err(|e| {
-            Error::model_file(path.display().to_string(), format!("cannot write: {e}"))
+            Error::model_file_save(path.display().to_string(), format!("cannot write: {e}"))
         })
     }
 

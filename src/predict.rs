@@ -81,6 +81,15 @@ impl Direction {
 /// `PredictorForecast`): the most severe level whose probability of being reached exceeds it.
 pub const DEFAULT_THRESHOLD: f64 = 0.05;
 
+/// Valid range of [`PredictorConfig::order`].
+pub const ORDER_RANGE: (usize, usize) = (1, 8);
+
+/// Valid range of [`PredictorConfig::levels`] (further limited by [`MAX_TABLE`]).
+pub const LEVELS_RANGE: (usize, usize) = (2, 256);
+
+/// Valid range of `horizon_steps` of the exceedance and worst-case queries.
+pub const HORIZON_STEPS_RANGE: (usize, usize) = (1, 100_000);
+
 /// A predictor's discretisation, smoothing and network settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,8 +137,8 @@ impl PredictorConfig {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the field.
     pub fn validate(&self) -> Result<()> {
-        check::int_in("order", self.order, 1, 8)?;
-        check::int_in("levels", self.levels, 2, 256)?;
+        check::int_in("order", self.order, ORDER_RANGE.0, ORDER_RANGE.1)?;
+        check::int_in("levels", self.levels, LEVELS_RANGE.0, LEVELS_RANGE.1)?;
         check::finite("low", self.low)?;
         check::finite("high", self.high)?;
         if self.high <= self.low {
@@ -736,7 +745,8 @@ impl MarkovPredictor {
     }
 
     fn exceedance(&self, h: &[u16], horizon: usize, direction: Direction) -> Result<Vec<f64>> {
-        check::int_in("horizon_steps", horizon, 1, 100_000)?;
+        let (lo, hi) = HORIZON_STEPS_RANGE;
+        check::int_in("horizon_steps", horizon, lo, hi)?;
         let k = self.config.levels;
         let histories = self.histories();
         let severity = |l: usize| match direction {
@@ -1115,6 +1125,42 @@ pub struct ConditionPredictors {
     pub n_vehicles: MarkovPredictor,
 }
 
+/// The checks of [`ConditionPredictors::fit_series`]: equal lengths, and every row valid
+/// [`Conditions`] with a whole vehicle count.
+fn check_condition_series(snr_db: &[f64], arrival_rate: &[f64], n_vehicles: &[f64]) -> Result<()> {
+    let len = snr_db.len();
+    for (name, series) in [("arrival_rate", arrival_rate), ("n_vehicles", n_vehicles)] {
+        if series.len() != len {
+            return Err(Error::invalid(
+                name,
+                format!("a series of {} values", series.len()),
+                format!("a series as long as snr_db ({len} values)"),
+            ));
+        }
+    }
+    let indexed = |i: usize| {
+        move |e: Error| match e {
+            Error::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => Error::invalid(format!("{name}[{i}]"), value, expected),
+            other => other,
+        }
+    };
+    for (i, ((&snr, &rate), &n)) in snr_db.iter().zip(arrival_rate).zip(n_vehicles).enumerate() {
+        Conditions::new(snr, rate, 1).map_err(indexed(i))?;
+        if !(n.is_finite() && n >= 1.0 && n.fract() == 0.0) {
+            return Err(Error::invalid(
+                format!("n_vehicles[{i}]"),
+                n,
+                "a whole number >= 1",
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl ConditionPredictors {
     /// Three empty predictors.
     ///
@@ -1135,24 +1181,34 @@ impl ConditionPredictors {
     /// Fits each predictor to its column of `trace`.
     ///
     /// # Errors
-    /// As [`MarkovPredictor::fit`].
+    /// As [`ConditionPredictors::fit_series`] (a trace may record 0 vehicles, which
+    /// [`ConditionPredictors::observe`] rejects too).
     pub fn fit(&mut self, trace: &Trace) -> Result<()> {
         self.fit_series(&trace.snr_db, &trace.arrival_rate, &trace.n_vehicles_f64())
     }
 
-    /// Fits each predictor to its own series (the series may differ in length).
+    /// Fits each predictor to its series: row i of the three series is one observation, so the
+    /// series must be equally long, and every row must be valid [`Conditions`] (the checks of
+    /// [`ConditionPredictors::observe`]). All of it is checked before anything is fitted, and
+    /// the predictors are replaced only when all three fits succeed: on an error none changes.
     ///
     /// # Errors
-    /// As [`MarkovPredictor::fit`].
+    /// [`Error::InvalidParameter`] naming `arrival_rate` or `n_vehicles` when its length differs
+    /// from that of `snr_db`, or the first invalid element with its index (`snr_db[i]` not
+    /// finite, `arrival_rate[i]` negative or not finite, `n_vehicles[i]` not a whole number
+    /// >= 1); otherwise as [`MarkovPredictor::fit`].
     pub fn fit_series(
         &mut self,
         snr_db: &[f64],
         arrival_rate: &[f64],
         n_vehicles: &[f64],
     ) -> Result<()> {
-        self.snr_db.fit(snr_db)?;
-        self.arrival_rate.fit(arrival_rate)?;
-        self.n_vehicles.fit(n_vehicles)?;
+        check_condition_series(snr_db, arrival_rate, n_vehicles)?;
+        let mut fitted = self.clone();
+        fitted.snr_db.fit(snr_db)?;
+        fitted.arrival_rate.fit(arrival_rate)?;
+        fitted.n_vehicles.fit(n_vehicles)?;
+        *self = fitted;
         Ok(())
     }
 

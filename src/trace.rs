@@ -322,6 +322,9 @@ impl Trace {
     }
 }
 
+/// Valid range of `n_steps` of [`generate`].
+pub const N_STEPS_RANGE: (usize, usize) = (1, 100_000_000);
+
 /// A trace of `n_steps` samples at times 0, Δ, 2Δ, … from the generator of the module docs,
 /// reproducible from `seed`.
 ///
@@ -329,7 +332,7 @@ impl Trace {
 /// [`Error::InvalidParameter`] for invalid `params` or `n_steps` = 0 or > 10⁸.
 pub fn generate(params: &TraceParams, n_steps: usize, seed: u64) -> Result<Trace> {
     params.validate()?;
-    check::int_in("n_steps", n_steps, 1, 100_000_000)?;
+    check::int_in("n_steps", n_steps, N_STEPS_RANGE.0, N_STEPS_RANGE.1)?;
     let mut g = rng(seed);
     let dt = params.step_s;
     let a_snr = (-dt / params.snr_corr_s).exp();

@@ -192,6 +192,17 @@ fn invalid_and_unstable_hybrids_are_rejected() {
         HybridNetwork::new(&cell, &other, 0.5, Combine::Split),
         Err(Error::InvalidParameter { .. })
     ));
+    // Components for platoons of different sizes (same arrival rate).
+    let (small_cell, _) = components(5, 8.0);
+    for combine in [Combine::Split, Combine::Parallel] {
+        match HybridNetwork::new(&small_cell, &mm, 0.5, combine) {
+            Err(Error::InvalidParameter { name, value, .. }) => {
+                assert_eq!(name, "n_vehicles");
+                assert_eq!(value, "cellular 5, mmWave 10");
+            }
+            other => panic!("{combine:?}: {other:?}"),
+        }
+    }
     // Everything on cellular at a rate it cannot carry.
     let (cell, mm) = components(10, 40.0);
     assert!(matches!(

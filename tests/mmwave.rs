@@ -183,6 +183,36 @@ fn errors_name_the_parameter() {
 }
 
 #[test]
+fn the_platoon_size_is_bounded_so_the_largest_chain_answers_quickly() {
+    use _core::network::mmwave::N_VEHICLES_RANGE;
+    assert_eq!(N_VEHICLES_RANGE, (2, 1000));
+    for n in [0, 1, 1001, 10_000, 100_000_000_000] {
+        match MmWaveChain::new(MmWaveParams::new(n, 0.01)) {
+            Err(Error::InvalidParameter { name, expected, .. }) => {
+                assert_eq!(name, "n_vehicles");
+                assert_eq!(expected, "an integer in [2, 1000]");
+            }
+            other => panic!("n = {n}: {other:?}"),
+        }
+    }
+    // The largest allowed chain (999 hops, cross traffic) answers: ~0.06 s in release mode.
+    let chain = MmWaveChain::new(MmWaveParams::new(1000, 0.01)).unwrap();
+    let start = std::time::Instant::now();
+    assert!(chain.delay_bound(1e-3).unwrap() > 0.0);
+    let took = start.elapsed().as_secs_f64();
+    assert!(took < 10.0, "delay_bound took {took} s");
+    let mut p = MmWaveParams::new(1000, 0.01);
+    p.hops = Some(1000);
+    match MmWaveChain::new(p) {
+        Err(Error::InvalidParameter { name, expected, .. }) => {
+            assert_eq!(name, "hops");
+            assert_eq!(expected, "an integer in [1, 999]");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
 fn the_soundness_check_catches_a_bound_that_ignores_cross_traffic() {
     // Negative control: the bound of the chain without cross traffic is beaten by the simulated
     // chain that carries it, so the grid test above can fail.

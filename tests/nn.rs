@@ -288,9 +288,31 @@ fn save_and_load_give_identical_outputs() {
     assert!(info.get("layers").is_none());
 }
 
+#[test]
+fn a_failed_save_says_save_and_a_failed_load_says_load() {
+    let file = sample_file(&trained_map_network(3));
+    // A directory cannot be replaced by the file.
+    let dir = temp_path("save-into-a-directory");
+    std::fs::create_dir_all(dir.join("inner")).unwrap();
+    let e = file.write(&dir).unwrap_err();
+    assert!(matches!(e, Error::ModelFile { saving: true, .. }), "{e:?}");
+    let message = e.to_string();
+    assert!(
+        message.starts_with(&format!("cannot save model file {}: ", dir.display())),
+        "{message}"
+    );
+    assert!(!message.contains("load"), "{message}");
+    let e = ModelFile::read(&temp_path("never-written.json")).unwrap_err();
+    assert!(e.to_string().starts_with("cannot load model file "), "{e}");
+}
+
 fn expect_model_error(text: &str, needle: &str) {
     match ModelFile::from_json(text, "bad.json") {
-        Err(Error::ModelFile { path, reason }) => {
+        Err(Error::ModelFile {
+            path,
+            reason,
+            saving: false,
+        }) => {
             assert_eq!(path, "bad.json");
             assert!(
                 reason.contains(needle),

@@ -307,6 +307,79 @@ fn observe_counts_online_and_condition_predictors_answer_for_a_controller() {
     assert_eq!(explicit, long);
 }
 
+#[test]
+fn condition_series_are_checked_whole_and_fitted_all_or_nothing() {
+    let small = |low: f64, high: f64, order: usize| {
+        let mut c = PredictorConfig::new(low, high);
+        c.order = order;
+        c.levels = 4;
+        c.hidden = vec![4];
+        c.train.epochs = 2;
+        c
+    };
+    // The vehicle-count predictor needs longer series (order 3) than the others (order 1).
+    let mut c = ConditionPredictors::new(
+        small(5.0, 30.0, 1),
+        small(0.0, 80.0, 1),
+        small(0.0, 24.0, 3),
+    )
+    .unwrap();
+    let snr: Vec<f64> = (0..10).map(|i| 5.0 + 2.0 * f64::from(i)).collect();
+    let rate: Vec<f64> = (0..10).map(|i| 8.0 * f64::from(i)).collect();
+    let n: Vec<f64> = (0..10).map(|i| f64::from(1 + i % 5)).collect();
+    c.fit_series(&snr, &rate, &n).unwrap();
+    let before = c.clone();
+    let expect = |r: Result<(), Error>, name: &str, expected: &str| match r {
+        Err(Error::InvalidParameter {
+            name: got,
+            expected: e,
+            ..
+        }) => {
+            assert_eq!(got, name);
+            assert!(e.contains(expected), "{e}");
+        }
+        other => panic!("{name}: {other:?}"),
+    };
+    // Different lengths.
+    expect(
+        c.fit_series(&snr, &rate[..5], &n),
+        "arrival_rate",
+        "as long as snr_db (10",
+    );
+    expect(
+        c.fit_series(&snr, &rate, &n[..9]),
+        "n_vehicles",
+        "as long as snr_db (10",
+    );
+    // Values observe() rejects.
+    let mut bad = n.clone();
+    bad[3] = 3.5;
+    expect(
+        c.fit_series(&snr, &rate, &bad),
+        "n_vehicles[3]",
+        "a whole number >= 1",
+    );
+    bad[3] = 0.0;
+    expect(
+        c.fit_series(&snr, &rate, &bad),
+        "n_vehicles[3]",
+        "a whole number >= 1",
+    );
+    let mut bad = rate.clone();
+    bad[7] = -5.0;
+    expect(c.fit_series(&snr, &bad, &n), "arrival_rate[7]", ">= 0");
+    let mut bad = snr.clone();
+    bad[0] = f64::NAN;
+    expect(c.fit_series(&bad, &rate, &n), "snr_db[0]", "finite");
+    // Valid rows, but too short for the order-3 predictor: the other two are not refitted.
+    expect(
+        c.fit_series(&[10.0, 20.0, 30.0], &[1.0, 2.0, 3.0], &[2.0, 2.0, 2.0]),
+        "values",
+        "order + 1 = 4",
+    );
+    assert_eq!(c, before, "a failed fit changed a predictor");
+}
+
 fn temp_path(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("safegap-predict-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -273,7 +273,7 @@ def test_network_objects_serve_as_profile_templates() -> None:
     # A split Hybrid of the default components is the "hybrid" profile.
     template = safegap.Hybrid(
         cellular=safegap.CellularV2V(n_vehicles=10, arrival_rate=4.0),
-        mmwave=safegap.MmWaveChain(n_vehicles=2, arrival_rate=4.0, hops=1),
+        mmwave=safegap.MmWaveChain(n_vehicles=10, arrival_rate=4.0, hops=1),
     )
     assert bound(Idc(bound="exact", network=template)) == pytest.approx(hybrid, rel=1e-12)
     with pytest.raises(InvalidParameterError, match="network"):

@@ -329,9 +329,10 @@ impl HybridNetwork {
     /// through the shared queue and ignores it.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] when φ is outside [0, 1] or the two components carry
-    /// different arrival rates; [`Error::Unstable`] when a used component (at its share) is
-    /// unstable.
+    /// [`Error::InvalidParameter`] when φ is outside [0, 1], or the two components carry
+    /// different arrival rates (naming `arrival_rate`) or are built for platoons of different
+    /// sizes (naming `n_vehicles`: both links serve the same vehicles); [`Error::Unstable`] when
+    /// a used component (at its share) is unstable.
     pub fn new(
         cellular: &CellularV2V,
         mmwave: &MmWaveChain,
@@ -345,6 +346,14 @@ impl HybridNetwork {
                 "arrival_rate",
                 format!("cellular {lc}, mmWave {lm}"),
                 "the same total arrival rate (packets/s per vehicle) in both components",
+            ));
+        }
+        let (nc, nm) = (cellular.params().n_vehicles, mmwave.params().n_vehicles);
+        if nc != nm {
+            return Err(Error::invalid(
+                "n_vehicles",
+                format!("cellular {nc}, mmWave {nm}"),
+                "the same platoon size in both components (both links serve the same vehicles)",
             ));
         }
         match combine {

@@ -151,11 +151,9 @@ fn conditions(
     arrival_rate: f64,
     n_vehicles: &Bound<'_, PyAny>,
 ) -> crate::Result<Conditions> {
-    Conditions::new(
-        snr_db,
-        arrival_rate,
-        convert::to_usize("n_vehicles", n_vehicles)?,
-    )
+    convert::to_usize("n_vehicles", n_vehicles, |_, n| {
+        Conditions::new(snr_db, arrival_rate, n)
+    })
 }
 
 /// The base class of every controller: `step` and `reset` live here once.
@@ -671,7 +669,7 @@ impl PyPointMassPlatoon {
         gaps: PyReadonlyArray1<'_, f64>,
         length_m: f64,
     ) -> PyResult<Self> {
-        let n_vehicles = convert::to_usize("n_vehicles", n_vehicles)?;
+        let n_vehicles = convert::to_usize("n_vehicles", n_vehicles, convert::at_least(1))?;
         Ok(PyPointMassPlatoon {
             inner: control::PointMassPlatoon::new(n_vehicles, speed, &to_vec(&gaps), length_m)?,
         })

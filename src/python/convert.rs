@@ -3,6 +3,7 @@
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 
+use crate::error::check;
 use crate::network::DelayModel;
 use crate::Result;
 
@@ -98,17 +99,76 @@ pub fn count(name: &str, value: &Bound<'_, PyAny>, expected: &str) -> crate::Res
         .map_err(|_| crate::Error::invalid(name, repr(value), expected))
 }
 
-/// A non-negative Python integer as `usize` (see [`int_in`]).
-pub fn to_usize(name: &str, value: &Bound<'_, PyAny>) -> crate::Result<usize> {
-    int_in(name, value, 0, usize::MAX)
+/// A Python integer as a `usize` checked by a core range check `check(name, v)` (e.g.
+/// [`in_range`], [`at_least`], or a core function that validates `v`; it must be a pure check,
+/// as it is called on 0 and `usize::MAX`). Every way to miss gets that check's message, so a
+/// negative value reads like any other value out of range:
+///
+/// - a negative integer, or not an integer at all (a float, another type), gets the message
+///   the check gives 0, or, where 0 is valid, the one it gives `usize::MAX`;
+/// - an integer beyond `usize` gets the message the check gives `usize::MAX`;
+///
+/// each with the value received (its `repr`). A check that fails on another parameter for that
+/// stand-in value returns its error as is; one that accepts it leaves "an integer in
+/// [0, 2⁶⁴−1]" (or "<= 2⁶⁴−1") as the range.
+///
+/// # Errors
+/// [`crate::Error::InvalidParameter`] as above, or what `check` returns.
+pub fn to_usize<T>(
+    name: &str,
+    value: &Bound<'_, PyAny>,
+    check: impl Fn(&str, usize) -> crate::Result<T>,
+) -> crate::Result<T> {
+    let int = value.extract::<i128>().ok();
+    if let Some(v) = int.and_then(|v| usize::try_from(v).ok()) {
+        return check(name, v);
+    }
+    let too_large = int.is_some_and(|v| v > 0);
+    let stand_ins: &[usize] = if too_large {
+        &[usize::MAX]
+    } else {
+        &[0, usize::MAX]
+    };
+    for &v in stand_ins {
+        match check(name, v) {
+            Ok(_) => {}
+            Err(crate::Error::InvalidParameter {
+                name: n, expected, ..
+            }) if n == name => return Err(crate::Error::invalid(name, repr(value), expected)),
+            Err(other) => return Err(other),
+        }
+    }
+    let expected = if too_large {
+        format!("an integer <= {}", usize::MAX)
+    } else {
+        format!("an integer in [0, {}]", usize::MAX)
+    };
+    Err(crate::Error::invalid(name, repr(value), expected))
 }
 
-/// A list of non-negative Python integers as `usize`s (see [`int_in`]).
-pub fn usize_vec(name: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+/// The check of [`to_usize`] for an integer in `[lo, hi]` ([`check::int_in`]).
+pub fn in_range((lo, hi): (usize, usize)) -> impl Fn(&str, usize) -> crate::Result<usize> {
+    move |name, v| check::int_in(name, v, lo, hi)
+}
+
+/// The check of [`to_usize`] for an integer `>= min` ([`check::at_least`]).
+pub fn at_least(min: usize) -> impl Fn(&str, usize) -> crate::Result<usize> {
+    move |name, v| check::at_least(name, v, min)
+}
+
+/// A list of Python integers as `usize`s, each checked as [`to_usize`] does.
+///
+/// # Errors
+/// A `TypeError` unless `value` is a sequence; else as [`to_usize`] for the first bad item.
+pub fn usize_vec(
+    name: &str,
+    value: &Bound<'_, PyAny>,
+    check: impl Fn(&str, usize) -> crate::Result<usize>,
+) -> PyResult<Vec<usize>> {
     let items: Vec<Bound<'_, PyAny>> = value.extract()?;
     Ok(items
         .iter()
-        .map(|v| to_usize(name, v))
+        .map(|v| to_usize(name, v, &check))
         .collect::<crate::Result<_>>()?)
 }
 
@@ -164,4 +224,81 @@ pub fn py_to_json(value: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
     serde_json::from_str(&text).map_err(|e| {
         crate::Error::invalid("params", e.to_string(), "a JSON-serialisable mapping").into()
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Error;
+
+    /// `to_usize` of the Python integer `source` (evaluated) under `check`: the error's value
+    /// and range, or "ok".
+    fn outcome(source: &str, check: impl Fn(&str, usize) -> crate::Result<usize>) -> String {
+        Python::initialize();
+        Python::attach(|py| {
+            let code = std::ffi::CString::new(source).unwrap();
+            let value = py.eval(&code, None, None).unwrap();
+            match to_usize("n", &value, check) {
+                Ok(v) => format!("ok {v}"),
+                Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    expected,
+                }) => {
+                    assert_eq!(name, "n");
+                    format!("{value}: {expected}")
+                }
+                Err(other) => panic!("{other:?}"),
+            }
+        })
+    }
+
+    #[test]
+    fn a_negative_count_gets_the_range_of_any_bad_count() {
+        // n_steps = -1 and 0 read alike (the range is [1, 10⁸], not that of u64).
+        let steps = || in_range(crate::trace::N_STEPS_RANGE);
+        assert_eq!(outcome("0", steps()), "0: an integer in [1, 100000000]");
+        assert_eq!(outcome("-1", steps()), "-1: an integer in [1, 100000000]");
+        assert_eq!(
+            outcome("2**70", steps()),
+            "1180591620717411303424: an integer in [1, 100000000]"
+        );
+        assert_eq!(outcome("1.5", steps()), "1.5: an integer in [1, 100000000]");
+        assert_eq!(outcome("7", steps()), "ok 7");
+        // A range that includes 0 (a level) takes its upper end from the check.
+        let level = || in_range((0, 7));
+        assert_eq!(outcome("-1", level()), "-1: an integer in [0, 7]");
+        assert_eq!(outcome("8", level()), "8: an integer in [0, 7]");
+        // An open range (epochs >= 1).
+        assert_eq!(outcome("-3", at_least(1)), "-3: an integer >= 1");
+        assert_eq!(
+            outcome("2**70", at_least(1)),
+            "1180591620717411303424: an integer <= 18446744073709551615"
+        );
+        // hops: the caller's range names n_vehicles − 1 as a number.
+        assert_eq!(outcome("-1", in_range((1, 9))), "-1: an integer in [1, 9]");
+        assert_eq!(outcome("10", in_range((1, 9))), "10: an integer in [1, 9]");
+    }
+
+    #[test]
+    fn a_check_on_another_parameter_is_returned_as_is() {
+        Python::initialize();
+        Python::attach(|py| {
+            let minus_one = (-1i64).into_pyobject(py).unwrap().into_any();
+            let bad_snr = to_usize("n_vehicles", &minus_one, |_, n| {
+                crate::network::Conditions::new(f64::NAN, 1.0, n)
+            });
+            assert!(
+                matches!(&bad_snr, Err(Error::InvalidParameter { name, .. }) if name == "snr_db"),
+                "{bad_snr:?}"
+            );
+            let bad_n = to_usize("n_vehicles", &minus_one, |_, n| {
+                crate::network::Conditions::new(20.0, 1.0, n)
+            });
+            assert_eq!(
+                bad_n.unwrap_err().to_string(),
+                "n_vehicles = -1 is invalid: expected an integer >= 1"
+            );
+        });
+    }
 }

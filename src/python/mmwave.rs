@@ -5,9 +5,9 @@ use pyo3::prelude::*;
 
 use crate::error::Error;
 use crate::montecarlo;
-use crate::network::mmwave::{ChainKernel, HopCombination};
+use crate::network::mmwave::{ChainKernel, HopCombination, N_VEHICLES_RANGE};
 use crate::network::{MmWaveChain, MmWaveParams};
-use crate::python::convert::{self, count};
+use crate::python::convert::{self, in_range, to_usize};
 
 /// The multi-hop full-duplex mmWave chain bound (see the Rust `MmWaveChain`).
 #[pyclass(frozen, name = "MmWaveChain", module = "safegap._core")]
@@ -60,8 +60,9 @@ impl PyMmWaveChain {
                 .into())
             }
         };
+        let n_vehicles = to_usize("n_vehicles", n_vehicles, in_range(N_VEHICLES_RANGE))?;
         let params = MmWaveParams {
-            n_vehicles: count("n_vehicles", n_vehicles, "an integer >= 2")?,
+            n_vehicles,
             arrival_rate,
             packet_bits,
             slot_s,
@@ -73,7 +74,7 @@ impl PyMmWaveChain {
             shadowing_db,
             self_interference,
             hops: hops
-                .map(|h| count("hops", h, "an integer in [1, n_vehicles - 1]"))
+                .map(|h| to_usize("hops", h, in_range((1, n_vehicles - 1))))
                 .transpose()?,
             cross_traffic,
             kernel,

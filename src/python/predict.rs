@@ -6,10 +6,12 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{f64_vec, int_in, seed, to_usize, usize_vec};
+use super::convert::{at_least, f64_vec, in_range, seed, to_usize, usize_vec};
 use crate::network::Conditions;
+use crate::nn::MAX_WIDTH;
 use crate::predict::{
     ConditionPredictors, Direction, MarkovPredictor, PredictorConfig, Source, DEFAULT_THRESHOLD,
+    HORIZON_STEPS_RANGE, LEVELS_RANGE, ORDER_RANGE,
 };
 use crate::Error;
 
@@ -20,8 +22,13 @@ pub struct PyMarkovPredictor {
     inner: MarkovPredictor,
 }
 
-fn levels_arg(history_levels: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
-    usize_vec("history_levels", history_levels)
+/// A history of levels of `p`, each in [0, levels − 1].
+fn levels_arg(p: &MarkovPredictor, history_levels: &Bound<'_, PyAny>) -> PyResult<Vec<usize>> {
+    usize_vec(
+        "history_levels",
+        history_levels,
+        in_range((0, p.config().levels - 1)),
+    )
 }
 
 /// The settings both predictor classes take, over the core's defaults (`PredictorConfig::new`).
@@ -38,20 +45,20 @@ fn config_over_defaults(
 ) -> PyResult<PredictorConfig> {
     let mut c = PredictorConfig::new(low, high);
     if let Some(v) = order {
-        c.order = to_usize("order", v)?;
+        c.order = to_usize("order", v, in_range(ORDER_RANGE))?;
     }
     if let Some(v) = levels {
-        c.levels = to_usize("levels", v)?;
+        c.levels = to_usize("levels", v, in_range(LEVELS_RANGE))?;
     }
     c.zeta = zeta.unwrap_or(c.zeta);
     if let Some(v) = hidden {
-        c.hidden = usize_vec("hidden", v)?;
+        c.hidden = usize_vec("hidden", v, in_range((1, MAX_WIDTH)))?;
     }
     if let Some(v) = seed_arg {
         c.seed = seed(v)?;
     }
     if let Some(v) = epochs {
-        c.train.epochs = to_usize("epochs", v)?;
+        c.train.epochs = to_usize("epochs", v, at_least(1))?;
     }
     Ok(c)
 }
@@ -103,7 +110,7 @@ impl PyMarkovPredictor {
         history_levels: &Bound<'_, PyAny>,
         row: impl FnOnce(&MarkovPredictor, &[usize]) -> crate::Result<R>,
     ) -> PyResult<R::Py> {
-        Ok(row(&self.inner, &levels_arg(history_levels)?)?.into_row(py))
+        Ok(row(&self.inner, &levels_arg(&self.inner, history_levels)?)?.into_row(py))
     }
 }
 
@@ -150,7 +157,7 @@ impl PyMarkovPredictor {
         let mut config =
             config_over_defaults(low, high, order, levels, zeta, hidden, seed, epochs)?;
         if let Some(v) = batch_size {
-            config.train.batch_size = to_usize("batch_size", v)?;
+            config.train.batch_size = to_usize("batch_size", v, at_least(1))?;
         }
         config.train.learning_rate = learning_rate.unwrap_or(config.train.learning_rate);
         Ok(PyMarkovPredictor {
@@ -190,21 +197,27 @@ impl PyMarkovPredictor {
     }
 
     fn level_value(&self, level: &Bound<'_, PyAny>) -> PyResult<f64> {
-        Ok(self.inner.level_value(to_usize("level", level)?)?)
+        Ok(to_usize("level", level, |_, l| self.inner.level_value(l))?)
     }
 
     #[pyo3(signature = (level, *, direction = "high_is_worse"))]
     fn level_worst_value(&self, level: &Bound<'_, PyAny>, direction: &str) -> PyResult<f64> {
         let d = Direction::parse(direction)?;
-        Ok(self.inner.level_worst_value(to_usize("level", level)?, d)?)
+        Ok(to_usize("level", level, |_, l| {
+            self.inner.level_worst_value(l, d)
+        })?)
     }
 
     fn history_count(&self, history_levels: &Bound<'_, PyAny>) -> PyResult<u64> {
-        Ok(self.inner.history_count(&levels_arg(history_levels)?)?)
+        Ok(self
+            .inner
+            .history_count(&levels_arg(&self.inner, history_levels)?)?)
     }
 
     fn confidence(&self, history_levels: &Bound<'_, PyAny>) -> PyResult<f64> {
-        Ok(self.inner.confidence(&levels_arg(history_levels)?)?)
+        Ok(self
+            .inner
+            .confidence(&levels_arg(&self.inner, history_levels)?)?)
     }
 
     fn frequency_row<'py>(
@@ -256,8 +269,12 @@ impl PyMarkovPredictor {
         horizon_steps: &Bound<'_, PyAny>,
         direction: &str,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let h = levels_arg(history_levels)?;
-        let horizon = to_usize("horizon_steps", horizon_steps)?;
+        let h = levels_arg(&self.inner, history_levels)?;
+        let horizon = to_usize(
+            "horizon_steps",
+            horizon_steps,
+            in_range(HORIZON_STEPS_RANGE),
+        )?;
         let d = Direction::parse(direction)?;
         let inner = &self.inner;
         let e = py.detach(|| inner.horizon_exceedance(&h, horizon, d))?;
@@ -416,7 +433,11 @@ fn horizon_threshold(
     threshold: Option<f64>,
 ) -> PyResult<(usize, f64)> {
     Ok((
-        to_usize("horizon_steps", horizon_steps)?,
+        to_usize(
+            "horizon_steps",
+            horizon_steps,
+            in_range(HORIZON_STEPS_RANGE),
+        )?,
         threshold.unwrap_or(DEFAULT_THRESHOLD),
     ))
 }
@@ -499,10 +520,10 @@ impl PyConditionPredictors {
         arrival_rate: f64,
         n_vehicles: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
-        let n = int_in("n_vehicles", n_vehicles, 1, usize::MAX)?;
-        Ok(self
-            .inner
-            .observe(Conditions::new(snr_db, arrival_rate, n)?)?)
+        let now = to_usize("n_vehicles", n_vehicles, |_, n| {
+            Conditions::new(snr_db, arrival_rate, n)
+        })?;
+        Ok(self.inner.observe(now)?)
     }
 
     /// (snr_db, arrival_rate, n_vehicles): the worst conditions within the horizon given the

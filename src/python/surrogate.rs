@@ -8,8 +8,10 @@ use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{self, json_to_py, to_usize};
-use crate::surrogate::{OutOfDomain, Progress, Query, Surrogate, TrainSettings, DEFAULT_POINTS};
+use super::convert::{self, at_least, in_range, json_to_py, to_usize};
+use crate::surrogate::{
+    OutOfDomain, Progress, Query, Surrogate, TrainSettings, DEFAULT_POINTS, MAX_POINTS,
+};
 use crate::Error;
 
 /// The directory of the shipped models, `safegap/data/`.
@@ -37,7 +39,7 @@ fn query(
     Ok(Query {
         epsilon,
         arrival_rate,
-        n_vehicles: to_usize("n_vehicles", n_vehicles)?,
+        n_vehicles: to_usize("n_vehicles", n_vehicles, at_least(2))?,
         snr_db,
         mmwave_share,
     })
@@ -273,7 +275,7 @@ fn train_surrogate<'py>(
     let settings = TrainSettings::for_kind(
         kind,
         points
-            .map(|p| to_usize("points", p))
+            .map(|p| to_usize("points", p, in_range((0, MAX_POINTS))))
             .transpose()?
             .unwrap_or(DEFAULT_POINTS),
         seed,

@@ -4,8 +4,8 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::{self, f64_vec, json_to_py, py_to_json, to_usize};
-use crate::trace::{check_columns, generate, TraceParams};
+use super::convert::{self, f64_vec, in_range, json_to_py, py_to_json, to_usize};
+use crate::trace::{check_columns, generate, TraceParams, N_STEPS_RANGE};
 use crate::Error;
 
 /// The generator's default parameters, as a dict.
@@ -24,7 +24,7 @@ fn generate_trace<'py>(
     seed: Option<&Bound<'_, PyAny>>,
     params: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let n_steps = to_usize("n_steps", n_steps)?;
+    let n_steps = to_usize("n_steps", n_steps, in_range(N_STEPS_RANGE))?;
     let seed = seed.map(convert::seed).transpose()?.unwrap_or(0);
     let params: TraceParams = match params {
         None => TraceParams::default(),

@@ -41,8 +41,8 @@ mod training;
 pub use dataset::{exact_delay_bound, label, Dataset, Domain, MAX_MMWAVE_SHARE, MAX_UTILISATION};
 pub use query::{OutOfDomain, Surrogate};
 pub use training::{
-    Progress, Silent, TrainSettings, DEFAULT_POINTS, MIN_CALIBRATION_POINTS, SAFETY_MARGIN,
-    TRAIN_PADDING,
+    Progress, Silent, TrainSettings, DEFAULT_POINTS, MAX_POINTS, MIN_CALIBRATION_POINTS,
+    SAFETY_MARGIN, TRAIN_PADDING,
 };
 
 use crate::error::{check, Error, Result};

@@ -31,6 +31,15 @@ pub const MIN_CALIBRATION_POINTS: usize = 2000;
 /// Random training points of a run when the caller names none (`safegap train-surrogate`).
 pub const DEFAULT_POINTS: usize = 20_000;
 
+/// Most random training points (and calibration or test points) of a run: 10⁷.
+///
+/// A point costs roughly 250–300 bytes at the peak of a run (its query, 56 bytes; its labels
+/// while they are collected and kept, 64; its features and target as they grow, up to about
+/// 110; the training set's copy), so 10⁷ points take about 3 GB, well within a 24 GiB machine,
+/// while 10¹¹ would ask for terabytes (and abort the process). Each point also costs one exact bound and every epoch of
+/// training, so 10⁷ points are already hours of work; the shipped models use 20 000.
+pub const MAX_POINTS: usize = 10_000_000;
+
 /// Settings of a training run.
 #[derive(Debug, Clone)]
 pub struct TrainSettings {
@@ -121,8 +130,9 @@ impl Surrogate {
     /// ```
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for fewer than [`MIN_CALIBRATION_POINTS`] calibration points,
-    /// no stable training point, or invalid settings; [`Error::Numerical`] on divergence.
+    /// [`Error::InvalidParameter`] for more than [`MAX_POINTS`] training (`points`),
+    /// calibration or test points, fewer than [`MIN_CALIBRATION_POINTS`] calibration points, no
+    /// stable training point, or invalid settings; [`Error::Numerical`] on divergence.
     pub fn train(
         kind: &str,
         settings: &TrainSettings,
@@ -130,11 +140,15 @@ impl Surrogate {
         progress: &dyn Progress,
     ) -> Result<(Surrogate, BTreeMap<String, f64>)> {
         let kind = check_kind(kind)?;
-        check::at_least(
+        // Before anything is allocated: the point sets are built first.
+        check::int_in("points", settings.points, 0, MAX_POINTS)?;
+        check::int_in(
             "calibration_points",
             settings.calibration_points,
             MIN_CALIBRATION_POINTS,
+            MAX_POINTS,
         )?;
+        check::int_in("test_points", settings.test_points, 0, MAX_POINTS)?;
         check::at_least("epochs_per_stage", settings.epochs_per_stage, 1)?;
         let domain = Domain::default_for(kind)?;
         let mut g = rng(settings.seed);
@@ -342,6 +356,26 @@ impl Surrogate {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn too_many_points_are_rejected_before_anything_is_allocated() {
+        for points in [99_999_999_999, MAX_POINTS + 1] {
+            let s = TrainSettings::for_kind("mmwave", points, 0);
+            match Surrogate::train("mmwave", &s, "test", &Silent) {
+                Err(Error::InvalidParameter { name, expected, .. }) => {
+                    assert_eq!(name, "points");
+                    assert_eq!(expected, "an integer in [0, 10000000]");
+                }
+                other => panic!("points = {points}: {other:?}"),
+            }
+        }
+        let mut s = TrainSettings::new(10, 0);
+        s.calibration_points = MAX_POINTS + 1;
+        assert!(matches!(
+            Surrogate::train("cellular", &s, "test", &Silent),
+            Err(Error::InvalidParameter { name, .. }) if name == "calibration_points"
+        ));
+    }
 
     #[test]
     fn small_training_run_is_conservative_on_its_calibration_set() {
