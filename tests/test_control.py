@@ -94,6 +94,10 @@ def test_bound_argument_errors() -> None:
         Idc(bound="magic")
     with pytest.raises(InvalidParameterError, match="delay_bound_s"):
         Idc(bound="fixed")
+    # A prescribed delay with a choice that would ignore it is refused.
+    for bound in (None, "auto", "exact", "surrogate"):
+        with pytest.raises(InvalidParameterError, match="delay_bound_s"):
+            Idc(bound=bound, delay_bound_s=0.5)
     with pytest.raises(InvalidParameterError, match="network"):
         Idc(bound="exact", network="satellite")
 

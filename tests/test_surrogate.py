@@ -89,6 +89,11 @@ def test_out_of_domain_falls_back_or_raises() -> None:
         )
     with pytest.raises(InvalidParameterError, match="on_out_of_domain"):
         Surrogate.default("cellular", on_out_of_domain="guess")
+    # A value the kind does not use is still checked, never silently taken.
+    for bad in ({"snr_db": float("nan")}, {"mmwave_share": 2.0}):
+        with pytest.raises(InvalidParameterError) as info:
+            s.delay_bound(**{**q, **bad})  # type: ignore[arg-type]
+        assert info.value.parameter == next(iter(bad))
 
 
 def test_save_load_round_trip(tmp_path: Path) -> None:

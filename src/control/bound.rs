@@ -244,12 +244,20 @@ pub const BOUND_CHOICES: [&str; 4] = ["auto", "surrogate", "exact", "fixed"];
 
 impl BoundChoice {
     /// From its name (`"auto"`, `"surrogate"`, `"exact"`, `"fixed"`); `"fixed"` takes
-    /// `delay_bound_s`, which the others ignore.
+    /// `delay_bound_s`, which the others refuse.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for another name (`bound`), or `"fixed"` without a delay
-    /// (`delay_bound_s`).
+    /// [`Error::InvalidParameter`] for another name (`bound`), `"fixed"` without a delay, or a
+    /// delay with another choice (`delay_bound_s`).
     pub fn from_name(name: &str, delay_bound_s: Option<f64>) -> Result<Self> {
+        if let (false, Some(d)) = (name == "fixed", delay_bound_s) {
+            // Never taken and silently ignored: a prescribed delay is bound="fixed"'s only.
+            return Err(Error::invalid(
+                "delay_bound_s",
+                d,
+                format!("None with bound={name:?} (a prescribed delay needs bound=\"fixed\")"),
+            ));
+        }
         match name {
             "auto" => Ok(BoundChoice::Auto),
             "surrogate" => Ok(BoundChoice::Surrogate),
@@ -432,8 +440,14 @@ mod tests {
     #[test]
     fn bound_names_parse_and_fixed_needs_a_delay() {
         for name in BOUND_CHOICES {
-            let c = BoundChoice::from_name(name, Some(0.1)).unwrap();
+            let delay = (name == "fixed").then_some(0.1);
+            let c = BoundChoice::from_name(name, delay).unwrap();
             assert_eq!(c.name(), name);
+            if name != "fixed" {
+                // A delay the choice would ignore is refused, naming it.
+                let e = BoundChoice::from_name(name, Some(0.1)).unwrap_err();
+                assert!(e.to_string().contains("delay_bound_s"), "{e}");
+            }
         }
         assert_eq!(
             BoundChoice::from_name("fixed", Some(0.2)).unwrap(),

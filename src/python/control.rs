@@ -301,10 +301,7 @@ fn bound_provider(
     network: Option<&Bound<'_, PyAny>>,
     delay_bound_s: Option<f64>,
 ) -> PyResult<Arc<dyn BoundProvider>> {
-    let choice = match bound {
-        None => BoundChoice::default(),
-        Some(name) => BoundChoice::from_name(name, delay_bound_s)?,
-    };
+    let choice = BoundChoice::from_name(bound.unwrap_or("auto"), delay_bound_s)?;
     let profile = network_profile(network)?;
     let dir = match choice.resolve(&profile) {
         BoundChoice::Surrogate => data_dir(py)?,

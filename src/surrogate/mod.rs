@@ -115,6 +115,13 @@ impl Query {
         check::open_probability("epsilon", self.epsilon)?;
         check::positive("arrival_rate", self.arrival_rate)?;
         check::at_least("n_vehicles", self.n_vehicles, 2)?;
+        // A value given is checked even where the kind does not use it (never silently taken).
+        if let Some(snr) = self.snr_db {
+            check::finite("snr_db", snr)?;
+        }
+        if let Some(share) = self.mmwave_share {
+            check::in_closed("mmwave_share", share, 0.0, 1.0)?;
+        }
         if kind != "cellular" {
             let snr = self.snr_db.ok_or_else(|| {
                 Error::invalid(
