@@ -256,3 +256,46 @@ def test_a_vehicle_on_a_lane_that_does_not_lead_its_way_is_sumos_near_its_end(
     assert run["arrived"]["m"] > 100, run["arrived"]
     bare = _run_lanes(tmp_path / "without", lane_ends=False)
     assert bare["contacts"], "no contact without the hand-over: the test has no power"
+
+
+def test_a_major_road_across_a_zebra_crossing_leads_into_a_controlled_junction(
+    tmp_path: Path,
+) -> None:
+    # A priority crossing with sidewalks and zebra crossings: the east-west road has the
+    # right of way over the side road (its links are major, "M"), but not over pedestrians on
+    # the crossings, so its lanes lead into a controlled junction too; the walkways are none.
+    import libsumo
+
+    from safegap.sumo.plugin import junction_lanes
+
+    net = build_net(
+        tmp_path,
+        "z",
+        nodes={"W": (-300, 0), "C": (0, 0), "E": (300, 0), "S": (0, -300), "N": (0, 300)},
+        node_types={"C": "priority"},
+        edges=[
+            ("WC", "W", "C", 1, 13.0),
+            ("CE", "C", "E", 1, 13.0),
+            ("SC", "S", "C", 1, 10.0),
+            ("CN", "C", "N", 1, 10.0),
+        ],
+        options=["--sidewalks.guess", "true", "--crossings.guess", "true"],
+    )
+    libsumo.start(["sumo", "-n", str(net), "--no-step-log", "true", "--no-warnings", "true"])
+    try:
+        approach, inside = junction_lanes(libsumo)
+        lanes = {f"WC_{k}" for k in range(libsumo.edge.getLaneNumber("WC"))}
+        drive = {lane for lane in lanes if set(libsumo.lane.getAllowed(lane)) != {"pedestrian"}}
+        major = [
+            link[5]
+            for lane in drive
+            for link in libsumo.lane.getLinks(lane)
+            if link[0].startswith("CE_")
+        ]
+        assert major, "the road goes on east"
+        assert set(major) == {"M"}, major
+        assert drive <= set(approach), (drive, approach)
+        assert not (lanes - drive) & set(approach), "a walkway is never an approach"
+        assert inside
+    finally:
+        libsumo.close()

@@ -21,12 +21,14 @@ def build_net(
     nodes: Mapping[str, tuple[float, float]] | None = None,
     edges: Iterable[Edge] | None = None,
     node_types: Mapping[str, str] | None = None,
+    options: Iterable[str] = (),
 ) -> Path:
     """Runs the ``netconvert`` of the ``eclipse-sumo`` package in ``folder`` on
     ``{stem}.nod.xml`` and ``{stem}.edg.xml`` (and ``{stem}.con.xml`` with ``connections``),
     without turnarounds, and returns the ``{stem}.net.xml`` it wrote. With ``nodes`` (id: (x,
     y), m) and ``edges`` it writes those two files first; ``node_types`` gives nodes a SUMO
-    junction type (``traffic_light``, ``priority``, …; netconvert's choice otherwise). Raises
+    junction type (``traffic_light``, ``priority``, …; netconvert's choice otherwise);
+    ``options`` are appended to netconvert's command line (``--sidewalks.guess``, …). Raises
     :class:`subprocess.CalledProcessError` (with netconvert's output) when it fails."""
     import sumo
 
@@ -66,6 +68,7 @@ def build_net(
         f"{stem}.net.xml",
         "--no-turnarounds",
         "true",
+        *options,
     ]
     subprocess.run(command, cwd=folder, check=True, capture_output=True)
     return folder / f"{stem}.net.xml"

@@ -963,21 +963,36 @@ def lane_ends(traci_module: Any) -> dict[str, tuple[float, frozenset[str]]]:
 def junction_lanes(traci_module: Any) -> tuple[dict[str, float], set[str]]:
     """The lanes into the loaded network's controlled junctions, ``{lane: length}``, and those
     junctions' internal lanes: a lane leads into a controlled junction when a traffic light
-    controls it or one of its links has a state of :data:`YIELD_LINK_STATES` (its vehicles may
-    have to stop or yield there). Internal lanes: every junction lane reached from such a lane
-    before the next normal lane. Both empty on a network without (a freeway, the bundled
-    scenarios): nothing is asked per step then."""
+    controls it, one of its links has a state of :data:`YIELD_LINK_STATES` (its vehicles may
+    have to stop or yield there), or one of its links crosses a pedestrian crossing (a major
+    link too: pedestrians on a zebra crossing have the right of way). Internal lanes: every
+    junction lane reached from such a lane before the next normal lane. Both empty on a network
+    without (a freeway, the bundled scenarios): nothing is asked per step then."""
     lane_api = traci_module.lane
     signalled: set[str] = set()
     for tls in traci_module.trafficlight.getIDList():
         signalled.update(traci_module.trafficlight.getControlledLanes(tls))
+
+    def walkway(lane: str) -> bool:
+        return set(lane_api.getAllowed(lane)) == {"pedestrian"}
+
+    def crosses_a_walkway(links: Sequence[Any]) -> bool:
+        return any(
+            walkway(foe) for link in links if link[4] for foe in lane_api.getInternalFoes(link[4])
+        )
+
     approach: dict[str, float] = {}
     inside: set[str] = set()
     for lane in lane_api.getIDList():
-        if lane.startswith(":"):
+        if lane.startswith(":") or walkway(lane):
             continue
         links = lane_api.getLinks(lane)
-        if lane not in signalled and not any(link[5] in YIELD_LINK_STATES for link in links):
+        controlled = (
+            lane in signalled
+            or any(link[5] in YIELD_LINK_STATES for link in links)
+            or crosses_a_walkway(links)
+        )
+        if not controlled:
             continue
         approach[lane] = lane_api.getLength(lane)
         todo = [x for link in links for x in (link[4], link[0]) if x.startswith(":")]
