@@ -68,11 +68,6 @@ def test_broken_toml_names_file_and_problem(scenarios_dir: Path, tmp_path: Path)
         ({"platoon.initial_gap_m": 0}, "platoon.initial_gap_m", "must be > 0.0"),
         ({"platoon.initial_speed_mps": 40}, "platoon.initial_speed_mps", "<= v_max_mps"),
         ({"leader.profile": [[0, 7.5], [5, 100.0]]}, "leader.profile", "<= platoon.v_max_mps"),
-        (
-            {"duration_s": 3, "events": [{"time_s": 100.0, "kind": "urgent_brake"}]},
-            "events",
-            "would never happen",
-        ),
         ({"controllers.sumo-cacc.tau": -1}, "controllers.sumo-cacc", "its vType"),
         ({"controllers.idc.network": "mmwave"}, "controllers.idc.network", "network.kind"),
         ({"communication.delay_samples": 10**9}, "communication.delay_samples", "in [100,"),

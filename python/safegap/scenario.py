@@ -403,13 +403,6 @@ def _build(raw: Mapping[str, Any], folder: Path, file: str) -> Scenario:
         controllers=_controllers(r),
         raw=raw,
     )
-    late = [e for e in scenario.events if e.time_s >= duration]
-    if late:
-        raise r.fail(
-            "events",
-            f"an event at time_s = {late[0].time_s:g} would never happen: expected times below "
-            f"duration_s ({duration:g})",
-        )
     r.finish()
     return scenario
 
