@@ -93,7 +93,10 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
     red_entries: list[tuple[float, str]] = []
     stood: dict[str, set[tuple[str, float]]] = {v: set() for v, _, _ in STOPS}
     try:
-        control = PlatoonControl(traci, vtypes=["cav"], controller="idc", network="mmwave")
+        # Coloured by mode (sumo-gui's view, here without one): every mode has its colour.
+        control = PlatoonControl(
+            traci, vtypes=["cav"], controller="idc", network="mmwave", colour_by_mode=True
+        )
         if not junctions:
             # As before the hand-over: no lane leads into a controlled junction.
             control._junction_approach, control._junction_inside = {}, set()
@@ -224,7 +227,9 @@ def _run_lanes(folder: Path, lane_ends: bool) -> dict[str, Any]:
     contacts: set[tuple[str, str]] = set()
     arrived = {"m": 0, "x": 0}
     try:
-        control = PlatoonControl(libsumo, vtypes=["cav"], controller="idc", network="mmwave")
+        control = PlatoonControl(
+            libsumo, vtypes=["cav"], controller="idc", network="mmwave", colour_by_mode=True
+        )
         if not lane_ends:
             control._lane_ends = {}
         listener = libsumo.addStepListener(control)
@@ -299,3 +304,10 @@ def test_a_major_road_across_a_zebra_crossing_leads_into_a_controlled_junction(
         assert inside
     finally:
         libsumo.close()
+
+
+def test_every_mode_has_a_colour() -> None:
+    from safegap import _core
+    from safegap.sumo.plugin import MODE_COLOURS
+
+    assert set(MODE_COLOURS) == set(_core.TrafficSession.MODES)

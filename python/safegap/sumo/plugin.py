@@ -59,13 +59,15 @@ CONTROLLED_SPEED_MODE = 32
 #: Lane-change mode with ``keep_lane``: no lane change of SUMO's own.
 KEEP_LANE_MODE = 0
 
-#: Colours (RGBA) by mode when ``colour_by_mode``: free, sensor, cooperative, junction, stop.
+#: Colours (RGBA) by mode when ``colour_by_mode``: one for each of the core's modes
+#: (``_core.TrafficSession.MODES``).
 MODE_COLOURS = {
     "free": (160, 160, 160, 255),
     "sensor": (255, 140, 0, 255),
     "cooperative": (0, 150, 255, 255),
     "junction": (170, 0, 200, 255),
     "stop": (220, 0, 0, 255),
+    "lane_end": (255, 220, 0, 255),
 }
 
 #: The modes in which safegap's controller commands the vehicle (in the others SUMO drives it).
