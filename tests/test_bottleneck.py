@@ -133,6 +133,17 @@ def test_vtype_accel_reads_the_cav_vtype_and_names_the_file(tmp_path: Path) -> N
         bottleneck.vtype_accel("truck", other)
 
 
+def test_the_controllers_drive_and_brake_the_cav_vtype() -> None:
+    # Every vType of the bundled scenario plans its braking at 4.5 m/s² (SUMO's default).
+    root = ET.parse(bottleneck.VTYPES).getroot()
+    assert {float(v.get("decel", "4.5")) for v in root.iter("vType")} == {4.5}
+    assert bottleneck.vtype_decel() == 4.5
+    # IDC plans its band with the vType's deceleration; SCDC and VCDC have no such parameter.
+    assert bottleneck.controller_params("idc") == {"accel": 2.6, "decel": -4.5}
+    assert bottleneck.controller_params("scdc") == {"accel": 2.6}
+    assert bottleneck.controller_params("vcdc") == {"accel": 2.6}
+
+
 def test_mix_routes_draws_the_connected_share() -> None:
     def dist(p: float, vtype: str) -> dict[str, float]:
         d = ET.fromstring(bottleneck.mix_routes(p, vtype)).find("vTypeDistribution")

@@ -10,8 +10,9 @@ discharge (``queued`` in the summary says whether it did). Each run draws every 
 vehicle's vType from a distribution written for the run: a human driver (SUMO's Krauss model)
 with probability 1 − p, a connected vehicle with probability p. The connected vehicles are
 driven by safegap's controllers through :class:`safegap.sumo.PlatoonControl` (IDC on cellular
-or 6G mmWave, SCDC, VCDC; with the vType's acceleration, :func:`vtype_accel`, and the road's
-speed limits, as SUMO's models) or by SUMO's own CACC and ACC car-following models (no plugin).
+or 6G mmWave, SCDC, VCDC; with the vType's acceleration and, for IDC, its deceleration,
+:func:`controller_params`, and the road's speed limits, as SUMO's models) or by SUMO's own
+CACC and ACC car-following models (no plugin).
 
 :func:`detector_flow` turns an E1 output file into flow per lane and mean speed, the warm-up
 cut; :func:`run` is one run; :func:`plan` and :func:`analyse` the experiment of
@@ -37,7 +38,7 @@ from safegap._io import atomic_write_text
 from safegap.batch import RunSpec, finished_summaries, run_dir
 from safegap.errors import InvalidParameterError, check_seed
 from safegap.experiments import claim
-from safegap.registry import CORE_CONTROLLERS
+from safegap.registry import CORE_CONTROLLERS, controller_spec
 from safegap.scenario import MAX_DELAY_SAMPLES
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "BottleneckSweep",
     "DetectorFlow",
     "analyse",
+    "controller_params",
     "detector_flow",
     "lane_column",
     "lane_flows",
@@ -57,6 +59,8 @@ __all__ = [
     "queue_state",
     "run",
     "vtype_accel",
+    "vtype_decel",
+    "vtype_value",
 ]
 
 SCENARIO = Path(__file__).parent / "scenarios" / "merge"
@@ -370,19 +374,44 @@ def queue_state(
     return mainline, on_ramp, bool(backlog > 0 and mainline)
 
 
+def vtype_value(attr: str, vtype: str = CAV_VTYPE, path: str | Path = VTYPES) -> float:
+    """The number ``attr`` of ``vtype`` in the vType file ``path``. Raises :class:`ValueError`
+    naming the file when the vType or the attribute is missing."""
+    for node in ET.parse(path).getroot().iter("vType"):
+        if node.get("id") == vtype:
+            value = node.get(attr)
+            if value is None:
+                raise ValueError(f"{path}: vType {vtype!r} has no {attr}")
+            return float(value)
+    raise ValueError(f"{path}: no vType {vtype!r}")
+
+
 def vtype_accel(vtype: str = CAV_VTYPE, path: str | Path = VTYPES) -> float:
     """The ``accel`` (m/s²) of ``vtype`` in the vType file ``path``: the acceleration safegap's
     controllers are given at the bottleneck, so that they drive the vehicle SUMO's own models
     (its CACC and ACC vTypes, its human drivers) drive, 2.6 m/s², rather than their own
     comfort default (A_a = 1 m/s², the paper's). Raises :class:`ValueError` naming the file
     when the vType or its ``accel`` is missing."""
-    for node in ET.parse(path).getroot().iter("vType"):
-        if node.get("id") == vtype:
-            accel = node.get("accel")
-            if accel is None:
-                raise ValueError(f"{path}: vType {vtype!r} has no accel")
-            return float(accel)
-    raise ValueError(f"{path}: no vType {vtype!r}")
+    return vtype_value("accel", vtype, path)
+
+
+def vtype_decel(vtype: str = CAV_VTYPE, path: str | Path = VTYPES) -> float:
+    """The ``decel`` (m/s², > 0) of ``vtype`` in the vType file ``path``: the deceleration SUMO's
+    models plan their normal braking with (4.5 m/s² for every vType here), which IDC is given
+    as its band's deceleration A_d = −decel instead of its comfort default (−2 m/s², the
+    paper's). Raises :class:`ValueError` naming the file when it is missing."""
+    return vtype_value("decel", vtype, path)
+
+
+def controller_params(controller: str) -> dict[str, float]:
+    """The keyword parameters safegap's ``controller`` gets at the bottleneck: the ``cav``
+    vType's acceleration for every one, and for IDC (which plans its band with a deceleration)
+    its deceleration too, so that every driver of the comparison drives and brakes the same
+    vehicle. SCDC and VCDC have no such parameter."""
+    params = {"accel": vtype_accel()}
+    if controller_spec(controller).params == "idc":
+        params["decel"] = -vtype_decel()
+    return params
 
 
 def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
@@ -416,7 +445,7 @@ def run(cfg: BottleneckConfig, folder: str | Path) -> dict[str, Any]:
                 libsumo,
                 vtypes=[CAV_VTYPE],
                 controller=driver.controller,
-                params={"accel": vtype_accel()},
+                params=controller_params(driver.controller),
                 network=driver.network,
                 delay_samples=cfg.delay_samples,
                 record=False,

@@ -3,8 +3,9 @@
      2.6, decel 4.5, sigma 0.5, tau 1 s), except emergencyDecel 6 m/s2, the most any predecessor
      brakes in the safety guards of safegap's controllers. The connected vehicles ("cav") are
      driven by safegap's PlatoonControl, which gives the controllers this vType's accel (2.6
-     m/s2, the acceleration of every vType here; safegap.bottleneck.vtype_accel) instead of
-     their 1 m/s2 comfort default, and keeps their commands to SUMO's allowed speed (the lane's
+     m/s2, the acceleration of every vType here) instead of their 1 m/s2 comfort default, and
+     IDC its decel as the band's deceleration (4.5 m/s2, every vType's; instead of 2 m/s2;
+     safegap.bottleneck.controller_params), and keeps their commands to SUMO's allowed speed (the lane's
      limit times the speed factor, as every SUMO driver); SUMO's own peers are "cav_cacc" (carFollowModel CACC,
      time gap 0.6 s) and "cav_acc" (carFollowModel ACC, time gap 1.1 s), both with the gains of
      SUMO's defaults (Milanes & Shladover 2014; Xiao, Wang & van Arem 2017). Every vType brakes
