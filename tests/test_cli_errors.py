@@ -84,6 +84,17 @@ def test_a_bad_input_is_one_line_and_exit_code_2(
     _fails([a.replace("{tmp}", str(tmp_path)) for a in argv], capsys, *words)
 
 
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
+def test_a_duration_must_be_seconds(value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    # argparse's own error: the option named, exit code 2, no traceback.
+    with pytest.raises(SystemExit) as e:
+        main(["run", "straight", "--duration", value])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "--duration" in err
+    assert "is not a number of seconds > 0" in err
+
+
 def test_the_traceback_is_there_on_request(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:

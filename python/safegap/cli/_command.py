@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import json
+import math
 import os
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -50,7 +51,21 @@ def add_command(
 def add_seed_and_duration(parser: argparse.ArgumentParser) -> None:
     """``--seed`` and ``--duration``, the options of every command that runs SUMO once."""
     parser.add_argument("--seed", type=int, default=0, help="seed of SUMO and of every random draw")
-    parser.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    parser.add_argument(
+        "--duration", type=seconds, default=None, help="simulated seconds (a number > 0)"
+    )
+
+
+def seconds(text: str) -> float:
+    """An option's value as a finite number of seconds > 0 (argparse names the option and exits
+    with code 2 otherwise)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds > 0")
+    return value
 
 
 def key_values(items: Iterable[str], flag: str) -> dict[str, Any]:
