@@ -37,7 +37,7 @@ def trace(seed: int, duration_s: float, from_s: float) -> dict[str, object]:
         libsumo,
         vtypes=[bottleneck.CAV_VTYPE],
         controller="idc",
-        params={"accel": bottleneck.vtype_accel()},
+        params=bottleneck.controller_params("idc"),
         network="mmwave",
         delay_samples=cfg.delay_samples,
         record=False,

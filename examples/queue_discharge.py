@@ -4,7 +4,7 @@ A one-lane road (the bottleneck's 33.33 m/s), a leader of the driver's own vType
 1,000 m with ``--vehicles`` vehicles standing behind it at 7.5 m spacing (front to front). The
 leader is released at 10 s and drives off as SUMO drives it; the followers are driven as in the
 bottleneck (``safegap.bottleneck``): the vType ``cav`` by :class:`safegap.sumo.PlatoonControl`
-with IDC (6G mmWave or cellular, the vType's accel, ``sumo_headway``), ``cav_cacc`` and
+with IDC (6G mmWave or cellular, the vType's accel and decel, ``sumo_headway``), ``cav_cacc`` and
 ``cav_acc`` by SUMO's CACC and ACC, ``human`` by Krauss — the vTypes of the bundled merge
 scenario. Printed per driver: the departure headways at a point 300 m ahead of the leader's
 start (the first five followers left out: the start-up wave), their median and mean, the
@@ -71,7 +71,7 @@ def discharge(driver: str, vehicles: int, duration_s: float = 300.0) -> dict[str
                 libsumo,
                 vtypes=[vtype],
                 controller="idc",
-                params={"accel": bottleneck.vtype_accel()},
+                params=bottleneck.controller_params("idc"),
                 network=network,
                 record=False,
                 sumo_headway=True,
