@@ -99,7 +99,7 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
         )
         if not junctions:
             # As before the hand-over: no lane leads into a controlled junction.
-            control._junction_approach, control._junction_inside = {}, set()
+            control._to_stop_line, control._junction_inside = {}, set()
         listener = traci.addStepListener(control)
         vehicle = traci.vehicle
         signal: dict[str, str] = {}
@@ -186,6 +186,11 @@ def test_the_command_counts_contact_in_junctions_and_leaves_options_to_the_user(
     assert mine.count("--start") == 1
     assert "--quit-on-end" in mine
     assert mine[:3] == ["sumo-gui", "-c", "x.sumocfg"]
+    # SUMO's other names of the same options count too.
+    other = sumo_command("x.sumocfg", gui=True, extra=["--srand", "3", "-Q", "--no-duration-log"])
+    assert "--seed" not in other
+    assert "--quit-on-end" not in other
+    assert "--duration-log.disable" not in other
 
 
 def _run_lanes(folder: Path, lane_ends: bool) -> dict[str, Any]:
@@ -311,3 +316,39 @@ def test_every_mode_has_a_colour() -> None:
     from safegap.sumo.plugin import MODE_COLOURS
 
     assert set(MODE_COLOURS) == set(_core.TrafficSession.MODES)
+
+
+def test_the_lanes_before_a_short_lane_into_a_junction_are_watched(tmp_path: Path) -> None:
+    # A signal 15 m after a node (OSM networks split edges at every node): a vehicle must be
+    # handed to SUMO on the lane before, within its braking distance of the stop line.
+    import libsumo
+
+    from safegap.sumo.plugin import STOP_LINE_LOOKBACK_M, junction_lanes, stop_line_distances
+
+    net = build_net(
+        tmp_path,
+        "s",
+        nodes={"A": (-600, 0), "B": (-15, 0), "C": (0, 0), "D": (400, 0), "S": (0, -300)},
+        node_types={"B": "priority", "C": "traffic_light"},
+        edges=[
+            ("AB", "A", "B", 1, 14.0),
+            ("BC", "B", "C", 1, 14.0),
+            ("CD", "C", "D", 1, 14.0),
+            ("SC", "S", "C", 1, 14.0),
+        ],
+    )
+    libsumo.start(["sumo", "-n", str(net), "--no-step-log", "true", "--no-warnings", "true"])
+    try:
+        approach, _ = junction_lanes(libsumo)
+        assert "BC_0" in approach
+        assert "AB_0" not in approach, "AB leads into an uncontrolled node"
+        distances = stop_line_distances(libsumo, approach)
+        length, beyond = distances["AB_0"]
+        assert length == pytest.approx(libsumo.lane.getLength("AB_0"))
+        # Its end is the short lane (and the junction lane between) before the stop line.
+        assert libsumo.lane.getLength("BC_0") <= beyond < 30.0
+        assert distances["BC_0"][1] == 0.0
+        # Nothing is watched beyond the look-back.
+        assert all(b < STOP_LINE_LOOKBACK_M for _, b in distances.values())
+    finally:
+        libsumo.close()

@@ -465,12 +465,21 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: The lanes into controlled junctions ({lane: length}) and the junctions' internal
         #: lanes behind them: where SUMO drives the controlled vehicles (``junction`` mode).
         self._junction_approach, self._junction_inside = junction_lanes(traci_module)
+        #: {lane: (its length, the distance from its end to the next controlled junction's
+        #: stop line)}: the lanes into one (0) and, walking back, the lanes before a short one.
+        self._to_stop_line = stop_line_distances(traci_module, self._junction_approach)
         #: The lanes that do not lead to every edge their edge leads to, {lane: (length, the
         #: edges it leads to)}, without the merge lanes the zipper looks after.
         merging = {m for m, _ in self._merge_lanes}
         self._lane_ends = {
             lane: ends for lane, ends in lane_ends(traci_module).items() if lane not in merging
         }
+        #: Whether the network has such lanes: then the controlled vehicles' lane and lane
+        #: position are subscribed too, so that finding the vehicles to hand over costs a look-up
+        #: per controlled vehicle, whatever the network's size.
+        self._watch_lanes = bool(self._to_stop_line or self._junction_inside or self._lane_ends)
+        if self._watch_lanes:
+            self._subscribed = (*self._subscribed, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION)
         #: Each controlled vehicle's vType decel (m/s²), for its braking distance there.
         self._decel: dict[str, float] = {}
         #: Controlled vehicles with a stop of their route still ahead (or being made).
@@ -495,18 +504,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        handed_over: dict[str, str] = {}
-        try:
-            if self._lane_ends:
-                handed_over.update(dict.fromkeys(self._at_lane_ends(), "lane_end"))
-            if self._junction_approach or self._junction_inside:
-                handed_over.update(dict.fromkeys(self._at_junctions(), "junction"))
-            self._check_stops()
-            if self._with_stops:
-                handed_over.update(dict.fromkeys(self._at_stops(), "stop"))
-        except traci.TraCIException as exc:
-            # A vehicle gone mid-step: it is among the missing below.
-            self.errors.append(f"t = {now:.2f} s: junctions and stops: {exc}")
+        handed_over: dict[str, str] = self._at_lanes(results) if self._watch_lanes else {}
+        self._check_stops()
+        if self._with_stops:
+            handed_over.update(dict.fromkeys(self._at_stops(), "stop"))
         for why in handed_over.values():
             self.handover_steps[why] += 1
         caps = None
@@ -566,50 +567,48 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.step_wall_s += time.perf_counter() - wall0
         return True
 
-    def _at_junctions(self) -> set[str]:
-        """The controlled vehicles SUMO drives this step because of a controlled junction (a
-        traffic light, a minor road, a stop, a zipper: its rules, foes and signals are SUMO's
-        junction model's, which a speed command would override): those on a lane into one
-        within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of its end (b: the vType's decel;
-        SUMO then still stops at its own deceleration), and those inside one."""
-        on_lane = self.traci.lane.getLastStepVehicleIDs
-        out: set[str] = set()
-        for lane, length in self._junction_approach.items():
-            out.update(self._near_end(lane, length))
-        for lane in self._junction_inside:
-            out.update(v for v in on_lane(lane) if v in self._decel)
-        return out
+    def _at_lanes(self, results: Mapping[str, Mapping[int, Any]]) -> dict[str, str]:
+        """``{vehicle: mode}`` of the controlled vehicles SUMO drives this step because of the
+        road ahead, from their subscribed lane, lane position and speed (b: the vType's decel;
+        reach = v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M`, so that SUMO can still stop the
+        vehicle at its own deceleration):
 
-    def _near_end(self, lane: str, length: float) -> list[str]:
-        """The controlled vehicles on ``lane`` (``length`` m) within v²/(2b) + 2·v·dt +
-        :data:`HANDOVER_MARGIN_M` of its end (b: the vType's decel; SUMO, given the vehicle
-        there, can still stop it at the end at its own deceleration)."""
+        - ``"junction"``: inside a controlled junction (a traffic light, a minor road, a stop, a
+          zipper, a pedestrian crossing: its rules, foes and signals are SUMO's junction
+          model's, which a speed command would override), or within reach of its stop line
+          (on the lane into it, or on a lane before a short one);
+        - ``"lane_end"``: within reach of the end of a lane that does not lead to the vehicle's
+          next route edge (a lane drop, the wrong lane before a diverge): SUMO changes its lane
+          or stops it there; a speed command would drive it to the end at speed.
+
+        A vehicle SUMO cannot be asked about (gone mid-step) is skipped."""
+        tc = self.tc
+        lane_c, pos_c, speed_c = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED
+        inside, to_stop, ends = self._junction_inside, self._to_stop_line, self._lane_ends
         vehicle = self.traci.vehicle
-        decel = self._decel
-        out = []
-        for v in self.traci.lane.getLastStepVehicleIDs(lane):
-            if v not in decel:
+        out: dict[str, str] = {}
+        for v, decel in self._decel.items():
+            r = results.get(v)
+            lane = r.get(lane_c) if r is not None else None
+            if lane is None:
                 continue
-            speed = vehicle.getSpeed(v)
-            reach = speed * speed / (2.0 * decel[v]) + 2.0 * speed * self.dt
-            if length - vehicle.getLanePosition(v) <= reach + HANDOVER_MARGIN_M:
-                out.append(v)
-        return out
-
-    def _at_lane_ends(self) -> set[str]:
-        """The controlled vehicles SUMO drives this step because their lane does not lead where
-        their route goes (a lane drop, the wrong lane before a diverge): those near its end
-        (:meth:`_near_end`) whose next route edge is not among the lane's successors. SUMO then
-        changes their lane or stops them at its end, at its own deceleration; a speed command
-        would drive them to the end at speed, where SUMO stops them at once."""
-        vehicle = self.traci.vehicle
-        out: set[str] = set()
-        for lane, (length, successors) in self._lane_ends.items():
-            for v in self._near_end(lane, length):
-                route = vehicle.getRoute(v)
-                at = vehicle.getRouteIndex(v)
-                if 0 <= at < len(route) - 1 and route[at + 1] not in successors:
-                    out.add(v)
+            if lane in inside:
+                out[v] = "junction"
+                continue
+            junction, end = to_stop.get(lane), ends.get(lane)
+            if junction is None and end is None:
+                continue
+            speed, pos = float(r[speed_c]), float(r[pos_c])
+            reach = speed * speed / (2.0 * decel) + 2.0 * speed * self.dt + HANDOVER_MARGIN_M
+            if junction is not None and junction[0] - pos + junction[1] <= reach:
+                out[v] = "junction"
+            elif end is not None and end[0] - pos <= reach:
+                try:
+                    route, at = vehicle.getRoute(v), vehicle.getRouteIndex(v)
+                except self.traci.TraCIException:
+                    continue
+                if 0 <= at < len(route) - 1 and route[at + 1] not in end[1]:
+                    out[v] = "lane_end"
         return out
 
     def _check_stops(self) -> None:
@@ -626,8 +625,13 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         get_stops = self.traci.vehicle.getStops
         start = self._stop_check_at
         for v in order[start : start + count]:
-            if v in self._decel and get_stops(v, 1):
-                self._with_stops.add(v)
+            if v not in self._decel:
+                continue
+            try:
+                if get_stops(v, 1):
+                    self._with_stops.add(v)
+            except self.traci.TraCIException:
+                continue  # gone mid-step
         self._stop_check_at = start + count
 
     def _at_stops(self) -> set[str]:
@@ -637,17 +641,20 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         vehicle = self.traci.vehicle
         out: set[str] = set()
         for v in list(self._with_stops):
-            stops = vehicle.getStops(v, 1)
-            if not stops:
-                self._with_stops.discard(v)
-                continue
-            if vehicle.isStopped(v):
-                out.add(v)
-                continue
-            stop = stops[0]
-            edge, index = stop.lane.rsplit("_", 1)
-            distance = vehicle.getDrivingDistance(v, edge, stop.endPos, int(index))
-            speed = vehicle.getSpeed(v)
+            try:
+                stops = vehicle.getStops(v, 1)
+                if not stops:
+                    self._with_stops.discard(v)
+                    continue
+                if vehicle.isStopped(v):
+                    out.add(v)
+                    continue
+                stop = stops[0]
+                edge, index = stop.lane.rsplit("_", 1)
+                distance = vehicle.getDrivingDistance(v, edge, stop.endPos, int(index))
+                speed = vehicle.getSpeed(v)
+            except self.traci.TraCIException:
+                continue  # gone mid-step: among the missing of this step
             reach = speed * speed / (2.0 * self._decel[v]) + 2.0 * speed * self.dt
             if 0.0 <= distance <= reach + HANDOVER_MARGIN_M:
                 out.add(v)
@@ -950,8 +957,14 @@ def lane_ends(traci_module: Any) -> dict[str, tuple[float, frozenset[str]]]:
     lane_api = traci_module.lane
     leads: dict[str, frozenset[str]] = {}
     for lane in lane_api.getIDList():
-        if not lane.startswith(":"):
-            leads[lane] = frozenset(link[0].rsplit("_", 1)[0] for link in lane_api.getLinks(lane))
+        if lane.startswith(":") or set(lane_api.getAllowed(lane)) == {"pedestrian"}:
+            continue
+        # Walking areas and crossings (internal) are no edge a route goes to.
+        leads[lane] = frozenset(
+            link[0].rsplit("_", 1)[0]
+            for link in lane_api.getLinks(lane)
+            if not link[0].startswith(":")
+        )
     by_edge: dict[str, set[str]] = {}
     for lane, edges in leads.items():
         by_edge.setdefault(lane.rsplit("_", 1)[0], set()).update(edges)
@@ -960,6 +973,48 @@ def lane_ends(traci_module: Any) -> dict[str, tuple[float, frozenset[str]]]:
         for lane, edges in leads.items()
         if edges < by_edge[lane.rsplit("_", 1)[0]]
     }
+
+
+#: How far back from a controlled junction's stop line lanes are watched, m: the reach of a
+#: vehicle at 36 m/s braking at 3 m/s² (216 m) with the room of :func:`PlatoonControl._at_lanes`.
+STOP_LINE_LOOKBACK_M = 250.0
+
+
+def stop_line_distances(
+    traci_module: Any, approach: Mapping[str, float]
+) -> dict[str, tuple[float, float]]:
+    """``{lane: (its length, the distance from its end to the stop line ahead)}`` for the lanes
+    into controlled junctions (``approach``: ``{lane: length}``, distance 0) and, walking back
+    along the links, for every lane within :data:`STOP_LINE_LOOKBACK_M` of such a stop line
+    (a lane before a short lane into one: an OSM network splits its edges at every node), the
+    shortest distance if several lead there. A vehicle on one of them may have its stop line
+    nearer than its braking distance although its own lane leads into no controlled
+    junction."""
+    lane_api = traci_module.lane
+    into: dict[str, list[tuple[str, float]]] = {}
+    for lane in lane_api.getIDList():
+        if lane.startswith(":"):
+            continue
+        for link in lane_api.getLinks(lane):
+            to, via = link[0], link[4]
+            if to.startswith(":"):
+                continue
+            through = lane_api.getLength(via) if via else 0.0
+            into.setdefault(to, []).append((lane, through))
+    out = {lane: (length, 0.0) for lane, length in approach.items()}
+    todo = list(approach)
+    while todo:
+        lane = todo.pop()
+        length, beyond = out[lane]
+        ahead = length + beyond
+        for before, through in into.get(lane, ()):
+            distance = through + ahead
+            if distance >= STOP_LINE_LOOKBACK_M:
+                continue
+            if before not in out or distance < out[before][1]:
+                out[before] = (lane_api.getLength(before), distance)
+                todo.append(before)
+    return out
 
 
 def junction_lanes(traci_module: Any) -> tuple[dict[str, float], set[str]]:
@@ -1077,6 +1132,16 @@ def send_speeds(
     return failed
 
 
+#: SUMO's other spellings of the options :func:`sumo_command` sets (SUMO refuses an option set
+#: twice under any of its names).
+SUMO_SYNONYMS = {
+    "--srand": "--seed",
+    "--no-duration-log": "--duration-log.disable",
+    "-S": "--start",
+    "-Q": "--quit-on-end",
+}
+
+
 def sumo_command(
     sumocfg: str | Path, *, gui: bool = False, seed: int = 0, extra: Iterable[str] = ()
 ) -> list[str]:
@@ -1086,6 +1151,7 @@ def sumo_command(
     gives is left to ``extra`` (SUMO refuses an option set twice)."""
     extra = [str(a) for a in extra]
     given = {a.split("=", 1)[0] for a in extra if a.startswith("-")}
+    given |= {SUMO_SYNONYMS[a] for a in given if a in SUMO_SYNONYMS}
     defaults = [
         ("--seed", str(seed)),
         ("--collision.action", "warn"),
