@@ -13,3 +13,9 @@ REPO = Path(__file__).resolve().parents[1]
 def scenarios_dir() -> Path:
     """The bundled SUMO scenario folders."""
     return REPO / "sumo_scenarios"
+
+
+@pytest.fixture(scope="session")
+def highway_mixed(scenarios_dir: Path) -> Path:
+    """The bundled plain-SUMO scenario (no scenario.toml) that ``safegap attach`` runs on."""
+    return scenarios_dir / "highway-mixed" / "highway-mixed.sumocfg"

@@ -13,15 +13,6 @@ from safegap.cli import TRACEBACK_ENV, main
 from safegap.cli._command import key_values
 from safegap.errors import InvalidParameterError
 
-HIGHWAY_MIXED = (
-    Path(__file__).resolve().parents[1]
-    / "python"
-    / "safegap"
-    / "scenarios"
-    / "highway-mixed"
-    / "highway-mixed.sumocfg"
-)
-
 
 def test_key_values_parse_json_and_name_what_is_wrong() -> None:
     assert key_values(["accel=2.6", 'guard="none"', " k1 =1"], "--param") == {
@@ -39,13 +30,16 @@ def test_key_values_parse_json_and_name_what_is_wrong() -> None:
 
 
 def test_attach_passes_the_params_to_the_controller(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    highway_mixed: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     out = tmp_path / "attach"
     code = main(
         [
             "attach",
-            str(HIGHWAY_MIXED),
+            str(highway_mixed),
             "--vtype",
             "cav",
             "--controller",
@@ -65,7 +59,7 @@ def test_attach_passes_the_params_to_the_controller(
     # the keyword; the command reports it in one line (exit 2), and a traceback on request.
     bad = [
         "attach",
-        str(HIGHWAY_MIXED),
+        str(highway_mixed),
         "--vtype",
         "cav",
         "--duration",

@@ -13,15 +13,6 @@ from safegap.cli import TRACEBACK_ENV, main
 from safegap.cli._command import key_values
 from safegap.errors import InvalidParameterError
 
-HIGHWAY_MIXED = (
-    Path(__file__).resolve().parents[1]
-    / "python"
-    / "safegap"
-    / "scenarios"
-    / "highway-mixed"
-    / "highway-mixed.sumocfg"
-)
-
 
 def _fails(argv: list[str], capsys: pytest.CaptureFixture[str], *words: str) -> str:
     """Runs ``safegap argv``: exit code 2 and one line ``safegap CMD: error: ...`` containing
@@ -104,14 +95,14 @@ def test_the_traceback_is_there_on_request(
 
 
 def test_an_output_path_that_cannot_be_written_is_refused_first(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    highway_mixed: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     a_file = tmp_path / "a-file"
     a_file.write_text("mine")
     # Folders expected: a file is refused (and left as it was).
     _fails(["run", "straight", "--out", str(a_file)], capsys, "--out", "is a file")
     _fails(
-        ["attach", str(HIGHWAY_MIXED), "--vtype", "cav", "--out", str(a_file)],
+        ["attach", str(highway_mixed), "--vtype", "cav", "--out", str(a_file)],
         capsys,
         "--out",
         "is a file",
@@ -137,12 +128,15 @@ def test_an_output_path_that_cannot_be_written_is_refused_first(
 
 
 def test_gui_without_a_display_is_refused(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+    highway_mixed: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
 ) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     for argv in (
-        ["attach", str(HIGHWAY_MIXED), "--vtype", "cav", "--gui", "--out", str(tmp_path)],
+        ["attach", str(highway_mixed), "--vtype", "cav", "--gui", "--out", str(tmp_path)],
         ["run", "straight", "--gui", "--out", str(tmp_path)],
     ):
         _fails(argv, capsys, "--gui", "DISPLAY")
@@ -156,11 +150,11 @@ def test_json_values_must_be_json() -> None:
 
 
 def test_the_printed_summary_is_strict_json(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    highway_mixed: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     # Two simulated seconds: one controlled vehicle, free, so no gap was measured (the
     # summary's min_gap_m is NaN), printed as null.
-    argv = ["attach", str(HIGHWAY_MIXED), "--vtype", "cav", "--duration", "2"]
+    argv = ["attach", str(highway_mixed), "--vtype", "cav", "--duration", "2"]
     assert main([*argv, "--out", str(tmp_path)]) == 0
     first = capsys.readouterr().out.splitlines()[0]
 
