@@ -129,6 +129,26 @@ pub enum Handover {
 }
 
 impl Handover {
+    /// Every reason, in the order of their modes.
+    pub const ALL: [Handover; 3] = [Handover::Junction, Handover::Stop, Handover::LaneEnd];
+
+    /// The reason whose mode is called `name` (`"junction"`, `"stop"`, `"lane_end"`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`handed_over`) for any other name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        Handover::ALL
+            .into_iter()
+            .find(|h| h.mode().name() == name)
+            .ok_or_else(|| {
+                Error::invalid(
+                    "handed_over",
+                    format!("{name:?}"),
+                    "\"junction\", \"stop\" or \"lane_end\"",
+                )
+            })
+    }
+
     /// The mode of a vehicle handed over for this reason.
     pub fn mode(self) -> Mode {
         match self {
@@ -1330,6 +1350,11 @@ mod tests {
         let rows = last_rows(&s, 3);
         assert_eq!(rows[&10].0, Mode::Stop as u8);
         assert_eq!(rows[&11].0, Mode::Cooperative as u8);
+        // Reasons by their modes' names.
+        for h in Handover::ALL {
+            assert_eq!(Handover::from_name(h.mode().name()).unwrap(), h);
+        }
+        assert!(Handover::from_name("free").is_err());
         // One entry per vehicle or none.
         w.junction = vec![Some(Handover::Stop)];
         let e = s.step(0.3, &w.state()).unwrap_err();

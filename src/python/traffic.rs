@@ -369,19 +369,7 @@ impl PyTrafficSession {
             if let Some(h) = handed_over {
                 handovers.push(match h.get_item(id)? {
                     None => None,
-                    Some(why) => Some(match why.extract::<String>()?.as_str() {
-                        "junction" => Handover::Junction,
-                        "stop" => Handover::Stop,
-                        "lane_end" => Handover::LaneEnd,
-                        other => {
-                            return Err(Error::invalid(
-                                "handed_over",
-                                format!("{other:?} for {id}"),
-                                "\"junction\", \"stop\" or \"lane_end\"",
-                            )
-                            .into())
-                        }
-                    }),
+                    Some(why) => Some(Handover::from_name(&why.extract::<String>()?)?),
                 });
             }
             limits.push(limit);
