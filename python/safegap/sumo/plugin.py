@@ -507,7 +507,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         handed_over: dict[str, str] = self._at_lanes(results) if self._watch_lanes else {}
         self._check_stops()
         if self._with_stops:
-            handed_over.update(dict.fromkeys(self._at_stops(), "stop"))
+            handed_over.update(dict.fromkeys(self._at_stops(results), "stop"))
         for why in handed_over.values():
             self.handover_steps[why] += 1
         caps = None
@@ -598,8 +598,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
             junction, end = to_stop.get(lane), ends.get(lane)
             if junction is None and end is None:
                 continue
-            speed, pos = float(r[speed_c]), float(r[pos_c])
-            reach = speed * speed / (2.0 * decel) + 2.0 * speed * self.dt + HANDOVER_MARGIN_M
+            reach, pos = self._reach(float(r[speed_c]), decel), float(r[pos_c])
             if junction is not None and junction[0] - pos + junction[1] <= reach:
                 out[v] = "junction"
             elif end is not None and end[0] - pos <= reach:
@@ -610,6 +609,12 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 if 0 <= at < len(route) - 1 and route[at + 1] not in end[1]:
                     out[v] = "lane_end"
         return out
+
+    def _reach(self, speed: float, decel: float) -> float:
+        """How far ahead of a vehicle at ``speed`` (m/s, its vType's ``decel``) a stop line, a
+        stop or a lane end hands it to SUMO: v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M`, m
+        (its braking distance, a step of reaction and one of the command in force, and room)."""
+        return speed * speed / (2.0 * decel) + 2.0 * speed * self.dt + HANDOVER_MARGIN_M
 
     def _check_stops(self) -> None:
         """Asks the next 1/:data:`STOP_CHECK_STEPS` of the controlled vehicles whether their
@@ -634,7 +639,7 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 continue  # gone mid-step
         self._stop_check_at = start + count
 
-    def _at_stops(self) -> set[str]:
+    def _at_stops(self, results: Mapping[str, Mapping[int, Any]]) -> set[str]:
         """The controlled vehicles SUMO drives this step because of a stop of their route: those
         within v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M` of their next stop's end (along
         their route) or standing at it. A vehicle with no stop left is dropped from the set."""
@@ -652,11 +657,10 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 stop = stops[0]
                 edge, index = stop.lane.rsplit("_", 1)
                 distance = vehicle.getDrivingDistance(v, edge, stop.endPos, int(index))
-                speed = vehicle.getSpeed(v)
             except self.traci.TraCIException:
                 continue  # gone mid-step: among the missing of this step
-            reach = speed * speed / (2.0 * self._decel[v]) + 2.0 * speed * self.dt
-            if 0.0 <= distance <= reach + HANDOVER_MARGIN_M:
+            speed = results.get(v, {}).get(self.tc.VAR_SPEED)
+            if speed is not None and 0.0 <= distance <= self._reach(speed, self._decel[v]):
                 out.add(v)
         return out
 
