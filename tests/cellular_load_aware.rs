@@ -27,9 +27,9 @@ fn contention_names_round_trip_and_bad_names_are_named() {
     for c in [Contention::LoadAware, Contention::Saturated] {
         assert_eq!(c.name().parse::<Contention>(), Ok(c));
     }
-    // Saturated stays the default while the load-aware bound is beaten at some grid points.
-    assert_eq!(Contention::default(), Contention::Saturated);
-    assert_eq!(CellularParams::default().contention, Contention::Saturated);
+    // Load-aware is the default (issue 15); saturated is the worst case, on request.
+    assert_eq!(Contention::default(), Contention::LoadAware);
+    assert_eq!(CellularParams::default().contention, Contention::LoadAware);
     match "busy".parse::<Contention>() {
         Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "contention"),
         other => panic!("expected an error naming contention, got {other:?}"),

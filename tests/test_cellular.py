@@ -16,7 +16,8 @@ from safegap.cli import main
 
 @pytest.fixture
 def model() -> CellularV2V:
-    return CellularV2V(n_vehicles=10, arrival_rate=4.0)
+    # The paper's table, with its model of the others (always backlogged).
+    return CellularV2V(n_vehicles=10, arrival_rate=4.0, contention="saturated")
 
 
 def test_reference_fixed_point_and_derived_quantities(model: CellularV2V) -> None:
@@ -97,8 +98,23 @@ def test_simulate_is_seeded_and_returns_delays(model: CellularV2V) -> None:
     assert np.all(a >= model.success_slots * model.slot_s * 0.999)
 
 
-def test_saturated_simulation_stays_under_the_bound() -> None:
+def test_the_default_is_load_aware_and_above_the_unsaturated_simulation() -> None:
     model = CellularV2V(n_vehicles=6, arrival_rate=3.0)
+    assert model.contention == "load-aware"
+    assert model.others_busy_probability < 1.0
+    delays = np.sort(model.simulate(packets=30_000, seed=9))
+    points = delays[: delays.size - 100 : 50]
+    empirical = 1.0 - np.searchsorted(delays, points, side="right") / delays.size
+    for method in ("mgf", "hoeffding"):
+        assert np.all(model.violation_probability(points, method=method) >= empirical), method
+    # Below the saturated bound, which assumes the others always busy.
+    saturated = CellularV2V(n_vehicles=6, arrival_rate=3.0, contention="saturated")
+    assert model.delay_bound(1e-2) < 0.5 * saturated.delay_bound(1e-2)
+
+
+def test_saturated_simulation_stays_under_the_bound() -> None:
+    # The saturated bound against the simulation with the others always backlogged.
+    model = CellularV2V(n_vehicles=6, arrival_rate=3.0, contention="saturated")
     delays = np.sort(model.simulate(packets=30_000, seed=9, saturated=True))
     # Every d with at least 100 samples beyond it.
     points = delays[: delays.size - 100 : 50]
@@ -169,8 +185,9 @@ def test_bad_delays_methods_and_simulation_arguments(model: CellularV2V) -> None
         model.with_arrival_rate(math.nan)
 
 
-def test_overload_is_an_unstable_error_not_nan() -> None:
-    model = CellularV2V(n_vehicles=10, arrival_rate=50.0)
+@pytest.mark.parametrize("contention", ["load-aware", "saturated"])
+def test_overload_is_an_unstable_error_not_nan(contention: str) -> None:
+    model = CellularV2V(n_vehicles=10, arrival_rate=50.0, contention=contention)
     assert model.utilisation > 1.0
     with pytest.raises(UnstableError) as info:
         model.delay_bound(1e-3)
@@ -198,13 +215,15 @@ def test_bound_command_prints_text_and_json(capsys: pytest.CaptureFixture[str]) 
     text = capsys.readouterr().out
     for label in ("delay bound", "Pollaczek-Khinchin", "loss probability", "utilisation"):
         assert label in text
-    # The contention model is chosen on the command line and reported.
-    assert main([*argv, "--contention", "load-aware", "--json"]) == 0
-    light = json.loads(capsys.readouterr().out)
-    assert light["contention"] == "load-aware"
-    assert report["contention"] == "saturated"
-    assert 0.0 < light["others_busy_probability"] < report["others_busy_probability"] == 1.0
-    assert light["delay_bound_s"] < report["delay_bound_s"]
+    # The contention model is chosen on the command line and reported; load-aware is the default.
+    assert main([*argv, "--contention", "saturated", "--json"]) == 0
+    worst = json.loads(capsys.readouterr().out)
+    assert worst["contention"] == "saturated"
+    assert report["contention"] == "load-aware"
+    assert 0.0 < report["others_busy_probability"] < worst["others_busy_probability"] == 1.0
+    assert report["delay_bound_s"] < worst["delay_bound_s"]
+    saturated = CellularV2V(n_vehicles=10, arrival_rate=4.0, contention="saturated")
+    assert worst["delay_bound_s"] == pytest.approx(saturated.delay_bound(1e-3), rel=1e-12)
 
 
 def test_bound_command_reports_errors(capsys: pytest.CaptureFixture[str]) -> None:

@@ -96,3 +96,9 @@ def test_cli_hybrid(capsys: pytest.CaptureFixture[str]) -> None:
     out = json.loads(capsys.readouterr().out)
     cell, mm = _parts(10, 6.0)
     assert out["delay_bound_s"] == safegap.Hybrid(cellular=cell, mmwave=mm).delay_bound(1e-3)
+    # --contention chooses the cellular half's model: the saturated one is the worst case.
+    assert main([*args, "--contention", "saturated"]) == 0
+    worst = json.loads(capsys.readouterr().out)
+    saturated = safegap.CellularV2V(n_vehicles=10, arrival_rate=6.0, contention="saturated")
+    hybrid = safegap.Hybrid(cellular=saturated, mmwave=mm)
+    assert worst["delay_bound_s"] == hybrid.delay_bound(1e-3) > out["delay_bound_s"]

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from safegap.scenario import ScenarioError, bundled_scenarios, load_scenario
+from safegap import CellularV2V
+from safegap.scenario import (
+    ConditionPoint,
+    Scenario,
+    ScenarioError,
+    bundled_scenarios,
+    load_scenario,
+)
 
 
 def test_bundled_scenarios_load() -> None:
@@ -21,11 +28,28 @@ def test_bundled_scenarios_load() -> None:
         assert len(sc.platoon.vehicles) >= 2
 
 
+def _idc_distance(sc: Scenario, point: ConditionPoint) -> float:
+    """IDC's safe distance S = (D + 2 dt)·v + s0 at the platoon's speed, D the scenario's
+    cellular bound under the point's conditions (docs/model.md)."""
+    idc = sc.controllers["idc"]
+    model = CellularV2V(
+        n_vehicles=point.n_vehicles, arrival_rate=point.arrival_rate, **sc.network.params
+    )
+    d = model.delay_bound(idc["violation_probability"])
+    return (d + 2 * sc.step_length_s) * sc.platoon.initial_speed_mps + idc["standstill_m"]
+
+
 def test_straight_is_the_papers_stability_case() -> None:
     sc = load_scenario("straight")
     assert len(sc.platoon.vehicles) == 6
-    assert sc.platoon.initial_gap_m == 10.0
     assert sc.platoon.initial_speed_mps == 7.5
+    before, after = sc.conditions.schedule
+    s_before, s_after = _idc_distance(sc, before), _idc_distance(sc, after)
+    # The initial gaps are in IDC's band [k1 S, k2 S], and the worse channel raises S by about
+    # 15 %, as in the paper (9.76 -> 11.5 m there).
+    k1, k2 = sc.controllers["idc"]["k1"], sc.controllers["idc"]["k2"]
+    assert k1 * s_before <= sc.platoon.initial_gap_m <= k2 * s_before
+    assert 1.10 <= s_after / s_before <= 1.20
 
 
 def test_dotted_overrides_are_applied_and_validated() -> None:

@@ -43,7 +43,7 @@ def _write_scenario(folder: Path) -> Path:
   <vType id="human" length="5" minGap="2.5" accel="2" decel="4.5" emergencyDecel="6" sigma="0"
          maxSpeed="30" speedFactor="1"/>
   <vType id="human_lane1" length="5" minGap="2.5" accel="2" decel="4.5" emergencyDecel="6"
-         sigma="0" maxSpeed="30" speedFactor="1" lcKeepRight="0" lcSpeedGain="0"
+         sigma="0" maxSpeed="30" speedFactor="1.3" lcKeepRight="0" lcSpeedGain="0"
          lcCooperative="0"/>
   <vType id="cav" length="5" minGap="2" accel="1" decel="2" emergencyDecel="6" sigma="0"
          maxSpeed="36"/>
@@ -120,7 +120,9 @@ def _run(
         removed = False
         cut: str | None = None
         mine: set[str] = set()
-        api.vehicle.setSpeed("h_cut", 23.0)  # overtakes the platoon from behind, lane 1
+        # Overtakes the platoon from behind on lane 1, 4-5 m/s faster than the platoon (whose
+        # gaps are IDC's, a few vehicle lengths at 20 m/s).
+        api.vehicle.setSpeed("h_cut", 25.0)
         while api.simulation.getMinExpectedNumber() > 0 and api.simulation.getTime() < DURATION_S:
             now = api.simulation.getTime()
             behind = None if cut else _gap_beside(api)

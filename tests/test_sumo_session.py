@@ -42,8 +42,10 @@ def test_loop_applies_every_command_and_records_sumo_physics(controller: str) ->
     assert (cmd[:, 0] == 7.5).all()
     rate = _grid(t, "arrival_rate", 6)[:, 0]
     assert (t["time_s"].to_numpy().reshape(-1, 6)[50] == 5.0).all()
-    assert (rate[:50] == 1.8).all()
-    assert (rate[50:] == 3.25).all()
+    before, after = run.scenario.conditions.schedule
+    assert (rate[:50] == before.arrival_rate).all()
+    assert (rate[50:] == after.arrival_rate).all()
+    assert after.arrival_rate > before.arrival_rate
 
 
 @pytest.mark.parametrize("routing", ["follower", "broadcast"])

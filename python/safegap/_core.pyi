@@ -39,7 +39,9 @@ class CellularV2V:
     """Cellular V2V random access with exponential back-off (DESIGN §2).
 
     ``arrival_rate`` is in packets/s per vehicle, durations are in slots of ``slot_s`` seconds,
-    ``max_doublings`` is the paper's m and ``last_stage`` its M.
+    ``max_doublings`` is the paper's m and ``last_stage`` its M. ``contention``: ``"load-aware"``
+    (default; the others busy with the probability of the joint fixed point, DESIGN §15) or
+    ``"saturated"`` (the others always backlogged: the worst case, the paper's model).
     """
 
     def __new__(

@@ -39,15 +39,17 @@ Plan = Mapping[str, list[RunSpec]]
 #: An analysis's verdicts: rows of ``claim``, ``measured``, ``verdict``.
 Claims = list[dict[str, Any]]
 
-#: A noisy channel after the degradation: the load alternates between two levels every 3 s.
-#: IDC without prediction follows each change; with prediction it keeps the worst level.
+#: A noisy channel after the degradation: the load alternates between two levels every 3 s (the
+#: worse one is `straight`'s degraded load; the other 11 % lower, as 2.9 to 3.25 were before the
+#: load-aware default). IDC without prediction follows each change; with prediction it keeps
+#: the worst level.
 FLUCTUATING = [
     {"time_s": 0.0, "snr_db": 20.0, "arrival_rate": 1.8, "n_vehicles": 6},
     *[
         {
             "time_s": 5.0 + 3.0 * i,
             "snr_db": 20.0,
-            "arrival_rate": 3.25 if i % 2 == 0 else 2.9,
+            "arrival_rate": 4.25 if i % 2 == 0 else 3.8,
             "n_vehicles": 6,
         }
         for i in range(40)
@@ -378,23 +380,28 @@ def _analyse_delay(
     cfg = figures.DelayFigureConfig.quick() if quick else figures.DelayFigureConfig()
     figures.delay_figures(folder, cfg)
     claims = []
-    # Tightness: the bound's ε-quantile over the simulated one, n = 10, λ = 2 /s, ε = 1e-2,
-    # against the simulator as drawn in figure (a) and with the contenders saturated.
+    # Tightness: the bound's ε-quantile over the simulated one, n = 10, λ = 2 /s, ε = 1e-2. The
+    # default (load-aware) bound against the protocol with every station Poisson, the system it
+    # models; the saturated bound (the paper's) against the same and against its own system,
+    # the contenders saturated.
     from safegap import _core
 
-    cell = _core.CellularV2V(n_vehicles=10, arrival_rate=2.0)
+    load_aware = _core.CellularV2V(n_vehicles=10, arrival_rate=2.0)
+    saturated = _core.CellularV2V(n_vehicles=10, arrival_rate=2.0, contention="saturated")
     packets = 20_000 if quick else 200_000
-    bound_q = cell.delay_bound(1e-2)
-    ratios = []
-    for saturated in (False, True):
-        sample = cell.simulate(packets=packets, seed=cfg.seed, saturated=saturated)
-        ratios.append(bound_q / float(np.quantile(sample, 0.99)))
+    poisson_q, saturated_q = (
+        float(np.quantile(load_aware.simulate(packets=packets, seed=cfg.seed, saturated=s), 0.99))
+        for s in (False, True)
+    )
+    own = load_aware.delay_bound(1e-2) / poisson_q
     claims.append(
         claim(
             "Cellular V2V bound is very tight (Fig. DSRC)",
-            f"bound ÷ simulated 99 % quantile, n = 10, λ = 2/s: {ratios[0]:.1f}× "
-            f"(figure's simulation), {ratios[1]:.1f}× (contenders saturated)",
-            max(ratios) <= 1.5,
+            f"bound ÷ simulated 99 % quantile, n = 10, λ = 2/s: load-aware {own:.1f}× "
+            f"(every station Poisson, the figure's simulation); saturated "
+            f"{saturated.delay_bound(1e-2) / poisson_q:.1f}× on the same, "
+            f"{saturated.delay_bound(1e-2) / saturated_q:.1f}× with the contenders saturated",
+            own <= 1.5,
         )
     )
     summary = pd.read_csv(folder / "delay_summary.csv")

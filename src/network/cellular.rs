@@ -145,7 +145,7 @@ impl Default for CellularParams {
             collision_slots: 5.0,
             buffer: 100,
             collision_model: CollisionModel::Exact,
-            contention: Contention::Saturated,
+            contention: Contention::LoadAware,
         }
     }
 }
@@ -811,7 +811,7 @@ impl DelayModel for CellularV2V {
         if let Some(chain) = &self.chain {
             return Ok(chernoff_violation_to(
                 |t| -t * d + chain.ln_kernel(t),
-                chain_theta_edge(chain)?,
+                chain_theta_edge(chain, self.utilisation())?,
                 CHAIN_THETA_TOL,
             ));
         }
@@ -838,7 +838,7 @@ impl DelayModel for CellularV2V {
         let d = match &self.chain {
             Some(chain) => chernoff_delay_bound_to(
                 |t| chain.ln_kernel(t),
-                chain_theta_edge(chain)?,
+                chain_theta_edge(chain, self.utilisation())?,
                 epsilon,
                 CHAIN_THETA_TOL,
             ),
@@ -850,8 +850,19 @@ impl DelayModel for CellularV2V {
 
 /// The edge passed to the shared Chernoff searches for the chain's bound: θ*/(1 − THETA_EDGE),
 /// so that their interval ends at θ* itself (the kernel is finite there, η(θ*) = 0).
-fn chain_theta_edge(chain: &BusyChain) -> Result<f64> {
-    Ok(chain.stable_theta()? / (1.0 - THETA_EDGE))
+///
+/// # Errors
+/// The chain's [`Error::Unstable`], carrying the model's utilisation λE\[δ\] (the chain has
+/// none of its own to report).
+fn chain_theta_edge(chain: &BusyChain, utilisation: f64) -> Result<f64> {
+    match chain.stable_theta() {
+        Ok(theta) => Ok(theta / (1.0 - THETA_EDGE)),
+        Err(Error::Unstable { detail, .. }) => Err(Error::unstable(
+            utilisation,
+            format!("{detail} (utilisation λE[δ] = {utilisation:.4})"),
+        )),
+        Err(other) => Err(other),
+    }
 }
 
 /// The Hoeffding bound of a [`CellularV2V`] model (a view; built by

@@ -1,7 +1,7 @@
 //! How busy the other stations of the cellular channel are (DESIGN §15): the contention model of
 //! [`CellularV2V`](crate::network::cellular::CellularV2V).
 //!
-//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (opt-in; its
+//! `Saturated` is DESIGN §2: every other station always has a packet. `LoadAware` (the default; its
 //! delay bound is the busy-station chain of [`busy_chain`](crate::network::busy_chain)) lets
 //! each other station be non-empty with a probability ρ_o that closes a joint fixed point with
 //! the collision probability, and takes ρ_o *given that the tagged station is backlogged*
@@ -33,12 +33,10 @@ use crate::prec::ROOT_TOL;
 pub enum Contention {
     /// Each other station is backlogged with the probability ρ_o of the load-aware fixed point,
     /// conditioned on the tagged station being backlogged, and the delay bound of the
-    /// busy-station chain (DESIGN §15; opt-in until it is sound at every point checked,
-    /// docs/model.md).
-    LoadAware,
-    /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model
-    /// (default).
+    /// busy-station chain (DESIGN §15, docs/model.md; the default).
     #[default]
+    LoadAware,
+    /// Every other station always has a packet (DESIGN §2): the worst case, the paper's model.
     Saturated,
 }
 

@@ -14,6 +14,10 @@ use crate::network::DelayModel;
 use super::convert::{self, checked_i64, count, map_scalar_or_array};
 
 /// Random access with exponential back-off: delay bounds (MGF or Hoeffding) and a simulator.
+///
+/// `contention`: `"load-aware"` (default; the others busy with the probability of the joint
+/// fixed point, DESIGN §15) or `"saturated"` (the others always backlogged: the worst case, the
+/// paper's model).
 #[pyclass(name = "CellularV2V", module = "safegap._core", frozen)]
 pub struct PyCellularV2V {
     pub(crate) inner: CellularV2V,

@@ -109,6 +109,16 @@ def _cellular_report(args: argparse.Namespace) -> Report:
     return report
 
 
+def _contention_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--contention",
+        choices=["load-aware", "saturated"],
+        default=None,
+        help="the others busy with the load-aware probability ('load-aware', default, DESIGN "
+        "§15) or always backlogged ('saturated': the worst case, the paper's model)",
+    )
+
+
 def _add_cellular(subparsers: Subparsers) -> None:
     parser = add_command(subparsers, "cellular", _run(_cellular_report))
     _n_vehicles(parser)
@@ -129,13 +139,7 @@ def _add_cellular(subparsers: Subparsers) -> None:
         "--collision-slots", type=float, default=5.0, help="collision duration t_c (5)"
     )
     parser.add_argument("--buffer", type=int, default=None, help="buffer L in packets")
-    parser.add_argument(
-        "--contention",
-        choices=["saturated", "load-aware"],
-        default=None,
-        help="the others always backlogged ('saturated', default: the worst case) or busy with "
-        "the load-aware probability ('load-aware', DESIGN §15; not yet sound everywhere)",
-    )
+    _contention_option(parser)
     parser.add_argument(
         "--collision-model",
         choices=["exact", "poisson"],
@@ -240,12 +244,15 @@ def _hybrid_report(args: argparse.Namespace) -> Report:
     """``safegap bound hybrid``: cellular V2V and mmWave together (split or parallel).
 
     Delay bound of the hybrid network (DESIGN §4); the cellular link uses the paper's protocol
-    defaults (see 'safegap bound cellular').
+    defaults (see 'safegap bound cellular') and the contention model of ``--contention``.
     """
     # Both components have a slot_s: name the option that set the bad one.
     with _option_for("slot_s", "--cellular-slot-s"):
         cellular = CellularV2V(
-            n_vehicles=args.n_vehicles, arrival_rate=args.arrival_rate, slot_s=args.cellular_slot_s
+            n_vehicles=args.n_vehicles,
+            arrival_rate=args.arrival_rate,
+            slot_s=args.cellular_slot_s,
+            contention=args.contention,
         )
     with _option_for("slot_s", "--mmwave-slot-s"):
         mmwave = _mmwave_model(args)
@@ -271,6 +278,7 @@ def _add_hybrid(subparsers: Subparsers) -> None:
     parser.add_argument(
         "--cellular-slot-s", type=float, default=1e-3, help="cellular slot, s (1e-3)"
     )
+    _contention_option(parser)
     _mmwave_options(parser)
     _common_options(parser)
 
