@@ -119,3 +119,37 @@ def test_generate_trace_command_writes_a_readable_file(
     bad = parser.parse_args(["generate-trace", "--n-steps", "5", "--out", str(out), "--set", "x"])
     with pytest.raises(InvalidParameterError, match="KEY=JSON"):
         bad.handler(bad)
+
+
+@pytest.mark.parametrize(
+    ("row", "column"),
+    [
+        ("5,20,0,6", "arrival_rate"),
+        ("5,20,1.5,1", "n_vehicles"),
+        ("5,75,1.5,6", "snr_db"),
+    ],
+)
+def test_a_run_refuses_a_trace_row_its_network_cannot_use(
+    scenarios_dir: Path, tmp_path: Path, row: str, column: str
+) -> None:
+    """The trace format allows a zero load; a run's bound does not: the error names the file,
+    the line and the column before the run starts, like a bad schedule point."""
+    import shutil
+
+    from safegap.conditions import ConditionSource
+    from safegap.scenario import load_scenario
+
+    folder = tmp_path / "sc"
+    shutil.copytree(scenarios_dir / "straight", folder)
+    trace = folder / "trace.csv"
+    trace.write_text(f"time_s,snr_db,arrival_rate,n_vehicles\n0,20,1.8,6\n{row}\n")
+    scenario = load_scenario(
+        folder, {"conditions.source": "trace", "conditions.trace": "trace.csv"}
+    )
+    with pytest.raises(InvalidParameterError) as info:
+        ConditionSource(scenario)
+    assert info.value.parameter == column
+    assert f"{trace}, line 3, column {column}" in str(info.value)
+    # The same file with the row fixed runs.
+    trace.write_text("time_s,snr_db,arrival_rate,n_vehicles\n0,20,1.8,6\n5,20,3,6\n")
+    assert ConditionSource(scenario).at(6.0) == (20.0, 3.0, 6)

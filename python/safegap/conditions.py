@@ -29,7 +29,9 @@ class ConditionSource:
             from safegap import traces
 
             assert cond.trace is not None  # validated with the scenario
-            frame = traces.read_trace_csv(scenario.folder / cond.trace)
+            path = scenario.folder / cond.trace
+            frame = traces.read_trace_csv(path)
+            traces.check_run_trace(frame, path)
             times = frame["time_s"].to_numpy(dtype=float)
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         else:

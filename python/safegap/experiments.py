@@ -190,7 +190,11 @@ def _plan_safety(cfg: ReproduceConfig) -> list[RunSpec]:
             f"{c}|{pattern}|p={p:g}",
             {
                 "controllers.idc.violation_probability": p,
+                # The worst case, in the delays drawn and in the bound IDC plans with alike:
+                # every other station always backlogged (the default bound, load-aware, does
+                # not bound a saturated channel's delays, so p would mean nothing).
                 "communication.saturated": True,
+                "network.params.contention": "saturated",
                 **OUTAGE_PATTERNS[pattern],
             },
         )
@@ -689,7 +693,7 @@ def _analyse_safety(
                 f"{r.guard_interventions_per_vehicle_hour:.0f} guard interventions/vehicle-h"
                 for r in idc.itertuples()
             )
-            + " (cellular, saturated contenders, no outage)",
+            + " (cellular, saturated contenders in the delays and the bound, no outage)",
             bool(len(idc))
             and bool((idc["beacons_late_share"] <= idc["p"] + 1e-12).all())
             and bool(idc["guard_interventions_per_vehicle_hour"].is_monotonic_increasing),

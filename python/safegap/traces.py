@@ -25,6 +25,7 @@ from safegap.errors import InvalidParameterError, check_positive
 __all__ = [
     "OPTIONAL_COLUMNS",
     "TRACE_COLUMNS",
+    "check_run_trace",
     "default_trace_params",
     "generate",
     "generate_trace",
@@ -86,6 +87,31 @@ def _check(frame: pd.DataFrame, path: Path, first_line: int) -> None:
     if defect is not None:
         column, row, value, expected = defect
         raise _error(path, first_line + row, column, value, expected)
+
+
+#: What a scenario's conditions need beyond the trace rules (as its ``schedule`` points):
+#: ``(column, lower limit, inclusive, expected)``.
+_RUN_LIMITS = (
+    ("snr_db", -30.0, True, "an SNR in [-30, 60] dB"),
+    ("arrival_rate", 0.0, False, "a number > 0 (every network model needs traffic)"),
+    ("n_vehicles", 2.0, True, "a whole number >= 2 (a platoon link has two vehicles)"),
+)
+
+
+def check_run_trace(frame: pd.DataFrame, path: str | os.PathLike[str]) -> None:
+    """Raises :class:`~safegap.InvalidParameterError` naming the file, the line and the column
+    of the first row a run cannot use: the limits of a scenario's ``schedule`` points (SNR in
+    [-30, 60] dB, ``arrival_rate`` > 0, ``n_vehicles`` >= 2). The trace format itself allows a
+    zero load (a predictor learns from such rows); a run's network bound does not."""
+    path = Path(path)
+    for column, lo, inclusive, expected in _RUN_LIMITS:
+        values = frame[column].to_numpy(dtype=float)
+        bad = values < lo if inclusive else values <= lo
+        if column == "snr_db":
+            bad |= values > 60.0
+        rows = np.flatnonzero(bad)
+        if rows.size:
+            raise _error(path, 2 + int(rows[0]), column, f"{float(values[rows[0]]):g}", expected)
 
 
 def read_trace_csv(path: str | os.PathLike[str]) -> pd.DataFrame:

@@ -255,9 +255,9 @@ pub struct SlotMix {
 /// let model = CellularV2V::new(saturated).unwrap();
 /// let (p_c, p_a) = model.fixed_point();
 /// assert!((p_c - 0.698).abs() < 1e-3 && (p_a - 0.1246).abs() < 1e-4);
-/// // Load-aware (opt-in): the others are busy with probability ρ_o < 1 and collide less.
-/// let load_aware = CellularParams { contention: Contention::LoadAware, ..CellularParams::default() };
-/// let load_aware = CellularV2V::new(load_aware).unwrap();
+/// // Load-aware (the default): the others are busy with probability ρ_o < 1 and collide less.
+/// assert_eq!(CellularParams::default().contention, Contention::LoadAware);
+/// let load_aware = CellularV2V::new(CellularParams::default()).unwrap();
 /// assert!(load_aware.others_busy_probability() < 1.0 && load_aware.fixed_point().0 < p_c);
 /// let d = model.delay_bound(1e-3).unwrap();
 /// assert!(model.violation_probability(d).unwrap() <= 1e-3 * (1.0 + 1e-6));
