@@ -77,17 +77,23 @@ def _run(args: argparse.Namespace) -> int:
         overrides=overrides,
         gui=args.gui,
     )
-    bar = None if args.no_progress else tqdm(total=1, unit="step", desc=run.scenario.name)
+    # The bar appears with the first step, so that an error of the run's set-up (a bad trace,
+    # a vehicle that cannot be inserted) is the only line printed.
+    bars: list[Any] = []
 
     def progress(step: int, total: int) -> None:
-        if bar is not None:
-            bar.total = total
-            bar.update(step - bar.n)
+        if args.no_progress:
+            return
+        if not bars:
+            bars.append(tqdm(total=total, unit="step", desc=run.scenario.name))
+        bars[0].update(step - bars[0].n)
 
-    with run:
-        result = run.run(progress=progress)
-    if bar is not None:
-        bar.close()
+    try:
+        with run:
+            result = run.run(progress=progress)
+    finally:
+        for bar in bars:
+            bar.close()
     stem = f"{run.scenario.name}-{args.controller}-seed{args.seed}"
     paths = result.write(args.out, stem)
     if args.plot:
