@@ -32,9 +32,9 @@ fn cellular(c: &mut Criterion) {
     group.bench_function("violation_probability", |b| {
         b.iter(|| model.violation_probability(black_box(0.5)).unwrap())
     });
-    // The load-aware model (DESIGN §15, opt-in): the joint fixed point solved in every query,
-    // the busy-station chain and its bound. Set explicitly: the default contention is saturated.
-    // The busy states' services come from the per-protocol table after the first query.
+    // The load-aware model (DESIGN §15, the default): the joint fixed point solved in every
+    // query, the busy-station chain and its bound. The busy states' services come from the
+    // per-protocol table after the first query.
     let load_aware = CellularParams {
         contention: Contention::LoadAware,
         ..CellularParams::default()
@@ -83,12 +83,14 @@ fn cellular_simulate(c: &mut Criterion) {
     let mut group = c.benchmark_group("cellular_simulate");
     group.sample_size(10);
     for &(n, saturated) in &[(10usize, false), (10, true)] {
+        // The saturated model's rate for ρ = 0.5 at the tagged station (the rows of
+        // docs/performance.md were measured so).
         let base = CellularV2V::new(CellularParams {
             n_vehicles: n,
+            contention: Contention::Saturated,
             ..CellularParams::default()
         })
         .unwrap();
-        // ρ = 0.5 at the tagged station.
         let model = base
             .with_arrival_rate(0.5 / base.service_time_mean_s())
             .unwrap();

@@ -13,7 +13,7 @@
 
 use _core::montecarlo::cellular::simulate;
 use _core::montecarlo::{compare_tail, tail_quantile};
-use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V};
+use _core::network::cellular::{BoundMethod, CellularParams, CellularV2V, Contention};
 use _core::network::DelayModel;
 
 fn main() -> Result<(), _core::Error> {
@@ -30,8 +30,10 @@ fn main() -> Result<(), _core::Error> {
     for &n in &[4usize, 6, 10, 20] {
         for &rho in &[0.2, 0.5, 0.8] {
             for &saturated in &[false, true] {
+                // The saturated model (DESIGN §2, §5): its bound against both simulators.
                 let base = CellularV2V::new(CellularParams {
                     n_vehicles: n,
+                    contention: Contention::Saturated,
                     ..CellularParams::default()
                 })?;
                 let model = base.with_arrival_rate(rho / base.service_time_mean_s())?;
@@ -92,6 +94,7 @@ fn main() -> Result<(), _core::Error> {
         let m = CellularV2V::new(CellularParams {
             n_vehicles: n,
             arrival_rate: 1e4,
+            contention: Contention::Saturated,
             ..CellularParams::default()
         })?;
         let s = simulate(m.params(), packets, 1, true)?;

@@ -1,4 +1,4 @@
-//! The load-aware cellular model (DESIGN §15, opt-in): the joint fixed point
+//! The load-aware cellular model (DESIGN §15, the default): the joint fixed point
 //! (existence, uniqueness on a fine grid, its limits), monotonicity of the bound in λ and n, the
 //! hybrid's split, and soundness against the **unsaturated** simulator (every station Poisson)
 //! down to ε = 1e-4 on a CI-sized share of the DESIGN §15 grid, heavy-load rows included, and on
@@ -36,8 +36,40 @@ fn contention_names_round_trip_and_bad_names_are_named() {
     }
 }
 
+/// The Poisson collision form (the paper's) is refused with load-aware contention: it undercounts
+/// the collisions of independent stations (e^{−kx} ≥ (1 − x)^k), and at n = 8, λ = 9.58 /s it
+/// calls a channel stable (utilisation 0.755) whose exact form is overloaded (1.04), as the
+/// simulated protocol's queue is (docs/model.md). The saturated model keeps it.
+#[test]
+fn the_poisson_form_is_refused_with_load_aware_contention() {
+    let poisson = CellularParams {
+        collision_model: CollisionModel::Poisson,
+        ..params(8, 9.57765)
+    };
+    match CellularV2V::new(poisson.clone()) {
+        Err(Error::InvalidParameter { name, expected, .. }) => {
+            assert_eq!(name, "collision_model");
+            assert!(
+                expected.contains("exact") && expected.contains("saturated"),
+                "{expected}"
+            );
+        }
+        other => panic!("expected an error naming collision_model, got {other:?}"),
+    }
+    let exact = CellularV2V::new(params(8, 9.57765)).unwrap();
+    assert!(exact.utilisation() > 1.0, "{}", exact.utilisation());
+    let paper = CellularV2V::new(CellularParams {
+        contention: Contention::Saturated,
+        ..poisson
+    })
+    .unwrap();
+    assert!(paper.utilisation() < exact.utilisation());
+}
+
 /// The root is unique: g(τ) changes sign exactly once on 4,000 log-spaced points of (0, 1), and
-/// the solver's τ sits at that sign change.
+/// the solver's τ sits at that sign change. (The gap function of the Poisson form is checked
+/// too: the form is refused by the model, but the equations are the same with (1 − x)^k →
+/// e^{−kx}.)
 #[test]
 fn the_joint_fixed_point_is_unique_on_a_fine_grid() {
     for form in [CollisionModel::Exact, CollisionModel::Poisson] {
@@ -59,6 +91,9 @@ fn the_joint_fixed_point_is_unique_on_a_fine_grid() {
                     .filter(|&i| (g[i - 1] > 0.0) != (g[i] > 0.0))
                     .collect();
                 assert_eq!(changes.len(), 1, "n={n} λ={lambda} {form:?}: {changes:?}");
+                if form == CollisionModel::Poisson {
+                    continue;
+                }
                 let tau = CellularV2V::new(p).unwrap().others_attempt_probability();
                 let i = changes[0];
                 assert!(
@@ -288,6 +323,35 @@ fn the_load_aware_bound_is_sound_in_the_metastable_region() {
 /// simulation beats the chain's bound beyond its 1e-4 quantile (`examples/cellular_load_aware
 /// 20000000 point 40 0.9 5000 4`: seeds 5002 and 5003 of 2·10⁷ packets each, smallest ε/P̂
 /// 0.64 and 0.36): the chain's decay rate is slightly above the true one there (docs/model.md).
+/// A fresh point of another protocol (W = 8, m = 1, M = 3, t_s = 5, t_c = 2 slots; n = 17 at
+/// ρ = 0.862, loss 0.52) where the simulation beats the bound *within* the 1e-4 quantile: an
+/// independent probe of 38 fresh points in the second session of 2026-12-18 (docs/model.md),
+/// smallest ε/P̂ 0.39 at P̂ = 1.5·10⁻⁴ with 10⁶ packets (seed 7032; seed 9132: 0.19). The bound
+/// is 1.00× the simulated 1e-3 quantile there and 0.89× the 1e-4 one; the saturated bound is
+/// 2.6× and 2.1×. Kept for the fix of the heavy-load regime, as the test below.
+/// Run with `cargo test --release --test cellular_load_aware -- --ignored`.
+#[test]
+#[ignore = "known unsound: a fresh heavy-load point of another protocol (docs/model.md)"]
+fn the_load_aware_bound_is_sound_at_a_fresh_heavy_load_point_of_another_protocol() {
+    let p = CellularParams {
+        cw_min: 8,
+        max_doublings: 1,
+        last_stage: 3,
+        success_slots: 5.0,
+        collision_slots: 2.0,
+        ..params(17, 1.0)
+    };
+    let m = CellularV2V::new(p)
+        .unwrap()
+        .with_utilisation(0.861727310994733)
+        .unwrap();
+    let sample = simulate(m.params(), 1_000_000, 7032, false).unwrap();
+    let tail = compare_tail(&m as &dyn DelayModel, &sample.delays_s, 300).unwrap();
+    if let Some(bad) = tail.iter().find(|t| !t.is_sound()) {
+        panic!("beaten: {bad:?}");
+    }
+}
+
 /// Run with `cargo test --release --test cellular_load_aware -- --ignored` (about a minute).
 #[test]
 #[ignore = "known unsound: n = 40, rho = 0.9, beyond the 1e-4 quantile (docs/model.md)"]

@@ -18,9 +18,12 @@ fn components(n: usize, rate: f64) -> (CellularV2V, MmWaveChain) {
 }
 
 /// Largest delay_bound(ε)/simulated ε-quantile of the split bound: its tail is the cellular
-/// share's, whose bound assumes the other stations saturated; docs/model.md documents 13–43×
-/// for the cellular bound against Poisson contenders, so the claim tested is "within 50×".
-const SPLIT_TIGHTNESS_CEILING: f64 = 50.0;
+/// share's, whose load-aware bound (the default) is up to 11.6× the simulated 1e-2 quantile on
+/// the DESIGN §15 grid, loosest at light load (docs/model.md); the split's mixture with the
+/// mmWave share's near-zero delays moves the quantile down further (7–14× measured here at
+/// cellular utilisations 0.02–0.37), so the claim tested is "within 20×". (The saturated bound,
+/// the default before, was 13–43× on the cellular grid and the claim was 50×.)
+const SPLIT_TIGHTNESS_CEILING: f64 = 20.0;
 
 /// The parallel bound is the mmWave tandem kernel with more service per slot: the same claim as
 /// the mmWave chain's (docs/performance.md, 1.0–3.4), "within a factor 4".
@@ -62,7 +65,8 @@ fn check_sound(model: &HybridNetwork, slots: u64, seed: u64, label: &str, ceilin
 
 #[test]
 fn split_bound_is_above_the_simulated_tail() {
-    // Total rates where the cellular share runs at moderate to high utilisation.
+    // Total rates where the cellular share runs at light to moderate utilisation (0.02–0.37
+    // under the load-aware default).
     let (mut points, mut ratios) = (0, 0);
     for &(n, rate) in &[(10usize, 6.0), (10, 10.0), (6, 12.0)] {
         for &share in &[0.2, 0.5, 0.8] {

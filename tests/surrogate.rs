@@ -225,6 +225,19 @@ fn model_files_with_a_bad_slot_target_or_load_table_are_refused() {
         Err(Error::ModelFile { reason, .. }) => assert!(reason.contains("inputs"), "{reason}"),
         other => panic!("expected ModelFile, got {other:?}"),
     }
+    // A file trained on another profile (here: the saturated channel the default was before)
+    // would answer for another channel: refused, asking for a retraining.
+    for kind in ["cellular", "hybrid"] {
+        match edited(kind, &|v| {
+            let t = v["profile"]["template"].as_str().unwrap().to_string();
+            assert!(t.contains("contention: LoadAware"), "{t}");
+            v["profile"]["template"] =
+                serde_json::json!(t.replace("contention: LoadAware", "contention: Saturated"));
+        }) {
+            Err(Error::ModelFile { reason, .. }) => assert!(reason.contains("retrain"), "{reason}"),
+            other => panic!("{kind}: expected ModelFile, got {other:?}"),
+        }
+    }
 }
 
 #[test]

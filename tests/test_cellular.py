@@ -48,9 +48,16 @@ def test_repr_names_every_parameter(model: CellularV2V) -> None:
 
 
 def test_poisson_form_changes_the_fixed_point() -> None:
-    exact = CellularV2V(n_vehicles=10, arrival_rate=4.0)
-    poisson = CellularV2V(n_vehicles=10, arrival_rate=4.0, collision_model="poisson")
+    # The paper's form, with the paper's (saturated) model: fewer collisions than the exact form.
+    kw = {"n_vehicles": 10, "arrival_rate": 4.0, "contention": "saturated"}
+    exact = CellularV2V(**kw)  # type: ignore[arg-type]
+    poisson = CellularV2V(**kw, collision_model="poisson")  # type: ignore[arg-type]
     assert poisson.fixed_point()[0] < exact.fixed_point()[0]
+    # Refused with the load-aware default, where the undercount makes the bound optimistic.
+    with pytest.raises(InvalidParameterError) as info:
+        CellularV2V(n_vehicles=10, arrival_rate=4.0, collision_model="poisson")
+    assert info.value.parameter == "collision_model"
+    assert "saturated" in str(info.value)
 
 
 def test_violation_probability_accepts_floats_and_arrays(model: CellularV2V) -> None:
@@ -250,11 +257,17 @@ def test_bound_command_reports_errors(capsys: pytest.CaptureFixture[str]) -> Non
             "max_doublings": 16,
             "last_stage": 64,
         },
+        # Near capacity at n = 10: utilisation 0.986 saturated (0.876 load-aware), and 0.994
+        # load-aware at 7.3 /s (that case runs load-aware under both marks).
         {"n_vehicles": 10, "arrival_rate": 7.2},
+        {"n_vehicles": 10, "arrival_rate": 7.3, "contention": "load-aware"},
     ],
 )
-def test_extreme_parameters_give_finite_non_negative_results(kwargs: dict[str, float]) -> None:
-    model = CellularV2V(**kwargs)  # type: ignore[arg-type]
+@pytest.mark.parametrize("contention", ["load-aware", "saturated"])
+def test_extreme_parameters_give_finite_non_negative_results(
+    kwargs: dict[str, float], contention: str
+) -> None:
+    model = CellularV2V(**{"contention": contention, **kwargs})  # type: ignore[arg-type]
     values = [
         model.delay_bound(1e-3),
         model.delay_bound(1e-9),

@@ -111,3 +111,21 @@ def test_invalid_values_name_the_key(
 def test_unknown_scenario_lists_the_bundled_ones() -> None:
     with pytest.raises(ScenarioError, match=r"bundled: .*straight"):
         load_scenario("no-such-scenario")
+
+
+def test_saturated_delays_within_a_bound_need_the_saturated_bound() -> None:
+    """Delays of a saturated channel kept within the bound of the load-aware one (the default)
+    would be mostly thrown away: the combination is refused, naming both keys."""
+    from safegap.errors import InvalidParameterError
+    from safegap.sumo.delays import DelayPools
+
+    over = {"communication.saturated": True, "communication.delays": "within_bound"}
+    with pytest.raises(InvalidParameterError) as info:
+        DelayPools(load_scenario("straight", over))
+    assert info.value.parameter == "communication.saturated"
+    assert "network.params.contention" in str(info.value)
+    same = load_scenario("straight", {**over, "network.params.contention": "saturated"})
+    pool = DelayPools(same).pool(20.0, 1.8, 6)
+    bound = CellularV2V(n_vehicles=6, arrival_rate=1.8, contention="saturated", slot_s=1e-3)
+    assert pool.size > 0
+    assert pool.max() <= bound.delay_bound(0.01)

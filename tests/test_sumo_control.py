@@ -163,7 +163,11 @@ def test_generated_and_csv_trace_conditions_drive_the_run(tmp_path: Path) -> Non
 
 @pytest.mark.parametrize(
     ("overrides", "bound"),
-    [({}, "surrogate"), ({"network.params.slot_s": 2e-3}, "exact")],
+    [
+        ({}, "surrogate"),
+        ({"network.params.slot_s": 2e-3}, "exact"),
+        ({"network.params.contention": "saturated"}, "exact"),
+    ],
 )
 def test_scenario_idc_uses_the_surrogate_unless_the_network_is_custom(
     overrides: dict[str, float], bound: str

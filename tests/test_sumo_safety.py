@@ -174,6 +174,8 @@ def test_cellular_broadcast_reaches_receivers_with_their_own_delays() -> None:
         "step_length_s": 0.01,
         "conditions.schedule": _HEAVY,
         "communication.saturated": True,
+        # The bound of the same channel (the default, load-aware, does not model it).
+        "network.params.contention": "saturated",
     }
     firsts = {}
     for routing in ("broadcast", "follower"):

@@ -153,3 +153,21 @@ def test_a_run_refuses_a_trace_row_its_network_cannot_use(
     # The same file with the row fixed runs.
     trace.write_text("time_s,snr_db,arrival_rate,n_vehicles\n0,20,1.8,6\n5,20,3,6\n")
     assert ConditionSource(scenario).at(6.0) == (20.0, 3.0, 6)
+
+
+def test_errors_name_the_file_line_after_blank_lines_and_the_first_bad_row(
+    tmp_path: Path,
+) -> None:
+    """Blank lines are skipped but counted: the line named is the file's; of two bad cells the
+    first row's is named, whatever its column."""
+    path = tmp_path / "t.csv"
+    path.write_text("time_s,snr_db,arrival_rate,n_vehicles\n0,20,1.8,6\n\n\n5,20,2,1\n6,20,0,6\n")
+    frame = traces.read_trace_csv(path)
+    with pytest.raises(InvalidParameterError) as info:
+        traces.check_run_trace(frame, path)
+    assert info.value.parameter == "n_vehicles"
+    assert f"{path}, line 5, column n_vehicles" in str(info.value)
+    path.write_text("time_s,snr_db,arrival_rate,n_vehicles\n0,20,1.8,6\n\n3,20,1.8,6\n2,20,1,6\n")
+    # The decreasing time is on line 5 (line 3 is blank): the core's trace rules, same lines.
+    with pytest.raises(InvalidParameterError, match=r"line 5, column time_s"):
+        traces.read_trace_csv(path)

@@ -35,15 +35,16 @@ TARGET_SUMO_RATIO = 1.5
 TARGET_SURROGATE_SPEEDUP = 100.0
 TARGET_BATCH_SPEEDUP = 1.7
 
-#: Gap and length of the bundled ``platoon`` vType (straight scenario), for the leader position.
+#: At least the initial gap (6.5 m in ``straight``) plus the length (5 m) of the bundled
+#: ``platoon`` vType, for the leader position (10 m gaps when it was set).
 _VEHICLE_PITCH_M = 5.0 + 10.0
 
 
 def platoon_overrides(n_vehicles: int, duration_s: float) -> dict[str, Any]:
     """Overrides of the ``straight`` scenario for an ``n_vehicles`` platoon over ``duration_s``.
 
-    The leader starts far enough down the 6 km road for every vehicle to be inserted 10 m
-    behind its predecessor, with 200 m to spare behind the last one.
+    The leader starts far enough down the 6 km road for every vehicle to be inserted at the
+    scenario's gap behind its predecessor, with at least 200 m to spare behind the last one.
     """
     if n_vehicles < 2:
         raise ValueError(f"n_vehicles = {n_vehicles} is invalid: expected an integer >= 2")
@@ -149,8 +150,9 @@ def bound_queries(min_time_s: float = 1.0, *, batch_points: int = 1_000_000) -> 
     exact bound of each kind (:func:`surrogate_queries`).
 
     The models are those of the criterion benches (``benches/bounds.rs``,
-    ``benches/mmwave_hybrid.rs``): cellular n = 10, λ = 4 /s; mmWave n = 10, λ = 20 000 /s;
-    hybrid split of cellular λ = 8 /s and mmWave λ = 8 /s.
+    ``benches/mmwave_hybrid.rs``): cellular n = 10, λ = 4 /s with the default (load-aware)
+    contention (criterion's ``cellular/load_aware_*``; ``cellular/delay_bound`` is the saturated
+    model); mmWave n = 10, λ = 20 000 /s; hybrid split of cellular λ = 8 /s and mmWave λ = 8 /s.
     """
     import safegap
 

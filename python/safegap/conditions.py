@@ -40,6 +40,11 @@ class ConditionSource:
             frame = traces.generate(
                 duration_s=scenario.duration_s, seed=seed, **dict(cond.generator)
             )
+            # The generator's settings may let a row fall below what a run needs (e.g.
+            # min_vehicles = 1): named as the trace it would write.
+            traces.check_run_trace(
+                frame, f"{scenario.folder / 'scenario.toml'} [conditions.generator]"
+            )
             times = frame["time_s"].to_numpy(dtype=float)
             values = frame[["snr_db", "arrival_rate", "n_vehicles"]].to_numpy(dtype=float)
         self.times = times

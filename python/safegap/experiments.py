@@ -195,6 +195,9 @@ def _plan_safety(cfg: ReproduceConfig) -> list[RunSpec]:
                 # not bound a saturated channel's delays, so p would mean nothing).
                 "communication.saturated": True,
                 "network.params.contention": "saturated",
+                # The gap the saturated bound's S fits at p = 0.01 (20.3 m at 15 m/s), as the
+                # scenario had before its gaps were set from the load-aware default (12 m).
+                "platoon.initial_gap_m": 21.0,
                 **OUTAGE_PATTERNS[pattern],
             },
         )

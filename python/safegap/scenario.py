@@ -167,7 +167,8 @@ class Communication:
     ``delays``: ``"simulated"`` (drawn from the Monte Carlo simulator for the current conditions),
     ``"within_bound"`` (the same, redrawn until at or below the delay bound: the bound's premise
     made true), or ``"none"`` (instant delivery). ``saturated``: simulate the cellular channel
-    with the other stations always backlogged (the worst case the bound assumes). ``loss``: a
+    with the other stations always backlogged (the worst case, which the saturated bound assumes;
+    pair it with ``network.params.contention = "saturated"``). ``loss``: a
     Gilbert–Elliott loss channel (``None``: no random loss). ``emergency``: how emergency-brake
     messages travel (:data:`EMERGENCY_ROUTINGS`; ``"auto"``: :data:`AUTO_ROUTING` of the
     network kind).

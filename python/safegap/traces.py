@@ -79,14 +79,14 @@ def _error(path: Path, line: int, column: str, value: str, expected: str) -> Inv
     return InvalidParameterError(message, column, value, expected)
 
 
-def _check(frame: pd.DataFrame, path: Path, first_line: int) -> None:
+def _check(frame: pd.DataFrame, path: Path) -> None:
     """Raises for the first row breaking the trace rules (the rules are the Rust core's)."""
     defect = _core.check_trace_columns(
         *(np.asarray(frame[name], dtype=np.float64) for name in TRACE_COLUMNS)
     )
     if defect is not None:
         column, row, value, expected = defect
-        raise _error(path, first_line + row, column, value, expected)
+        raise _error(path, _line(frame, row), column, value, expected)
 
 
 #: What a scenario's conditions need beyond the trace rules (as its ``schedule`` points):
@@ -98,20 +98,31 @@ _RUN_LIMITS = (
 )
 
 
-def check_run_trace(frame: pd.DataFrame, path: str | os.PathLike[str]) -> None:
-    """Raises :class:`~safegap.InvalidParameterError` naming the file, the line and the column
+def check_run_trace(frame: pd.DataFrame, source: str | os.PathLike[str]) -> None:
+    """Raises :class:`~safegap.InvalidParameterError` naming the source, the line and the column
     of the first row a run cannot use: the limits of a scenario's ``schedule`` points (SNR in
     [-30, 60] dB, ``arrival_rate`` > 0, ``n_vehicles`` >= 2). The trace format itself allows a
-    zero load (a predictor learns from such rows); a run's network bound does not."""
-    path = Path(path)
+    zero load (a predictor learns from such rows); a run's network bound does not. The line is
+    the file's (:func:`read_trace_csv` keeps it), else the row's as it would be written."""
+    first: tuple[int, str, float, str] | None = None
     for column, lo, inclusive, expected in _RUN_LIMITS:
         values = frame[column].to_numpy(dtype=float)
         bad = values < lo if inclusive else values <= lo
         if column == "snr_db":
             bad |= values > 60.0
         rows = np.flatnonzero(bad)
-        if rows.size:
-            raise _error(path, 2 + int(rows[0]), column, f"{float(values[rows[0]]):g}", expected)
+        if rows.size and (first is None or rows[0] < first[0]):
+            first = (int(rows[0]), column, float(values[rows[0]]), expected)
+    if first is not None:
+        row, column, value, expected = first
+        raise _error(Path(source), _line(frame, row), column, f"{value:g}", expected)
+
+
+def _line(frame: pd.DataFrame, row: int) -> int:
+    """The file line of ``row`` (0-based data row): kept by :func:`read_trace_csv`, which skips
+    blank lines, else the row's line in a file written by :func:`write_trace_csv`."""
+    lines = frame.attrs.get("lines")
+    return int(lines[row]) if lines is not None and row < len(lines) else 2 + row
 
 
 def read_trace_csv(path: str | os.PathLike[str]) -> pd.DataFrame:
@@ -138,9 +149,11 @@ def read_trace_csv(path: str | os.PathLike[str]) -> pd.DataFrame:
             raise _error(path, 1, "header", ",".join(header), "each column once")
         index = {name: header.index(name) for name in header}
         data: dict[str, list[Any]] = {name: [] for name in header}
+        lines: list[int] = []
         for line, row in enumerate(reader, start=2):
             if not row:
                 continue
+            lines.append(line)
             if len(row) != len(header):
                 raise _error(
                     path, line, "row", ",".join(row), f"{len(header)} fields like the header"
@@ -160,7 +173,8 @@ def read_trace_csv(path: str | os.PathLike[str]) -> pd.DataFrame:
                     raise _error(path, line, "weather", cell, "clear, rain or fog")
                 data["weather"].append(cell)
     frame = pd.DataFrame({name: np.asarray(data[name], dtype=np.float64) for name in TRACE_COLUMNS})
-    _check(frame, path, first_line=2)
+    frame.attrs["lines"] = lines
+    _check(frame, path)
     frame["n_vehicles"] = frame["n_vehicles"].astype(np.int64)
     if "weather" in data:
         frame["weather"] = pd.Categorical(data["weather"], categories=["clear", "rain", "fog"])
@@ -177,7 +191,7 @@ def write_trace_csv(trace: pd.DataFrame, path: str | os.PathLike[str]) -> None:
     for name in TRACE_COLUMNS:
         if name not in trace.columns:
             raise _error(path, 1, name, ",".join(map(str, trace.columns)), f"a column {name}")
-    _check(trace, path, first_line=2)
+    _check(trace, path)
     columns = list(TRACE_COLUMNS) + [c for c in OPTIONAL_COLUMNS if c in trace.columns]
 
     def write(tmp: Path) -> None:

@@ -420,6 +420,12 @@ mod tests {
         }
         assert_eq!(BoundChoice::Auto.resolve(&default), BoundChoice::Surrogate);
         assert_eq!(BoundChoice::Auto.resolve(&custom), BoundChoice::Exact);
+        // The saturated model is another channel than the shipped (load-aware) surrogate's.
+        let mut saturated = default.clone();
+        if let NetworkProfile::Cellular(p) = &mut saturated {
+            p.contention = crate::network::cellular::Contention::Saturated;
+        }
+        assert_eq!(BoundChoice::Auto.resolve(&saturated), BoundChoice::Exact);
         assert_eq!(BoundChoice::Exact.resolve(&default), BoundChoice::Exact);
         // A custom profile never asks for the surrogate file under `auto`, and is an error
         // naming `network` under `surrogate`.

@@ -59,8 +59,8 @@ pub struct CellularSample {
 /// been collected after a warm-up of `packets / 10` delivered packets (discarded). Seeded and
 /// reproducible.
 ///
-/// `saturated = true` keeps stations 1..n−1 always backlogged (the worst case the bound's fixed
-/// point assumes); the tagged station 0 receives Poisson arrivals at `params.arrival_rate`.
+/// `saturated = true` keeps stations 1..n−1 always backlogged (the worst case, which the fixed
+/// point of `Contention::Saturated` assumes); the tagged station 0 receives Poisson arrivals at `params.arrival_rate`.
 ///
 /// # Errors
 /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) for invalid `params` or `packets`

@@ -188,6 +188,21 @@ impl CellularParams {
         check::positive("success_slots", self.success_slots)?;
         check::positive("collision_slots", self.collision_slots)?;
         int("buffer", self.buffer, BUFFER_RANGE)?;
+        if self.contention == Contention::LoadAware
+            && self.collision_model == CollisionModel::Poisson
+        {
+            // e^{−kx} ≥ (1 − x)^k: the Poisson form undercounts the collisions of k independent
+            // stations, and without the saturated model's slack that makes the bound optimistic
+            // (measured: n = 8, λ = 9.58 /s, a utilisation of 0.755 by the Poisson form and 1.04
+            // by the exact one, which the simulated protocol's queue shows; docs/model.md).
+            return Err(Error::invalid(
+                "collision_model",
+                "poisson",
+                "'exact' with contention 'load-aware' (the Poisson form undercounts the \
+                 collisions of independent stations; contention 'saturated' keeps the paper's \
+                 form)",
+            ));
+        }
         Ok(())
     }
 
@@ -1246,18 +1261,24 @@ mod tests {
     #[test]
     fn huge_late_windows_give_a_finite_mean_bound() {
         // W = 1024, m = 16, M = 64: rare late stages with 67M-slot windows make the bound decay
-        // on a scale ~10⁵ times E[δ]; the tail integration must still converge.
-        let m = CellularV2V::new(CellularParams {
-            n_vehicles: 30,
-            arrival_rate: 0.1,
-            cw_min: 1024,
-            max_doublings: 16,
-            last_stage: 64,
-            ..CellularParams::default()
-        })
-        .unwrap();
-        let mean = m.mean_delay_bound_s().unwrap();
-        assert!(mean.is_finite() && mean >= m.mean_delay_s().unwrap());
+        // on a scale ~10⁵ times E[δ]; the tail integration must still converge. Both models.
+        for contention in [Contention::LoadAware, Contention::Saturated] {
+            let m = CellularV2V::new(CellularParams {
+                n_vehicles: 30,
+                arrival_rate: 0.1,
+                cw_min: 1024,
+                max_doublings: 16,
+                last_stage: 64,
+                contention,
+                ..CellularParams::default()
+            })
+            .unwrap();
+            let mean = m.mean_delay_bound_s().unwrap();
+            assert!(
+                mean.is_finite() && mean >= m.mean_delay_s().unwrap(),
+                "{contention}"
+            );
+        }
     }
 
     #[test]

@@ -96,7 +96,8 @@ pub enum NetworkProfile {
 }
 
 impl NetworkProfile {
-    /// The default profile of a network kind: `"cellular"` (the paper's table), `"mmwave"` (one
+    /// The default profile of a network kind: `"cellular"` (the paper's table, load-aware
+    /// contention), `"mmwave"` (one
     /// hop, the model's
     /// documented radio defaults) or `"hybrid"` (both, equal split).
     ///

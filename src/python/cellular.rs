@@ -182,7 +182,8 @@ impl PyCellularV2V {
     /// `packets` delays are returned after a warm-up of `packets // 10` discarded deliveries.
     /// `saturated=False`: every station has Poisson arrivals and all stations' packets are
     /// recorded (they are exchangeable). `saturated=True`: the other n − 1 stations always have
-    /// a packet (the worst case the bound assumes) and only the tagged station is recorded.
+    /// a packet (the worst case, which `contention="saturated"` assumes) and only the tagged
+    /// station is recorded.
     #[pyo3(signature = (*, packets, seed, saturated = false))]
     fn simulate<'py>(
         &self,

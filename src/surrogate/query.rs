@@ -13,6 +13,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use crate::model_file::ModelFile;
+use crate::network::NetworkProfile;
 use crate::nn::{Mlp, OutputActivation, Workspace};
 
 /// What to do with a query outside the domain.
@@ -100,6 +101,21 @@ impl Surrogate {
                     format!("profile.network is {network:?}, expected a network kind"),
                 )
             })?;
+        // The exact bounds a file was trained on are those of its kind's default profile at the
+        // time; a file whose recorded profile is not today's (e.g. trained before the
+        // load-aware default) would answer for another channel.
+        if let Some(template) = file.profile.get("template").and_then(|v| v.as_str()) {
+            let current = format!("{:?}", NetworkProfile::from_kind(kind)?);
+            if template != current {
+                return Err(Error::model_file(
+                    path,
+                    format!(
+                        "trained on the profile {template}, not on today's default {current}: \
+                         retrain it (safegap train-surrogate)"
+                    ),
+                ));
+            }
+        }
         if file.architecture.outputs != 1 || file.architecture.output != OutputActivation::Identity
         {
             return Err(Error::model_file(

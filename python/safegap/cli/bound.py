@@ -144,7 +144,8 @@ def _add_cellular(subparsers: Subparsers) -> None:
         "--collision-model",
         choices=["exact", "poisson"],
         default="exact",
-        help="p_c = 1-(1-p_a)^(n-1) ('exact', default) or 1-exp(-(n-1)p_a) ('poisson')",
+        help="p_c = 1-(1-p_a)^(n-1) ('exact', default) or 1-exp(-(n-1)p_a) ('poisson', the "
+        "paper's form; with --contention saturated only: it undercounts collisions)",
     )
     _common_options(parser, method=True)
 

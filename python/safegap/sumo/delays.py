@@ -32,6 +32,22 @@ class DelayPools:
     """
 
     def __init__(self, scenario: Scenario, *, seed: int = 0, epsilon: float = 0.01) -> None:
+        com, net = scenario.communication, scenario.network
+        if com.saturated and com.delays == "within_bound" and net.kind in ("cellular", "hybrid"):
+            params = net.params if net.kind == "cellular" else net.params.get("cellular", {})
+            contention = params.get("contention", "load-aware")
+            if contention != "saturated":
+                # Delays of a saturated channel kept below the bound of a lightly loaded one:
+                # most would be thrown away and the rest would not be that channel's.
+                key = "network.params" + ("" if net.kind == "cellular" else ".cellular")
+                raise InvalidParameterError(
+                    "communication.saturated = true with communication.delays = "
+                    f"'within_bound' needs the bound of the same channel: {key}.contention = "
+                    f"'saturated' (got {contention!r})",
+                    "communication.saturated",
+                    "true",
+                    f"false, or {key}.contention = 'saturated'",
+                )
         self.scenario = scenario
         self.seed = seed
         self.epsilon = epsilon
