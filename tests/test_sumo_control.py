@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from safegap import Surrogate, registry
+from safegap import CellularV2V, Surrogate, registry
 from safegap.sumo import COLUMNS, PlatoonRun
 
 CONTROLLERS = list(registry.CONTROLLERS)
@@ -52,6 +52,10 @@ def test_idc_within_its_bound_keeps_every_gap_in_its_band(controller: str) -> No
     d_hat, d_exact = surrogate.delay_bound(**query), surrogate.exact_delay_bound(**query)
     worst = 1.0 + surrogate.metrics["overestimate_max_calibration"]
     assert d_exact < d_hat <= d_exact * worst
+    # The default bound is the load-aware one (issue 15): well below the saturated model's.
+    saturated = CellularV2V(n_vehicles=6, arrival_rate=4.25, contention="saturated")
+    assert d_exact == pytest.approx(CellularV2V(n_vehicles=6, arrival_rate=4.25).delay_bound(0.01))
+    assert d_hat < 0.5 * saturated.delay_bound(0.01)
     v = late["speed_mps"].to_numpy()
     assert late["safe_distance"].to_numpy() == pytest.approx((d_hat + 0.2) * v + 2.0, abs=0.05)
     assert (late["safe_distance"] >= (d_exact + 0.2) * v + 2.0 - 0.05).all()
