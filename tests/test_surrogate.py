@@ -174,3 +174,12 @@ def test_train_surrogate_command(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert s.provenance["seed"] == 3
     assert "--points 200" in s.provenance["command"]
     assert s.metrics["overestimate_max_calibration"] >= 0.0
+
+
+def test_train_surrogate_defaults_to_the_shipped_files_points() -> None:
+    """Without --points the command trains with the points each shipped file records."""
+    from safegap.cli.train_surrogate import SHIPPED_POINTS
+
+    for kind, points in SHIPPED_POINTS.items():
+        command = Surrogate.default(kind).provenance["command"].split()
+        assert int(command[command.index("--points") + 1]) == points, kind

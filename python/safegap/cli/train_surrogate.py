@@ -56,6 +56,11 @@ _TABLE = [
 ]
 
 
+#: The random training points of the shipped model files (their recorded commands): the hybrid's
+#: load-aware bound needs 60,000 for a median overestimate under 3 % (docs/model.md).
+SHIPPED_POINTS = {"cellular": 30_000, "mmwave": 30_000, "hybrid": 60_000}
+
+
 def _handler(args: argparse.Namespace) -> int:
     """``safegap train-surrogate``: train the neural surrogate of a network kind's delay bound.
 
@@ -65,6 +70,8 @@ def _handler(args: argparse.Namespace) -> int:
     # The command as parsed (not sys.argv, which is another program's when main() is called
     # from Python): enough to reproduce the file.
     output_file(args.out)
+    if args.points is None:
+        args.points = SHIPPED_POINTS[args.kind]
     words = ["safegap", "train-surrogate", "--kind", args.kind, "--out", str(args.out)]
     command = shlex.join([*words, "--points", str(args.points), "--seed", str(args.seed)])
     bar = _Bar()
@@ -91,5 +98,12 @@ def add_parser(subparsers: Subparsers) -> None:
     p = add_command(subparsers, "train-surrogate", _handler)
     p.add_argument("--kind", choices=["cellular", "mmwave", "hybrid"], required=True)
     p.add_argument("--out", type=Path, required=True, help="model file to write (JSON)")
-    p.add_argument("--points", type=int, default=20000, help="random training points")
+    p.add_argument(
+        "--points",
+        type=int,
+        default=None,
+        help="random training points (default: the shipped file's, "
+        + ", ".join(f"{k} {v}" for k, v in SHIPPED_POINTS.items())
+        + ")",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of points, weights and batches")
