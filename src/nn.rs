@@ -443,6 +443,67 @@ fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]
     *out = acc;
 }
 
+/// The output widths [`dense_layers`] runs through [`affine_fixed`].
+const FIXED_WIDTHS: [usize; 4] = [1, 8, 12, 16];
+
+/// An [`Mlp`] of `D` inputs, two ReLU layers of `H1` and `H2` units (widths of
+/// [`FIXED_WIDTHS`]) and one identity output, its parameters in fixed-size arrays
+/// ([`Mlp::fixed`]): the forward pass of [`Mlp::forward_into`] with every loop bound known at
+/// compile time (unrolled, no bounds checks, no workspace). Each layer adds the same products in
+/// the same order as [`affine_fixed`], so the output has the same bits.
+#[derive(Debug, Clone, PartialEq)]
+#[repr(C, align(16))]
+pub(crate) struct FixedMlp<const D: usize, const H1: usize, const H2: usize> {
+    mean: [f64; D],
+    std: [f64; D],
+    /// Column i of W₁ (the weights of input i).
+    w1: [[f64; H1]; D],
+    b1: [f64; H1],
+    /// Column i of W₂.
+    w2: [[f64; H2]; H1],
+    b2: [f64; H2],
+    /// The one row of W₃.
+    w3: [f64; H2],
+    b3: f64,
+}
+
+impl<const D: usize, const H1: usize, const H2: usize> FixedMlp<D, H1, H2> {
+    /// The output for a finite input `x` (the caller checks it: no error here).
+    #[inline]
+    pub(crate) fn forward(&self, x: &[f64; D]) -> f64 {
+        let mut a0 = [0.0; D];
+        for i in 0..D {
+            a0[i] = (x[i] - self.mean[i]) / self.std[i];
+        }
+        let a1 = affine_relu(&self.w1, &self.b1, &a0);
+        let a2 = affine_relu(&self.w2, &self.b2, &a1);
+        let mut y = self.b3;
+        for (&w, &a) in self.w3.iter().zip(&a2) {
+            y += w * a;
+        }
+        y
+    }
+}
+
+/// ReLU(b + Σ_i W[:, i]·x_i) over the columns `w` of W: [`affine_fixed`] with N inputs.
+#[inline]
+fn affine_relu<const N: usize, const M: usize>(
+    w: &[[f64; M]; N],
+    b: &[f64; M],
+    x: &[f64; N],
+) -> [f64; M] {
+    let mut acc = *b;
+    for (col, &a) in w.iter().zip(x) {
+        for k in 0..M {
+            acc[k] += col[k] * a;
+        }
+    }
+    for v in &mut acc {
+        *v = v.max(0.0);
+    }
+    acc
+}
+
 /// A multilayer perceptron: ReLU hidden layers, identity or softmax output, input normalisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
@@ -528,6 +589,76 @@ impl Mlp {
         }
     }
 
+    /// Checks that `ws` was made for this network's architecture.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`workspace`) when it was not.
+    pub(crate) fn check_workspace(&self, ws: &Workspace) -> Result<()> {
+        // Compared layer by layer without building the widths vector: no allocation per query.
+        let widths_match = ws.activations.len() == self.weights.len() + 1
+            && ws.activations[0].len() == self.architecture.inputs
+            && ws.activations[1..]
+                .iter()
+                .zip(&self.weights)
+                .all(|(a, w)| a.len() == w.nrows());
+        if widths_match {
+            Ok(())
+        } else {
+            Err(Error::invalid(
+                "workspace",
+                "buffers of another architecture",
+                "a workspace from this network's workspace()",
+            ))
+        }
+    }
+
+    /// The network in fixed-size arrays when it has `D` inputs, two hidden layers of `H1` and
+    /// `H2` units and one identity output (see [`FixedMlp`]); `None` for another shape.
+    pub(crate) fn fixed<const D: usize, const H1: usize, const H2: usize>(
+        &self,
+    ) -> Option<FixedMlp<D, H1, H2>> {
+        let a = &self.architecture;
+        if a.inputs != D
+            || a.hidden != [H1, H2]
+            || a.outputs != 1
+            || a.output != OutputActivation::Identity
+            || ![H1, H2].iter().all(|h| FIXED_WIDTHS.contains(h))
+        {
+            return None;
+        }
+        let mut net = FixedMlp {
+            mean: [0.0; D],
+            std: [0.0; D],
+            w1: [[0.0; H1]; D],
+            b1: [0.0; H1],
+            w2: [[0.0; H2]; H1],
+            b2: [0.0; H2],
+            w3: [0.0; H2],
+            b3: self.biases[2][0],
+        };
+        net.mean.copy_from_slice(&self.normalisation.mean);
+        net.std.copy_from_slice(&self.normalisation.std);
+        // Column-major W: its contiguous columns are the arrays.
+        for (col, w) in net
+            .w1
+            .iter_mut()
+            .zip(self.weights[0].as_slice().chunks_exact(H1))
+        {
+            col.copy_from_slice(w);
+        }
+        net.b1.copy_from_slice(self.biases[0].as_slice());
+        for (col, w) in net
+            .w2
+            .iter_mut()
+            .zip(self.weights[1].as_slice().chunks_exact(H2))
+        {
+            col.copy_from_slice(w);
+        }
+        net.b2.copy_from_slice(self.biases[1].as_slice());
+        net.w3.copy_from_slice(self.weights[2].as_slice());
+        Some(net)
+    }
+
     /// The output for one input `x`, computed in `ws` without allocating.
     ///
     /// # Errors
@@ -541,20 +672,7 @@ impl Mlp {
                 format!("{} inputs", self.architecture.inputs),
             ));
         }
-        // Compared layer by layer without building the widths vector: no allocation per query.
-        let widths_match = ws.activations.len() == self.weights.len() + 1
-            && ws.activations[0].len() == self.architecture.inputs
-            && ws.activations[1..]
-                .iter()
-                .zip(&self.weights)
-                .all(|(a, w)| a.len() == w.nrows());
-        if !widths_match {
-            return Err(Error::invalid(
-                "workspace",
-                "buffers of another architecture",
-                "a workspace from this network's workspace()",
-            ));
-        }
+        self.check_workspace(ws)?;
         for (i, &xi) in x.iter().enumerate() {
             check::finite("x", xi)?;
             ws.activations[0][i] = (xi - self.normalisation.mean[i]) / self.normalisation.std[i];
@@ -881,6 +999,39 @@ mod tests {
         softmax_in_place(&mut z);
         assert!((z.iter().sum::<f64>() - 1.0).abs() < 1e-15);
         assert!(z[0] > z[1] && z[1] > z[2] && z[2] >= 0.0);
+    }
+
+    #[test]
+    fn fixed_forward_has_the_bits_of_forward_into() {
+        use rand::Rng;
+        let arch = Architecture {
+            inputs: 4,
+            hidden: vec![12, 12],
+            outputs: 1,
+            output: OutputActivation::Identity,
+        };
+        let norm = Normalisation {
+            mean: vec![-5.0, 1.5, 7.0, 0.3],
+            std: vec![2.5, 0.7, 3.0, 0.9],
+        };
+        let mut g = rng(99);
+        for seed in 0..20 {
+            let mut mlp = Mlp::new(arch.clone(), norm.clone(), seed).unwrap();
+            // Non-zero biases, some negative enough to switch units off.
+            for b in &mut mlp.biases {
+                b.apply(|v| *v = g.random_range(-1.5..1.0));
+            }
+            let fixed = mlp.fixed::<4, 12, 12>().expect("4-12-12-1");
+            let mut ws = mlp.workspace();
+            for _ in 0..500 {
+                let scale = [1.0, 10.0, 1e3][g.random_range(0..3)];
+                let x: [f64; 4] = std::array::from_fn(|_| scale * g.random_range(-3.0..3.0));
+                let want = mlp.forward_into(&x, &mut ws).unwrap()[0];
+                assert_eq!(fixed.forward(&x).to_bits(), want.to_bits(), "{x:?}");
+            }
+        }
+        let other = Mlp::new(arch, norm, 0).unwrap();
+        assert!(other.fixed::<4, 12, 8>().is_none() && other.fixed::<3, 12, 12>().is_none());
     }
 
     #[test]

@@ -14,7 +14,7 @@ use super::{
 use crate::error::{Error, Result};
 use crate::model_file::ModelFile;
 use crate::network::NetworkProfile;
-use crate::nn::{Mlp, OutputActivation, Workspace};
+use crate::nn::{FixedMlp, Mlp, OutputActivation, Workspace};
 
 /// What to do with a query outside the domain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,6 +48,8 @@ impl OutOfDomain {
 pub struct Surrogate {
     kind: &'static str,
     mlp: Mlp,
+    /// `mlp` in fixed-size arrays, for the 4-12-12-1 shape of the cellular model (4 features).
+    fixed: Option<FixedMlp<4, 12, 12>>,
     features: Features,
     margin: f64,
     domain: Domain,
@@ -67,6 +69,7 @@ impl Clone for Surrogate {
         Surrogate {
             kind: self.kind,
             mlp: self.mlp.clone(),
+            fixed: self.fixed.clone(),
             features: self.features.clone(),
             margin: self.margin,
             domain: self.domain.clone(),
@@ -156,9 +159,12 @@ impl Surrogate {
                 ),
             ));
         }
+        let mlp = file.network();
+        let fixed = mlp.fixed().filter(|_| features.len() == 4);
         Ok(Surrogate {
             kind,
-            mlp: file.network(),
+            mlp,
+            fixed,
             features,
             margin: file.calibration_margin,
             domain,
@@ -255,7 +261,14 @@ impl Surrogate {
         }
         let mut x = [0.0; MAX_INPUTS];
         let d = self.features.compute(q, &mut x);
-        let y = self.mlp.forward_into(&x[..d], ws)?[0];
+        let y = match &self.fixed {
+            // The features of a valid query are finite: only the workspace can be wrong.
+            Some(net) if d == 4 => {
+                self.mlp.check_workspace(ws)?;
+                net.forward(&[x[0], x[1], x[2], x[3]])
+            }
+            _ => self.mlp.forward_into(&x[..d], ws)?[0],
+        };
         Ok(finish(y, self.margin, self.resolution_s))
     }
 
@@ -340,5 +353,77 @@ impl Surrogate {
                 range.0, range.1
             ),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::rng;
+
+    /// The answer as computed before the fast paths: validate, domain, then `forward_into`.
+    fn reference(s: &Surrogate, q: &Query) -> Result<f64> {
+        q.validate(s.kind)?;
+        if !s.domain.contains(q) || s.unstable_from_rate.is_some_and(|r| q.arrival_rate >= r) {
+            return exact_delay_bound(s.kind, q);
+        }
+        let mut x = [0.0; MAX_INPUTS];
+        let d = s.features.compute(q, &mut x);
+        let y = s.mlp.forward_into(&x[..d], &mut s.workspace())?[0];
+        Ok(finish(y, s.margin, s.resolution_s))
+    }
+
+    fn shipped(kind: &str) -> Surrogate {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("python/safegap/data")
+            .join(format!("surrogate_{kind}.json"));
+        Surrogate::load(&path).unwrap()
+    }
+
+    #[test]
+    fn fast_paths_give_the_bits_and_errors_of_the_reference() {
+        use rand::Rng;
+        let mut g = rng(5);
+        for kind in KINDS {
+            let s = shipped(kind);
+            assert_eq!(s.fixed.is_some(), kind == "cellular");
+            let mut ws = s.workspace();
+            let d = s.domain.clone();
+            for i in 0..3000 {
+                let mut q = d.sample(&mut g);
+                match i % 10 {
+                    // The box's edges and just outside them.
+                    0 => q.epsilon = [d.epsilon.0, d.epsilon.1, d.epsilon.1 * 1.5][i % 3],
+                    1 => q.arrival_rate = [d.arrival_rate.0, d.arrival_rate.1][i % 2],
+                    2 => q.n_vehicles = [1, d.n_vehicles.0, d.n_vehicles.1, 40][i % 4],
+                    // Invalid fields, used or not by the kind.
+                    3 => q.snr_db = [None, Some(f64::NAN), Some(f64::INFINITY)][i % 3],
+                    4 => q.mmwave_share = [None, Some(-0.1), Some(1.5), Some(f64::NAN)][i % 4],
+                    5 => q.epsilon = [0.0, 1.0, f64::NAN, -1.0][i % 4],
+                    6 => q.arrival_rate = [0.0, f64::INFINITY, f64::NAN][i % 3],
+                    _ => {}
+                }
+                if g.random::<f64>() < 0.1 {
+                    q.mmwave_share = None;
+                }
+                let got = s.delay_bound_with(kind, &q, &mut ws);
+                match (reference(&s, &q), got) {
+                    (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{kind} {q:?}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{kind} {q:?}"),
+                    (a, b) => panic!("{kind} {q:?}: {a:?} vs {b:?}"),
+                }
+            }
+            // A workspace of another architecture is still refused.
+            let other = shipped(if kind == "cellular" {
+                "mmwave"
+            } else {
+                "cellular"
+            });
+            let q = d.sample(&mut g);
+            match s.delay_bound_with(kind, &q, &mut other.workspace()) {
+                Err(Error::InvalidParameter { name, .. }) => assert_eq!(name, "workspace"),
+                r => panic!("{kind}: {r:?}"),
+            }
+        }
     }
 }
