@@ -53,6 +53,9 @@ pub struct Surrogate {
     features: Features,
     margin: f64,
     domain: Domain,
+    /// The domain lies inside the valid queries of the kind ([`Query::validate`]): a query in it
+    /// whose optional fields are valid needs no further check ([`Surrogate::delay_bound_with`]).
+    domain_is_valid: bool,
     /// Smallest arrival rate at which the data had an unstable point; queries at or above it go
     /// to the exact model.
     unstable_from_rate: Option<f64>,
@@ -64,6 +67,24 @@ pub struct Surrogate {
     spare: Mutex<Option<Workspace>>,
 }
 
+/// Whether every query in `domain` with valid optional fields passes [`Query::validate`] for
+/// `kind`: ε in (0, 1), λ finite and > 0, n ≥ 2, and the SNR (mmwave, hybrid; the domain of
+/// those has its range) finite and φ (hybrid) in [0, 1].
+fn domain_is_valid(kind: &str, domain: &Domain) -> bool {
+    let (eps, rate) = (domain.epsilon, domain.arrival_rate);
+    let finite = |(lo, hi): (f64, f64)| lo.is_finite() && hi.is_finite();
+    eps.0 > 0.0
+        && eps.1 < 1.0
+        && rate.0 > 0.0
+        && rate.1.is_finite()
+        && domain.n_vehicles.0 >= 2
+        && (kind == "cellular" || domain.snr_db.is_some_and(finite))
+        && (kind != "hybrid"
+            || domain
+                .mmwave_share
+                .is_some_and(|r| r.0 >= 0.0 && r.1 <= 1.0))
+}
+
 impl Clone for Surrogate {
     fn clone(&self) -> Self {
         Surrogate {
@@ -73,6 +94,7 @@ impl Clone for Surrogate {
             features: self.features.clone(),
             margin: self.margin,
             domain: self.domain.clone(),
+            domain_is_valid: self.domain_is_valid,
             unstable_from_rate: self.unstable_from_rate,
             resolution_s: self.resolution_s,
             on_out_of_domain: self.on_out_of_domain,
@@ -129,6 +151,7 @@ impl Surrogate {
         let names: Vec<&str> = file.domain.iter().map(|x| x.name.as_str()).collect();
         let features = Features::from_file(kind, &names, &file.state, path)?;
         let domain = Domain::from_file(kind, &file.domain);
+        let domain_is_valid = domain_is_valid(kind, &domain);
         let unstable_from_rate = match file.state.get("unstable_from_rate") {
             None | Some(serde_json::Value::Null) => None,
             Some(v) => Some(v.as_f64().filter(|r| r.is_finite()).ok_or_else(|| {
@@ -168,6 +191,7 @@ impl Surrogate {
             features,
             margin: file.calibration_margin,
             domain,
+            domain_is_valid,
             unstable_from_rate,
             resolution_s,
             on_out_of_domain: OutOfDomain::Exact,
@@ -249,12 +273,20 @@ impl Surrogate {
                 format!("{:?}, the network kind of this surrogate model", self.kind),
             ));
         }
-        q.validate(self.kind)?;
-        if !self.domain.contains(q) {
-            return match self.on_out_of_domain {
-                OutOfDomain::Exact => exact_delay_bound(self.kind, q),
-                OutOfDomain::Raise => Err(self.out_of_domain_error(q)),
-            };
+        // In a domain inside the valid queries, a query in the domain is valid once the optional
+        // fields validate checks wherever given are: the common case takes one pass of checks.
+        let valid_in_domain = self.domain_is_valid
+            && self.domain.contains(q)
+            && q.snr_db.is_none_or(f64::is_finite)
+            && q.mmwave_share.is_none_or(|s| (0.0..=1.0).contains(&s));
+        if !valid_in_domain {
+            q.validate(self.kind)?;
+            if !self.domain.contains(q) {
+                return match self.on_out_of_domain {
+                    OutOfDomain::Exact => exact_delay_bound(self.kind, q),
+                    OutOfDomain::Raise => Err(self.out_of_domain_error(q)),
+                };
+            }
         }
         if self.unstable_from_rate.is_some_and(|r| q.arrival_rate >= r) {
             return exact_delay_bound(self.kind, q);
@@ -386,6 +418,7 @@ mod tests {
         let mut g = rng(5);
         for kind in KINDS {
             let s = shipped(kind);
+            assert!(s.domain_is_valid, "{kind}");
             assert_eq!(s.fixed.is_some(), kind == "cellular");
             let mut ws = s.workspace();
             let d = s.domain.clone();
