@@ -197,6 +197,7 @@ impl Features {
     }
 
     /// The input vector of a query, in `out`; returns its length.
+    #[inline]
     fn compute(&self, q: &Query, out: &mut [f64; MAX_INPUTS]) -> usize {
         out[0] = q.epsilon.ln();
         out[1] = q.arrival_rate.ln();

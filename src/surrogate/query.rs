@@ -273,6 +273,11 @@ impl Surrogate {
                 format!("{:?}, the network kind of this surrogate model", self.kind),
             ));
         }
+        // The features before the checks (they are not used unless the query passes): their
+        // logarithms start the longest dependency chain of a query, which then overlaps the
+        // checks instead of following them.
+        let mut x = [0.0; MAX_INPUTS];
+        let d = self.features.compute(q, &mut x);
         // In a domain inside the valid queries, a query in the domain is valid once the optional
         // fields validate checks wherever given are: the common case takes one pass of checks.
         let valid_in_domain = self.domain_is_valid
@@ -291,8 +296,6 @@ impl Surrogate {
         if self.unstable_from_rate.is_some_and(|r| q.arrival_rate >= r) {
             return exact_delay_bound(self.kind, q);
         }
-        let mut x = [0.0; MAX_INPUTS];
-        let d = self.features.compute(q, &mut x);
         let y = match &self.fixed {
             // The features of a valid query are finite: only the workspace can be wrong.
             Some(net) if d == 4 => {
