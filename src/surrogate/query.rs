@@ -47,6 +47,8 @@ impl OutOfDomain {
 #[derive(Debug)]
 pub struct Surrogate {
     kind: &'static str,
+    /// The position of `kind` in [`KINDS`].
+    kind_index: usize,
     mlp: Mlp,
     /// `mlp` in fixed-size arrays, for the 4-12-12-1 shape of the cellular model (4 features).
     fixed: Option<FixedMlp<4, 12, 12>>,
@@ -89,6 +91,7 @@ impl Clone for Surrogate {
     fn clone(&self) -> Self {
         Surrogate {
             kind: self.kind,
+            kind_index: self.kind_index,
             mlp: self.mlp.clone(),
             fixed: self.fixed.clone(),
             features: self.features.clone(),
@@ -118,8 +121,8 @@ impl Surrogate {
             ));
         }
         let network = file.profile.get("network").and_then(|v| v.as_str());
-        let kind = network
-            .and_then(|n| KINDS.iter().copied().find(|k| *k == n))
+        let (kind_index, kind) = network
+            .and_then(|n| KINDS.iter().copied().enumerate().find(|(_, k)| *k == n))
             .ok_or_else(|| {
                 Error::model_file(
                     path,
@@ -186,6 +189,7 @@ impl Surrogate {
         let fixed = mlp.fixed().filter(|_| features.len() == 4);
         Ok(Surrogate {
             kind,
+            kind_index,
             mlp,
             fixed,
             features,
@@ -266,7 +270,7 @@ impl Surrogate {
     /// query outside the domain under [`OutOfDomain::Raise`]; [`Error::Unstable`] from the exact
     /// fallback.
     pub fn delay_bound_with(&self, kind: &str, q: &Query, ws: &mut Workspace) -> Result<f64> {
-        if kind != self.kind {
+        if !self.is_own_kind(kind) {
             return Err(Error::invalid(
                 "kind",
                 format!("{kind:?}"),
@@ -305,6 +309,15 @@ impl Surrogate {
             _ => self.mlp.forward_into(&x[..d], ws)?[0],
         };
         Ok(finish(y, self.margin, self.resolution_s))
+    }
+
+    /// `kind == self.kind`, compared with the constant name (inline, no call to memcmp).
+    fn is_own_kind(&self, kind: &str) -> bool {
+        match self.kind_index {
+            0 => kind == KINDS[0],
+            1 => kind == KINDS[1],
+            _ => kind == KINDS[2],
+        }
     }
 
     /// [`Surrogate::delay_bound_with`] with the surrogate's own workspace (kept between calls;
