@@ -430,17 +430,31 @@ fn affine_fixed<const M: usize>(w: &[f64], b: &[f64], x: &[f64], out: &mut [f64]
         unreachable!("M rows")
     };
     let mut acc = *b;
-    for (col, &a) in w.as_chunks::<M>().0.iter().zip(x) {
+    accumulate(&mut acc, w.as_chunks::<M>().0, x);
+    if relu {
+        relu_in_place(&mut acc);
+    }
+    *out = acc;
+}
+
+/// acc += Σ_i W[:, i]·x_i over the columns of W, in input order: the one accumulation of the
+/// fixed-width layers ([`affine_fixed`], [`FixedMlp`]), so both add the same products in the
+/// same order and give the same bits.
+#[inline]
+fn accumulate<const M: usize>(acc: &mut [f64; M], columns: &[[f64; M]], x: &[f64]) {
+    for (col, &a) in columns.iter().zip(x) {
         for k in 0..M {
             acc[k] += col[k] * a;
         }
     }
-    if relu {
-        for v in &mut acc {
-            *v = v.max(0.0);
-        }
+}
+
+/// max(v, 0) for every entry.
+#[inline]
+fn relu_in_place<const M: usize>(acc: &mut [f64; M]) {
+    for v in acc {
+        *v = v.max(0.0);
     }
-    *out = acc;
 }
 
 /// The output widths [`dense_layers`] runs through [`affine_fixed`].
@@ -493,15 +507,15 @@ fn affine_relu<const N: usize, const M: usize>(
     x: &[f64; N],
 ) -> [f64; M] {
     let mut acc = *b;
-    for (col, &a) in w.iter().zip(x) {
-        for k in 0..M {
-            acc[k] += col[k] * a;
-        }
-    }
-    for v in &mut acc {
-        *v = v.max(0.0);
-    }
+    accumulate(&mut acc, w, x);
+    relu_in_place(&mut acc);
     acc
+}
+
+/// The columns of a column-major matrix with M rows and N columns as fixed-size arrays.
+fn columns<const M: usize, const N: usize>(w: &DMatrix<f64>) -> [[f64; M]; N] {
+    let cols = w.as_slice().as_chunks::<M>().0;
+    std::array::from_fn(|i| cols[i])
 }
 
 /// A multilayer perceptron: ReLU hidden layers, identity or softmax output, input normalisation.
@@ -626,37 +640,18 @@ impl Mlp {
         {
             return None;
         }
-        let mut net = FixedMlp {
-            mean: [0.0; D],
-            std: [0.0; D],
-            w1: [[0.0; H1]; D],
-            b1: [0.0; H1],
-            w2: [[0.0; H2]; H1],
-            b2: [0.0; H2],
-            w3: [0.0; H2],
+        let array = |v: &[f64]| -> [f64; D] { std::array::from_fn(|i| v[i]) };
+        Some(FixedMlp {
+            mean: array(&self.normalisation.mean),
+            std: array(&self.normalisation.std),
+            // Column-major W: its contiguous columns are the arrays.
+            w1: columns(&self.weights[0]),
+            b1: std::array::from_fn(|i| self.biases[0][i]),
+            w2: columns(&self.weights[1]),
+            b2: std::array::from_fn(|i| self.biases[1][i]),
+            w3: std::array::from_fn(|i| self.weights[2][i]),
             b3: self.biases[2][0],
-        };
-        net.mean.copy_from_slice(&self.normalisation.mean);
-        net.std.copy_from_slice(&self.normalisation.std);
-        // Column-major W: its contiguous columns are the arrays.
-        for (col, w) in net
-            .w1
-            .iter_mut()
-            .zip(self.weights[0].as_slice().chunks_exact(H1))
-        {
-            col.copy_from_slice(w);
-        }
-        net.b1.copy_from_slice(self.biases[0].as_slice());
-        for (col, w) in net
-            .w2
-            .iter_mut()
-            .zip(self.weights[1].as_slice().chunks_exact(H2))
-        {
-            col.copy_from_slice(w);
-        }
-        net.b2.copy_from_slice(self.biases[1].as_slice());
-        net.w3.copy_from_slice(self.weights[2].as_slice());
-        Some(net)
+        })
     }
 
     /// The output for one input `x`, computed in `ws` without allocating.

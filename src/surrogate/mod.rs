@@ -110,18 +110,28 @@ fn share_of(q: &Query) -> f64 {
 }
 
 impl Query {
-    /// Checks the fields a kind uses.
-    fn validate(&self, kind: &str) -> Result<()> {
-        check::open_probability("epsilon", self.epsilon)?;
-        check::positive("arrival_rate", self.arrival_rate)?;
-        check::at_least("n_vehicles", self.n_vehicles, 2)?;
-        // A value given is checked even where the kind does not use it (never silently taken).
+    /// Checks the optional fields that are given, whether or not the kind uses them (a value
+    /// given is never silently taken).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-finite `snr_db` or an `mmwave_share` outside [0, 1].
+    #[inline]
+    fn check_given(&self) -> Result<()> {
         if let Some(snr) = self.snr_db {
             check::finite("snr_db", snr)?;
         }
         if let Some(share) = self.mmwave_share {
             check::in_closed("mmwave_share", share, 0.0, 1.0)?;
         }
+        Ok(())
+    }
+
+    /// Checks the fields a kind uses.
+    fn validate(&self, kind: &str) -> Result<()> {
+        check::open_probability("epsilon", self.epsilon)?;
+        check::positive("arrival_rate", self.arrival_rate)?;
+        check::at_least("n_vehicles", self.n_vehicles, 2)?;
+        self.check_given()?;
         if kind != "cellular" {
             let snr = self.snr_db.ok_or_else(|| {
                 Error::invalid(

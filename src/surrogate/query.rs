@@ -284,10 +284,8 @@ impl Surrogate {
         let d = self.features.compute(q, &mut x);
         // In a domain inside the valid queries, a query in the domain is valid once the optional
         // fields validate checks wherever given are: the common case takes one pass of checks.
-        let valid_in_domain = self.domain_is_valid
-            && self.domain.contains(q)
-            && q.snr_db.is_none_or(f64::is_finite)
-            && q.mmwave_share.is_none_or(|s| (0.0..=1.0).contains(&s));
+        let valid_in_domain =
+            self.domain_is_valid && self.domain.contains(q) && q.check_given().is_ok();
         if !valid_in_domain {
             q.validate(self.kind)?;
             if !self.domain.contains(q) {
