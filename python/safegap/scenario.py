@@ -98,6 +98,13 @@ class Leader:
         return pts[-1][1]
 
 
+#: The SNR a run's conditions may have, dB (a schedule point's, a trace row's).
+SNR_RANGE_DB = (-30.0, 60.0)
+#: The fewest vehicles a run's conditions may count (a platoon link has two); the arrival
+#: rate must be > 0 (every network model needs traffic).
+MIN_VEHICLES = 2
+
+
 @dataclass(frozen=True)
 class ConditionPoint:
     """Network conditions from ``time_s`` on (until the next point)."""
@@ -594,9 +601,9 @@ def _conditions(r: _Reader, folder: Path) -> Conditions:
         pr = _Reader(pt, r.file, f"{r.prefix}schedule[{i}].")
         point = ConditionPoint(
             time_s=pr.number("time_s", lo=0.0),
-            snr_db=pr.number("snr_db", lo=-30.0, hi=60.0),
+            snr_db=pr.number("snr_db", lo=SNR_RANGE_DB[0], hi=SNR_RANGE_DB[1]),
             arrival_rate=pr.number("arrival_rate", lo=0.0, lo_open=True),
-            n_vehicles=pr.integer("n_vehicles", lo=2),
+            n_vehicles=pr.integer("n_vehicles", lo=MIN_VEHICLES),
         )
         pr.finish()
         if schedule and point.time_s <= schedule[-1].time_s:

@@ -21,6 +21,7 @@ import pandas as pd
 from safegap import _core
 from safegap._io import atomic_write
 from safegap.errors import InvalidParameterError, check_positive
+from safegap.scenario import MIN_VEHICLES, SNR_RANGE_DB
 
 __all__ = [
     "OPTIONAL_COLUMNS",
@@ -89,27 +90,21 @@ def _check(frame: pd.DataFrame, path: Path) -> None:
         raise _error(path, _line(frame, row), column, value, expected)
 
 
-#: What a scenario's conditions need beyond the trace rules (as its ``schedule`` points):
-#: ``(column, lower limit, inclusive, expected)``.
-_RUN_LIMITS = (
-    ("snr_db", -30.0, True, "an SNR in [-30, 60] dB"),
-    ("arrival_rate", 0.0, False, "a number > 0 (every network model needs traffic)"),
-    ("n_vehicles", 2.0, True, "a whole number >= 2 (a platoon link has two vehicles)"),
-)
-
-
 def check_run_trace(frame: pd.DataFrame, source: str | os.PathLike[str]) -> None:
     """Raises :class:`~safegap.InvalidParameterError` naming the source, the line and the column
     of the first row a run cannot use: the limits of a scenario's ``schedule`` points (SNR in
     [-30, 60] dB, ``arrival_rate`` > 0, ``n_vehicles`` >= 2). The trace format itself allows a
     zero load (a predictor learns from such rows); a run's network bound does not. The line is
     the file's (:func:`read_trace_csv` keeps it), else the row's as it would be written."""
+    lo, hi = SNR_RANGE_DB
+    snr, rate, n = (frame[c].to_numpy(dtype=float) for c in TRACE_COLUMNS[1:])
+    limits = (
+        ("snr_db", snr, (snr < lo) | (snr > hi), f"an SNR in [{lo:g}, {hi:g}] dB"),
+        ("arrival_rate", rate, rate <= 0.0, "a number > 0 (every network model needs traffic)"),
+        ("n_vehicles", n, n < MIN_VEHICLES, f"a whole number >= {MIN_VEHICLES} (a platoon link)"),
+    )
     first: tuple[int, str, float, str] | None = None
-    for column, lo, inclusive, expected in _RUN_LIMITS:
-        values = frame[column].to_numpy(dtype=float)
-        bad = values < lo if inclusive else values <= lo
-        if column == "snr_db":
-            bad |= values > 60.0
+    for column, values, bad, expected in limits:
         rows = np.flatnonzero(bad)
         if rows.size and (first is None or rows[0] < first[0]):
             first = (int(rows[0]), column, float(values[rows[0]]), expected)
