@@ -98,8 +98,17 @@ def _run(module: str, folder: Path, junctions: bool) -> dict[str, Any]:
             traci, vtypes=["cav"], controller="idc", network="mmwave", colour_by_mode=True
         )
         if not junctions:
-            # As before the hand-over: no lane leads into a controlled junction.
+            # As before the hand-over: no lane leads into a controlled junction (the core's
+            # step finds the junctions ahead from the lanes it watches).
             control._to_stop_line, control._junction_inside = {}, set()
+            tc = traci.constants
+            control.session.watch_road(
+                inside=[],
+                to_stop_line={},
+                lane_ends=control._lane_ends,
+                lane=tc.VAR_LANE_ID,
+                lane_position=tc.VAR_LANEPOSITION,
+            )
         listener = traci.addStepListener(control)
         vehicle = traci.vehicle
         signal: dict[str, str] = {}
@@ -236,7 +245,16 @@ def _run_lanes(folder: Path, lane_ends: bool) -> dict[str, Any]:
             libsumo, vtypes=["cav"], controller="idc", network="mmwave", colour_by_mode=True
         )
         if not lane_ends:
+            # No lane end watched (the core's step finds them from the lanes it watches).
             control._lane_ends = {}
+            tc = libsumo.constants
+            control.session.watch_road(
+                inside=sorted(control._junction_inside),
+                to_stop_line=control._to_stop_line,
+                lane_ends={},
+                lane=tc.VAR_LANE_ID,
+                lane_position=tc.VAR_LANEPOSITION,
+            )
         listener = libsumo.addStepListener(control)
         while libsumo.simulation.getTime() < 480.0 - 1e-9:
             libsumo.simulationStep()

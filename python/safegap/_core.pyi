@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 from typing_extensions import disjoint_base
 
 __all__ = [
+    "HANDOVER_MARGIN_M",
     "CellularV2V",
     "ConditionSeries",
     "Controller",
@@ -24,6 +25,7 @@ __all__ = [
     "TrafficSession",
     "Vcdc",
     "__version__",
+    "handover_reach",
     "network_model",
     "safe_distance",
     "train_surrogate",
@@ -694,6 +696,12 @@ def zipper_caps(
     vehicle's and each target-lane vehicle's speed cap (inf: none) and each merging vehicle's
     yielder. The formulas: ``src/control/merge.rs``."""
 
+HANDOVER_MARGIN_M: float
+
+def handover_reach(speed_mps: float, decel_mps2: float, dt_s: float) -> float:
+    """How far ahead of a vehicle the road hands it to SUMO, m: v²/(2b) + 2·v·dt +
+    ``HANDOVER_MARGIN_M`` (``src/control/traffic.rs``)."""
+
 @final
 class TrafficSession:
     """The per-step work of the SUMO plugin: platoons formed from the traffic, one call per
@@ -736,6 +744,7 @@ class TrafficSession:
         speed_caps: Mapping[str, float] | None = None,
         limit_of: Callable[[str], float] | None = None,
         handed_over: Mapping[str, str] | None = None,
+        next_edge: Callable[[str], str | None] | None = None,
     ) -> tuple[
         list[str],
         list[float],
@@ -745,6 +754,17 @@ class TrafficSession:
         list[str],
         list[tuple[str, float]],
     ]: ...
+    def watch_road(
+        self,
+        *,
+        inside: Sequence[str],
+        to_stop_line: Mapping[str, tuple[float, float]],
+        lane_ends: Mapping[str, tuple[float, set[str] | frozenset[str]]],
+        lane: Any,
+        lane_position: Any,
+    ) -> None: ...
+    @property
+    def handover_steps(self) -> dict[str, int]: ...
     @property
     def failures(self) -> tuple[int, str | None]: ...
     @property

@@ -45,8 +45,8 @@ pub use session::{
     SpeedProfile, VehicleColumns,
 };
 pub use traffic::{
-    Handover, Leader, Mode, TrafficCommands, TrafficConditions, TrafficDelays, TrafficRecord,
-    TrafficSession, TrafficSetup, TrafficState,
+    handover_reach, AtLane, Handover, Leader, Mode, RoadAhead, TrafficCommands, TrafficConditions,
+    TrafficDelays, TrafficRecord, TrafficSession, TrafficSetup, TrafficState, HANDOVER_MARGIN_M,
 };
 pub use vcdc::{Vcdc, VcdcParams};
 

@@ -54,7 +54,7 @@
 //! platoon's conditions ([`TrafficDelays`]), built on first use of each distinct condition.
 
 use rand::Rng as _;
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::session::{check_lengths, ConditionSeries, VehicleColumns, TIME_TOLERANCE_S};
 use super::{Conditions, Controller, EmergencyRouting, StepInput};
@@ -155,6 +155,93 @@ impl Handover {
             Handover::Junction => Mode::Junction,
             Handover::Stop => Mode::Stop,
             Handover::LaneEnd => Mode::LaneEnd,
+        }
+    }
+}
+
+/// Room beyond a controlled vehicle's braking distance at which the road ahead (a stop line, a
+/// stop, a lane end) hands it to the simulator, m.
+pub const HANDOVER_MARGIN_M: f64 = 10.0;
+
+/// How far ahead of a vehicle at `speed` (m/s) with the vType deceleration `decel` (m/s²) the
+/// road hands it to the simulator, m: its braking distance, a step of reaction and one of the
+/// command in force, and room, so that the simulator can still stop it at its own deceleration:
+///
+/// ```text
+/// reach = v²/(2b) + 2·v·dt + HANDOVER_MARGIN_M
+/// ```
+pub fn handover_reach(speed: f64, decel: f64, dt_s: f64) -> f64 {
+    speed * speed / (2.0 * decel) + 2.0 * speed * dt_s + HANDOVER_MARGIN_M
+}
+
+/// The lanes of a network where the road ahead hands a controlled vehicle to the simulator
+/// ([`Handover::Junction`], [`Handover::LaneEnd`]; the SUMO plugin builds them from the network):
+///
+/// - `inside`: the internal lanes of the controlled junctions (a traffic light, a minor road, a
+///   stop, a zipper, a pedestrian crossing): a vehicle on one is in the junction;
+/// - `to_stop_line`: lane → (its length, the distance from its end to the next controlled
+///   junction's stop line): a vehicle within [`handover_reach`] of that line;
+/// - `lane_ends`: lane → (its length, the edges it leads to): a vehicle within reach of the end
+///   of such a lane whose next route edge is not among them (a lane drop, the wrong lane before
+///   a diverge).
+#[derive(Debug, Clone, Default)]
+pub struct RoadAhead {
+    inside: FxHashSet<String>,
+    to_stop_line: FxHashMap<String, (f64, f64)>,
+    lane_ends: FxHashMap<String, (f64, FxHashSet<String>)>,
+}
+
+/// What the road ahead says of a vehicle ([`RoadAhead::at`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AtLane<'a> {
+    /// Nothing: the controller drives.
+    Free,
+    /// In or within reach of a controlled junction.
+    Junction,
+    /// Within reach of the end of its lane: handed over unless its next route edge is one of
+    /// these (the edges the lane leads to).
+    LaneEndUnless(&'a FxHashSet<String>),
+}
+
+impl RoadAhead {
+    /// The road ahead of these lanes (see [`RoadAhead`]).
+    pub fn new(
+        inside: impl IntoIterator<Item = String>,
+        to_stop_line: impl IntoIterator<Item = (String, (f64, f64))>,
+        lane_ends: impl IntoIterator<Item = (String, (f64, FxHashSet<String>))>,
+    ) -> Self {
+        RoadAhead {
+            inside: inside.into_iter().collect(),
+            to_stop_line: to_stop_line.into_iter().collect(),
+            lane_ends: lane_ends.into_iter().collect(),
+        }
+    }
+
+    /// Whether no lane is watched (then no vehicle is ever handed over by the road).
+    pub fn is_empty(&self) -> bool {
+        self.inside.is_empty() && self.to_stop_line.is_empty() && self.lane_ends.is_empty()
+    }
+
+    /// What the road says of a vehicle on `lane` at `pos_m` from its start, at `speed` with the
+    /// deceleration `decel` (the reach of [`handover_reach`]): in a junction or within reach of
+    /// its stop line, else within reach of a lane end, else free.
+    pub fn at(&self, lane: &str, pos_m: f64, speed: f64, decel: f64, dt_s: f64) -> AtLane<'_> {
+        if self.inside.contains(lane) {
+            return AtLane::Junction;
+        }
+        let (line, end) = (self.to_stop_line.get(lane), self.lane_ends.get(lane));
+        if line.is_none() && end.is_none() {
+            return AtLane::Free;
+        }
+        let reach = handover_reach(speed, decel, dt_s);
+        if let Some(&(length, beyond)) = line {
+            if length - pos_m + beyond <= reach {
+                return AtLane::Junction;
+            }
+        }
+        match end {
+            Some((length, edges)) if length - pos_m <= reach => AtLane::LaneEndUnless(edges),
+            _ => AtLane::Free,
         }
     }
 }
@@ -1029,6 +1116,41 @@ mod tests {
 
     use super::*;
     use crate::control::{FixedBound, Idc, IdcParams, NoForecast};
+
+    #[test]
+    fn the_road_ahead_hands_over_within_reach_of_a_stop_line_or_a_lane_end() {
+        let edges: FxHashSet<String> = ["right".to_string()].into_iter().collect();
+        let road = RoadAhead::new(
+            [":j_0".to_string()],
+            [("in_0".to_string(), (100.0, 5.0))],
+            [("drop_0".to_string(), (300.0, edges))],
+        );
+        assert!(!road.is_empty() && RoadAhead::default().is_empty());
+        let (b, dt) = (4.5, 0.1);
+        // 20 m/s: reach = 400/9 + 4 + 10 ≈ 58.4 m.
+        let reach = handover_reach(20.0, b, dt);
+        assert!((reach - (400.0 / 9.0 + 14.0)).abs() < 1e-12);
+        assert_eq!(road.at(":j_0", 0.0, 0.0, b, dt), AtLane::Junction);
+        assert_eq!(road.at("other", 0.0, 20.0, b, dt), AtLane::Free);
+        // The stop line is 105 − pos ahead: handed over once that is within reach.
+        assert_eq!(
+            road.at("in_0", 105.0 - reach - 0.1, 20.0, b, dt),
+            AtLane::Free
+        );
+        assert_eq!(
+            road.at("in_0", 105.0 - reach + 0.1, 20.0, b, dt),
+            AtLane::Junction
+        );
+        // A lane end 300 − pos ahead: handed over unless the route goes where the lane leads.
+        assert_eq!(
+            road.at("drop_0", 300.0 - reach - 0.1, 20.0, b, dt),
+            AtLane::Free
+        );
+        match road.at("drop_0", 300.0 - reach + 0.1, 20.0, b, dt) {
+            AtLane::LaneEndUnless(e) => assert!(e.contains("right") && e.len() == 1),
+            other => panic!("expected a lane end, got {other:?}"),
+        }
+    }
 
     #[test]
     fn last_step_is_the_rows_of_the_latest_time() {

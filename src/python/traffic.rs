@@ -12,14 +12,15 @@ use std::sync::{Mutex, MutexGuard};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyList, PyString, PyTuple};
-use rustc_hash::FxHashMap;
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use super::control::{network_profile, PyController};
 use super::convert::{count, f64_vec};
 use super::session::CONDITION_COLUMNS;
 use crate::control::{
-    zipper_caps as zipper, ConditionSeries, Conditions, Handover, Leader, MergeVehicle, Mode,
-    TrafficConditions, TrafficDelays, TrafficSession, TrafficSetup, TrafficState, VehicleColumns,
+    zipper_caps as zipper, AtLane, ConditionSeries, Conditions, Handover, Leader, MergeVehicle,
+    Mode, RoadAhead, TrafficConditions, TrafficDelays, TrafficSession, TrafficSetup, TrafficState,
+    VehicleColumns,
 };
 use crate::Error;
 
@@ -42,6 +43,11 @@ struct Inner {
     next_key: u64,
     /// Every id a key stood for (for the record).
     names: FxHashMap<u64, String>,
+    /// The lanes where the road hands a vehicle to SUMO ([`PyTrafficSession::watch_road`]) and
+    /// the codes of the lane and lane-position variables it reads them by.
+    road: Option<(RoadAhead, Py<PyAny>, Py<PyAny>)>,
+    /// Vehicle-steps handed to SUMO, by reason ([`Handover::ALL`] order).
+    handover_steps: [u64; 3],
 }
 
 /// Platoons formed from the traffic: one call per step for every controlled vehicle.
@@ -53,6 +59,8 @@ pub struct PyTrafficSession {
     variables: [Py<PyAny>; 7],
     /// How far ahead a leader is asked for, m (the sensor range).
     lookahead_m: f64,
+    /// The step, s (the reach of the road's hand-over).
+    dt_s: f64,
 }
 
 impl PyTrafficSession {
@@ -65,6 +73,40 @@ fn sensed_key(id: &str) -> u64 {
     let mut h = DefaultHasher::new();
     id.hash(&mut h);
     h.finish() | SENSED_BIT
+}
+
+/// The hand-over the road gives a vehicle with subscription `values` (its lane, lane position
+/// and speed, by the codes `vars`) and `(decel, dt)`: `None` when free, off the watched lanes,
+/// or at a lane end whose vehicle's next route edge (`next_edge()`, a call to Python; `None`,
+/// no next edge or a failed call: not handed over) is one the lane leads to.
+fn at_road<'py>(
+    road: &RoadAhead,
+    values: &Bound<'py, PyDict>,
+    (lane_c, pos_c, speed_c): (&Bound<'py, PyAny>, &Bound<'py, PyAny>, &Bound<'py, PyAny>),
+    (decel, dt_s): (f64, f64),
+    next_edge: impl FnOnce() -> Option<PyResult<Bound<'py, PyAny>>>,
+) -> PyResult<Option<Handover>> {
+    let Some(lane) = values.get_item(lane_c)? else {
+        return Ok(None);
+    };
+    let lane = lane.cast_into::<PyString>()?;
+    let at = road.at(
+        lane.to_str()?,
+        number(values, pos_c)?,
+        number(values, speed_c)?,
+        decel,
+        dt_s,
+    );
+    Ok(match at {
+        AtLane::Free => None,
+        AtLane::Junction => Some(Handover::Junction),
+        AtLane::LaneEndUnless(edges) => match next_edge() {
+            Some(Ok(next)) if !next.is_none() => (!edges
+                .contains(next.cast_into::<PyString>()?.to_str()?))
+            .then_some(Handover::LaneEnd),
+            _ => None,
+        },
+    })
 }
 
 /// `d[code]` as a number (NaN: absent or not a number).
@@ -186,9 +228,12 @@ impl PyTrafficSession {
                 by_id: FxHashMap::default(),
                 next_key: 0,
                 names: FxHashMap::default(),
+                road: None,
+                handover_steps: [0; 3],
             }),
             variables: variables.map(Bound::unbind),
             lookahead_m: sensor_range_m,
+            dt_s,
         })
     }
 
@@ -226,6 +271,37 @@ impl PyTrafficSession {
         });
         g.by_id.insert(id, slot);
         Ok(())
+    }
+
+    /// The lanes where the road hands a controlled vehicle to SUMO, found by each vehicle's
+    /// `lane` and `lane_position` variables (codes; subscribed with the state) in every step
+    /// (`crate::control::RoadAhead`): `inside`, the internal lanes of controlled junctions;
+    /// `to_stop_line`, `{lane: (length, m from its end to the stop line)}`; `lane_ends`,
+    /// `{lane: (length, edges it leads to)}` (handed over near its end unless the vehicle's next
+    /// route edge, from `step`'s `next_edge`, is one of them).
+    #[pyo3(signature = (*, inside, to_stop_line, lane_ends, lane, lane_position))]
+    fn watch_road(
+        &self,
+        inside: Vec<String>,
+        to_stop_line: FxHashMap<String, (f64, f64)>,
+        lane_ends: FxHashMap<String, (f64, FxHashSet<String>)>,
+        lane: Bound<'_, PyAny>,
+        lane_position: Bound<'_, PyAny>,
+    ) {
+        let road = RoadAhead::new(inside, to_stop_line, lane_ends);
+        self.lock().road =
+            (!road.is_empty()).then(|| (road, lane.unbind(), lane_position.unbind()));
+    }
+
+    /// Vehicle-steps handed to SUMO so far, `{"junction": k, "stop": k, "lane_end": k}`.
+    #[getter]
+    fn handover_steps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let counts = self.lock().handover_steps;
+        let out = PyDict::new(py);
+        for (h, k) in Handover::ALL.into_iter().zip(counts) {
+            out.set_item(h.mode().name(), k)?;
+        }
+        Ok(out)
     }
 
     /// Ends control of a vehicle (it left, or the caller took it back); unknown ids are ignored.
@@ -276,11 +352,13 @@ impl PyTrafficSession {
     /// drives this step whatever their platoon (the plugin's vehicles at a junction where they
     /// may have to stop or yield, at a stop of their route, near the end of a lane that does
     /// not lead where they go): no command, that mode
-    /// (`TrafficState::simulator_drives`).
+    /// (`TrafficState::simulator_drives`). The lanes of [`PyTrafficSession::watch_road`] add
+    /// the junction and lane-end hand-overs themselves (a reason in `handed_over` wins), asking
+    /// `next_edge(id)` for a vehicle's next route edge near a lane end.
     // Python's keyword arguments, one per optional input.
     #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     #[pyo3(signature = (results, time_s, speed_of=None, leader_of=None, speed_caps=None,
-        limit_of=None, handed_over=None))]
+        limit_of=None, handed_over=None, next_edge=None))]
     fn step<'py>(
         &self,
         py: Python<'py>,
@@ -291,6 +369,7 @@ impl PyTrafficSession {
         speed_caps: Option<&Bound<'py, PyDict>>,
         limit_of: Option<&Bound<'py, PyAny>>,
         handed_over: Option<&Bound<'py, PyDict>>,
+        next_edge: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(
         Bound<'py, PyList>,
         Bound<'py, PyList>,
@@ -306,8 +385,11 @@ impl PyTrafficSession {
             vehicles,
             names,
             by_id,
+            road,
+            handover_steps,
             ..
         } = &mut *g;
+        let road = road.as_ref().map(|(r, l, p)| (r, l.bind(py), p.bind(py)));
         let [odo_c, speed_c, acc_c, pos_c, fuel_c, allowed_c, leader_c] =
             self.variables.each_ref().map(|c| c.bind(py));
         let n = vehicles.len();
@@ -366,11 +448,26 @@ impl PyTrafficSession {
                     None => f64::INFINITY,
                 });
             }
-            if let Some(h) = handed_over {
-                handovers.push(match h.get_item(id)? {
-                    None => None,
+            if handed_over.is_some() || road.is_some() {
+                let given = match handed_over.map(|h| h.get_item(id)).transpose()?.flatten() {
                     Some(why) => Some(Handover::from_name(&why.extract::<String>()?)?),
-                });
+                    None => None,
+                };
+                let why = match (given, &road) {
+                    (Some(why), _) => Some(why),
+                    (None, Some((road, lane_c, pos_c))) => at_road(
+                        road,
+                        &values,
+                        (lane_c, pos_c, speed_c),
+                        (veh.decel_mps2, self.dt_s),
+                        || next_edge.map(|f| f.call1((id,))),
+                    )?,
+                    (None, None) => None,
+                };
+                if let Some(why) = why {
+                    handover_steps[why as usize] += 1;
+                }
+                handovers.push(why);
             }
             limits.push(limit);
             decels.push(veh.decel_mps2);
@@ -614,8 +711,17 @@ fn zipper_caps(
     Ok((z.merging_caps, z.target_caps, z.yielder))
 }
 
-/// Adds the traffic session class and the zipper to the module.
+/// `handover_reach(speed_mps, decel_mps2, dt_s)`: how far ahead of a vehicle the road hands it
+/// to SUMO, m, v²/(2b) + 2·v·dt + `HANDOVER_MARGIN_M` (`crate::control::handover_reach`).
+#[pyfunction]
+fn handover_reach(speed_mps: f64, decel_mps2: f64, dt_s: f64) -> f64 {
+    crate::control::handover_reach(speed_mps, decel_mps2, dt_s)
+}
+
+/// Adds the traffic session class, the zipper and the hand-over reach to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTrafficSession>()?;
-    m.add_function(wrap_pyfunction!(zipper_caps, m)?)
+    m.add_function(wrap_pyfunction!(zipper_caps, m)?)?;
+    m.add_function(wrap_pyfunction!(handover_reach, m)?)?;
+    m.add("HANDOVER_MARGIN_M", crate::control::HANDOVER_MARGIN_M)
 }

@@ -79,9 +79,9 @@ COMMANDED_MODES = ("sensor", "cooperative")
 YIELD_LINK_STATES = frozenset("m=swZ")
 
 #: Room added to a controlled vehicle's braking distance when it approaches a controlled
-#: junction or a stop of its route, m: from this far plus v²/(2b) + 2·v·dt before the stop
-#: line or the stop, SUMO drives it.
-HANDOVER_MARGIN_M = 10.0
+#: junction, a lane end or a stop of its route, m: from this far plus v²/(2b) + 2·v·dt before
+#: the stop line, the end or the stop, SUMO drives it (the core's, `_core.handover_reach`).
+HANDOVER_MARGIN_M: float = _core.HANDOVER_MARGIN_M
 
 #: Steps over which every controlled vehicle is asked once for stops added to its route after
 #: it departed (by the user's loop; stops of its route file are seen at departure): a share
@@ -480,6 +480,16 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self._watch_lanes = bool(self._to_stop_line or self._junction_inside or self._lane_ends)
         if self._watch_lanes:
             self._subscribed = (*self._subscribed, tc.VAR_LANE_ID, tc.VAR_LANEPOSITION)
+            # The core's step finds the vehicles to hand over from these subscribed variables.
+            self.session.watch_road(
+                inside=sorted(self._junction_inside),
+                to_stop_line=self._to_stop_line,
+                lane_ends={
+                    lane: (length, set(to)) for lane, (length, to) in self._lane_ends.items()
+                },
+                lane=tc.VAR_LANE_ID,
+                lane_position=tc.VAR_LANEPOSITION,
+            )
         #: Each controlled vehicle's vType decel (m/s²), for its braking distance there.
         self._decel: dict[str, float] = {}
         #: Controlled vehicles with a stop of their route still ahead (or being made).
@@ -487,8 +497,6 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         #: Controlled vehicles in registration order, and where the stop check goes on.
         self._stop_check: list[str] = []
         self._stop_check_at = 0
-        #: Vehicle-steps handed to SUMO, by mode ("junction", "stop", "lane_end").
-        self.handover_steps = dict.fromkeys(("junction", "stop", "lane_end"), 0)
         self._register(traci_module.vehicle.getIDList())
 
     # -- the listener ---------------------------------------------------------------------------
@@ -504,12 +512,9 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.teleports.extend(v for v in sim.getStartingTeleportIDList() if v in self.session)
         now = state_time(traci, self.dt)
         results = traci.vehicle.getAllSubscriptionResults()
-        handed_over: dict[str, str] = self._at_lanes(results) if self._watch_lanes else {}
         self._check_stops()
-        if self._with_stops:
-            handed_over.update(dict.fromkeys(self._at_stops(results), "stop"))
-        for why in handed_over.values():
-            self.handover_steps[why] += 1
+        # The junctions and lane ends ahead are the core's (watch_road), the stops these.
+        handed_over = dict.fromkeys(self._at_stops(results), "stop") if self._with_stops else None
         caps = None
         if self._merge_lanes:
             try:
@@ -518,7 +523,14 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
                 # A vehicle gone mid-step (removed by the user's loop): no caps this step.
                 self.errors.append(f"t = {now:.2f} s: merging: {exc}")
         ids, speeds, taken, release, modes, missing, headways = self.session.step(
-            results, now, self._speed_of, self._leader_of, caps, self._limit_of, handed_over
+            results,
+            now,
+            self._speed_of,
+            self._leader_of,
+            caps,
+            self._limit_of,
+            handed_over,
+            self._next_edge if self._lane_ends else None,
         )
         for v in missing:
             # Gone without arriving (removed by the user's loop): no longer controlled.
@@ -567,54 +579,25 @@ class PlatoonControl(StepListener):  # type: ignore[misc]
         self.step_wall_s += time.perf_counter() - wall0
         return True
 
-    def _at_lanes(self, results: Mapping[str, Mapping[int, Any]]) -> dict[str, str]:
-        """``{vehicle: mode}`` of the controlled vehicles SUMO drives this step because of the
-        road ahead, from their subscribed lane, lane position and speed (b: the vType's decel;
-        reach = v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M`, so that SUMO can still stop the
-        vehicle at its own deceleration):
+    @property
+    def handover_steps(self) -> dict[str, int]:
+        """Vehicle-steps handed to SUMO so far, by mode ("junction", "stop", "lane_end")."""
+        return self.session.handover_steps
 
-        - ``"junction"``: inside a controlled junction (a traffic light, a minor road, a stop, a
-          zipper, a pedestrian crossing: its rules, foes and signals are SUMO's junction
-          model's, which a speed command would override), or within reach of its stop line
-          (on the lane into it, or on a lane before a short one);
-        - ``"lane_end"``: within reach of the end of a lane that does not lead to the vehicle's
-          next route edge (a lane drop, the wrong lane before a diverge): SUMO changes its lane
-          or stops it there; a speed command would drive it to the end at speed.
-
-        A vehicle SUMO cannot be asked about (gone mid-step) is skipped."""
-        tc = self.tc
-        lane_c, pos_c, speed_c = tc.VAR_LANE_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED
-        inside, to_stop, ends = self._junction_inside, self._to_stop_line, self._lane_ends
-        vehicle = self.traci.vehicle
-        out: dict[str, str] = {}
-        for v, decel in self._decel.items():
-            r = results.get(v)
-            lane = r.get(lane_c) if r is not None else None
-            if lane is None:
-                continue
-            if lane in inside:
-                out[v] = "junction"
-                continue
-            junction, end = to_stop.get(lane), ends.get(lane)
-            if junction is None and end is None:
-                continue
-            reach, pos = self._reach(float(r[speed_c]), decel), float(r[pos_c])
-            if junction is not None and junction[0] - pos + junction[1] <= reach:
-                out[v] = "junction"
-            elif end is not None and end[0] - pos <= reach:
-                try:
-                    route, at = vehicle.getRoute(v), vehicle.getRouteIndex(v)
-                except self.traci.TraCIException:
-                    continue
-                if 0 <= at < len(route) - 1 and route[at + 1] not in end[1]:
-                    out[v] = "lane_end"
-        return out
+    def _next_edge(self, vehicle_id: str) -> str | None:
+        """The edge after the current one on a controlled vehicle's route (None at its last
+        edge), for the core's lane-end hand-over: a vehicle within reach of the end of a lane
+        that does not lead to it is handed to SUMO, which changes its lane or stops it there."""
+        route, at = (
+            self.traci.vehicle.getRoute(vehicle_id),
+            self.traci.vehicle.getRouteIndex(vehicle_id),
+        )
+        return route[at + 1] if 0 <= at < len(route) - 1 else None
 
     def _reach(self, speed: float, decel: float) -> float:
-        """How far ahead of a vehicle at ``speed`` (m/s, its vType's ``decel``) a stop line, a
-        stop or a lane end hands it to SUMO: v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M`, m
-        (its braking distance, a step of reaction and one of the command in force, and room)."""
-        return speed * speed / (2.0 * decel) + 2.0 * speed * self.dt + HANDOVER_MARGIN_M
+        """How far ahead of a vehicle at ``speed`` (m/s, its vType's ``decel``) a stop hands it
+        to SUMO, m: the core's v²/(2b) + 2·v·dt + :data:`HANDOVER_MARGIN_M`."""
+        return _core.handover_reach(speed, decel, self.dt)
 
     def _check_stops(self) -> None:
         """Asks the next 1/:data:`STOP_CHECK_STEPS` of the controlled vehicles whether their
@@ -980,7 +963,7 @@ def lane_ends(traci_module: Any) -> dict[str, tuple[float, frozenset[str]]]:
 
 
 #: How far back from a controlled junction's stop line lanes are watched, m: the reach of a
-#: vehicle at 36 m/s braking at 3 m/s² (216 m) with the room of :func:`PlatoonControl._at_lanes`.
+#: vehicle at 36 m/s braking at 3 m/s² (216 m) with the room of the core's hand-over reach.
 STOP_LINE_LOOKBACK_M = 250.0
 
 
